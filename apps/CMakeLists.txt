@@ -1,0 +1,2 @@
+add_executable(octomesh octomesh.cpp)
+target_link_libraries(octomesh PRIVATE octomesh_common CLI11::CLI11 nlohmann_json::nlohmann_json)

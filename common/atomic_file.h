@@ -1,0 +1,34 @@
+// Outputs are written to a temporary name beside the target and renamed when complete, so a
+// failure never leaves a partial file behind.
+#pragma once
+
+#include <string>
+
+namespace octomesh {
+
+/// Checks that `path`'s folder exists and is writable; throws InputError naming the folder.
+void check_output_path(const std::string& path);
+
+/// Lower-case extension of `path` including compound ones: "x.nii.gz" -> ".nii.gz".
+std::string file_extension(const std::string& path);
+
+/// A temporary file beside `target`. `path()` is where to write; `commit()` renames it onto the
+/// target. Destroyed without commit (an exception), the temporary file is removed.
+class AtomicOutput {
+ public:
+  explicit AtomicOutput(std::string target);
+  ~AtomicOutput();
+  AtomicOutput(const AtomicOutput&) = delete;
+  AtomicOutput& operator=(const AtomicOutput&) = delete;
+
+  /// The temporary path; it keeps the target's extension (some writers dispatch on it).
+  const std::string& path() const { return temp_; }
+  void commit();
+
+ private:
+  std::string target_;
+  std::string temp_;
+  bool committed_ = false;
+};
+
+}  // namespace octomesh

@@ -1,0 +1,13 @@
+// Every numerical tolerance of octomesh in one place, with its unit and why it has that value.
+#pragma once
+
+namespace octomesh::tol {
+
+/// QEF: singular values below this fraction of the largest are dropped (Ju et al. use 0.1;
+/// smaller keeps sharper features but lets noise in the normals move vertices further).
+inline constexpr double kQefRelativeSingular = 0.1;
+
+/// Relative area below which a triangle counts as degenerate in reports (area / longest edge^2).
+inline constexpr double kDegenerateTriangleRelArea = 1e-12;
+
+}  // namespace octomesh::tol

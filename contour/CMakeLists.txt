@@ -1,0 +1,1 @@
+# contour: see DESIGN.md; targets are added here as the stage lands.

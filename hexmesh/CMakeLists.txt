@@ -1,0 +1,1 @@
+# hexmesh: not implemented yet (see the tracker).

@@ -1,0 +1,1 @@
+# octree: see DESIGN.md; targets are added here as the stage lands.

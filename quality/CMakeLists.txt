@@ -1,0 +1,1 @@
+# quality: see DESIGN.md; targets are added here as the stage lands.

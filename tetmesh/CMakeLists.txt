@@ -1,0 +1,1 @@
+# tetmesh: not implemented yet (see the tracker).

@@ -1,0 +1,67 @@
+// Implicit volumes evaluated exactly: f(x) in physical coordinates (mm). The solid is where
+// f(x) >= iso (octomesh's sign convention: "inside" means value >= isovalue, as for images where
+// the bright tissue is meshed). The built-in shapes are signed so that f > 0 inside, f = 0 on the
+// surface, and |grad f| = 1 near the surface where possible (distance-like), with iso = 0.
+#pragma once
+
+#include <memory>
+#include <string>
+#include <vector>
+
+#include "volumes/volume.h"
+
+namespace octomesh {
+
+class ImplicitFunction {
+ public:
+  virtual ~ImplicitFunction() = default;
+  /// Value at a physical point.
+  virtual double value(const Vec3& x) const = 0;
+  /// Gradient at a physical point; the default is a central difference with step 1e-6 mm.
+  virtual Vec3 gradient(const Vec3& x) const;
+  /// Exact enclosed volume of {f >= 0} in mm^3 where known in closed form, else a negative number.
+  virtual double exact_volume() const { return -1.0; }
+  /// Axis-aligned box (min, max) that contains the solid, in mm.
+  virtual std::pair<Vec3, Vec3> bounds() const = 0;
+};
+
+using ImplicitPtr = std::shared_ptr<const ImplicitFunction>;
+
+/// Built-in shapes. All take physical sizes in mm; centre defaults to the origin.
+ImplicitPtr make_sphere(const Vec3& centre, double radius);
+/// Torus around the z axis: major radius R (centre to tube centre), minor radius r.
+ImplicitPtr make_torus(const Vec3& centre, double major_radius, double minor_radius);
+/// Axis-aligned box with the given half-extents.
+ImplicitPtr make_box(const Vec3& centre, const Vec3& half_extent);
+/// Finite cylinder along z: radius and half-height.
+ImplicitPtr make_cylinder(const Vec3& centre, double radius, double half_height);
+/// Gyroid sin x cos y + sin y cos z + sin z cos x >= -thickness ... clipped to a box; `period`
+/// in mm is the length of one cell of the triply periodic surface.
+ImplicitPtr make_gyroid(const Vec3& centre, const Vec3& half_extent, double period,
+                        double thickness);
+/// Two nested spheres: the shell between radii inner < outer. For interval-volume meshing the
+/// shell is also the region between the isosurfaces of |x - c| at the two radii.
+ImplicitPtr make_shell(const Vec3& centre, double inner_radius, double outer_radius);
+/// A double torus (genus 2): two tori side by side along x, fused.
+ImplicitPtr make_double_torus(const Vec3& centre, double major_radius, double minor_radius);
+
+/// CSG on the {f >= 0} solids (min / max of the functions, which keeps them exact in sign).
+ImplicitPtr make_union(ImplicitPtr a, ImplicitPtr b);
+ImplicitPtr make_intersection(ImplicitPtr a, ImplicitPtr b);
+ImplicitPtr make_difference(ImplicitPtr a, ImplicitPtr b);
+
+/// Parses a shape name with optional parameters, e.g. "sphere", "sphere:r=20", "torus:R=20,r=8",
+/// "box:hx=10,hy=10,hz=10", "gyroid", "shell:ri=10,ro=20", "double-torus". Default sizes fit in
+/// a 64 mm box centred at the origin. Throws InputError listing the known names on a bad spec.
+ImplicitPtr parse_implicit(const std::string& spec);
+/// The names parse_implicit knows.
+std::vector<std::string> implicit_names();
+
+/// A grid covering `f.bounds()` grown by `margin_voxels` on every side with `resolution` samples
+/// along the longest axis (isotropic spacing).
+GridGeometry grid_for(const ImplicitFunction& f, int resolution, int margin_voxels = 2);
+
+/// Samples f at every grid vertex into a dense float Volume.
+Volume sample_implicit(const ImplicitFunction& f, const GridGeometry& grid);
+
+}  // namespace octomesh

@@ -1,0 +1,64 @@
+// Volume: a regular grid of samples with its placement in physical space.
+//
+// Index space: sample (i, j, k) sits at index coordinates (i, j, k); flat index
+// i + nx * (j + ny * k). Physical space (ITK's LPS frame, millimetres):
+//   x_phys = origin + direction * diag(spacing) * x_index.
+#pragma once
+
+#include <Eigen/Core>
+#include <array>
+#include <cstdint>
+#include <vector>
+
+namespace octomesh {
+
+using Vec3 = Eigen::Vector3d;
+using Mat3 = Eigen::Matrix3d;
+using Index3 = std::array<std::int64_t, 3>;
+
+/// Placement of a regular grid: dims (samples per axis), spacing (mm), origin (mm, physical
+/// position of sample (0,0,0)), direction (columns are the physical directions of the i, j, k axes).
+struct GridGeometry {
+  Index3 dims{0, 0, 0};
+  Vec3 spacing{1.0, 1.0, 1.0};
+  Vec3 origin{0.0, 0.0, 0.0};
+  Mat3 direction = Mat3::Identity();
+
+  std::int64_t sample_count() const { return dims[0] * dims[1] * dims[2]; }
+  std::int64_t flat_index(std::int64_t i, std::int64_t j, std::int64_t k) const {
+    return i + dims[0] * (j + dims[1] * k);
+  }
+  /// index coordinates -> physical coordinates (mm).
+  Vec3 to_physical(const Vec3& index) const;
+  /// physical coordinates (mm) -> index coordinates.
+  Vec3 to_index(const Vec3& physical) const;
+  /// A gradient taken in index space (per voxel) -> the physical gradient (per mm).
+  Vec3 gradient_to_physical(const Vec3& index_gradient) const;
+};
+
+/// Dense samples: either float values or int32 labels (exactly one of the two is non-empty).
+struct Volume {
+  GridGeometry geometry;
+  std::vector<float> values;          // size = geometry.sample_count(), or empty
+  std::vector<std::int32_t> labels;   // size = geometry.sample_count(), or empty
+
+  bool is_labels() const { return !labels.empty(); }
+  const Index3& dims() const { return geometry.dims; }
+  float at(std::int64_t i, std::int64_t j, std::int64_t k) const {
+    return values[static_cast<size_t>(geometry.flat_index(i, j, k))];
+  }
+};
+
+/// Trilinear interpolation of `values` at index coordinates `p`, clamped to the grid.
+/// \pre !volume.values.empty()
+double trilinear(const Volume& volume, const Vec3& p);
+
+/// Gradient (per voxel, index space) of the trilinear interpolant at index coordinates `p`.
+/// Inside a cell this is the exact derivative of the interpolant; clamped at the border.
+Vec3 trilinear_gradient(const Volume& volume, const Vec3& p);
+
+/// The same in physical coordinates: value at a physical point, gradient per mm.
+double trilinear_physical(const Volume& volume, const Vec3& x);
+Vec3 trilinear_gradient_physical(const Volume& volume, const Vec3& x);
+
+}  // namespace octomesh
