@@ -1,0 +1,40 @@
+// Options that control the adaptive signed octree: where it refines and how far.
+// Levels count from the root: level 0 is the root cell (covering the next power of two of the
+// grid), level L = ceil(log2(max cells per axis)) is the voxel level, the finest there is.
+#pragma once
+
+#include <vector>
+
+#include "volumes/volume.h"
+
+namespace octomesh {
+
+class GridField;
+
+/// A region that must be refined at least to `level` (a box min/max, or a sphere centre/radius),
+/// in physical coordinates (mm).
+struct RegionOfInterest {
+  enum class Shape { kBox, kSphere };
+  Shape shape = Shape::kBox;
+  Vec3 a{0, 0, 0};     // box: min corner; sphere: centre
+  Vec3 b{0, 0, 0};     // box: max corner; sphere: b.x() is the radius
+  int level = 0;
+};
+
+struct OctreeOptions {
+  enum class Error {
+    kFeatureSensitive,  // sum |f^{i+1} - f^i| / |grad f^i| over the finer level's samples (voxels)
+    kQefResidual,       // residual of the merged QEF (voxels^2)
+  };
+  Error error = Error::kFeatureSensitive;
+  double error_tol = 1.0;     // a cell is refined while its error exceeds this
+  int min_level = 0;          // refine every cell at least to this level
+  int max_level = -1;         // refine no cell beyond this level (-1: the voxel level)
+  std::vector<RegionOfInterest> regions;
+  /// An external scalar field on the same grid (e.g. a finite-element error estimate): a cell is
+  /// refined while the field's maximum over the cell exceeds error_tol. Not owned; may be null.
+  const GridField* error_field = nullptr;
+  int max_level_difference = 1;  // 1: 2:1 balance of face/edge/vertex neighbours; 2 allowed
+};
+
+}  // namespace octomesh
