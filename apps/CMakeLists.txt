@@ -1,2 +1,25 @@
-add_executable(octomesh octomesh.cpp)
-target_link_libraries(octomesh PRIVATE octomesh_common CLI11::CLI11 nlohmann_json::nlohmann_json)
+# The off-screen renderer: the only part of apps/ that sees VTK.
+add_library(octomesh_render STATIC render_vtk.cpp)
+target_link_libraries(octomesh_render
+  PUBLIC octomesh_mesh
+  PRIVATE octomesh_warnings VTK::CommonCore VTK::CommonDataModel VTK::RenderingCore
+          VTK::RenderingOpenGL2 VTK::FiltersCore VTK::FiltersGeometry VTK::FiltersExtraction
+          VTK::IOImage)
+vtk_module_autoinit(TARGETS octomesh_render MODULES VTK::RenderingOpenGL2 VTK::RenderingCore)
+
+set(OCTOMESH_APP_LIBS octomesh_contour octomesh_quality octomesh_mesh_io octomesh_volume_io)
+set(OCTOMESH_APP_READY ON)
+foreach(lib ${OCTOMESH_APP_LIBS})
+  if(NOT TARGET ${lib})
+    set(OCTOMESH_APP_READY OFF)
+  endif()
+endforeach()
+if(OCTOMESH_APP_READY)
+  add_executable(octomesh
+    octomesh.cpp report.cpp input.cpp octree_cli.cpp output_frame.cpp virtual_display.cpp
+    cmd_info.cpp cmd_surface.cpp cmd_quality.cpp cmd_convert.cpp cmd_render.cpp)
+  target_link_libraries(octomesh PRIVATE octomesh_render ${OCTOMESH_APP_LIBS}
+    octomesh_warnings CLI11::CLI11 nlohmann_json::nlohmann_json)
+else()
+  message(STATUS "octomesh: the octomesh binary needs ${OCTOMESH_APP_LIBS}")
+endif()

@@ -1,5 +1,6 @@
 #include "common/atomic_file.h"
 
+#include <fcntl.h>
 #include <unistd.h>
 
 #include <algorithm>
@@ -23,9 +24,15 @@ void check_output_path(const std::string& path) {
   if (!fs::is_directory(dir, ec)) {
     throw InputError("output folder '" + dir.string() + "' does not exist (for '" + path + "')");
   }
-  if (access(dir.c_str(), W_OK) != 0) {
+  // Creating a file is the only reliable test: access(W_OK) says yes to root on read-only
+  // pseudo file systems and on folders that refuse new files.
+  const fs::path probe = dir / (".octomesh-write-test-" + std::to_string(getpid()));
+  const int fd = open(probe.c_str(), O_CREAT | O_EXCL | O_WRONLY, 0600);
+  if (fd < 0) {
     throw InputError("output folder '" + dir.string() + "' is not writable (for '" + path + "')");
   }
+  close(fd);
+  unlink(probe.c_str());
   if (fs::is_directory(p, ec)) {
     throw InputError("output path '" + path + "' is a folder, expected a file name");
   }

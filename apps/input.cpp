@@ -1,0 +1,68 @@
+#include "apps/input.h"
+
+#include <algorithm>
+#include <sstream>
+
+#include "common/errors.h"
+#include "volumes/implicit.h"
+#include "volumes/read_volume.h"
+
+namespace octomesh {
+
+void add_input_options(CLI::App* cmd, InputOptions& o, bool allow_implicit) {
+  cmd->add_option("input", o.path,
+                  "image file: .nii .nii.gz .mha .mhd .nrrd .nhdr .vti .vdb, or a DICOM folder");
+  if (allow_implicit) {
+    cmd->add_option("--implicit", o.implicit,
+                    "a built-in implicit shape instead of a file, e.g. sphere, torus:R=20,r=8");
+    cmd->add_option("--resolution", o.resolution,
+                    "samples along the longest axis of the implicit shape's box")
+        ->check(CLI::Range(4, 1 << 20));
+  }
+  cmd->add_flag("--labels", o.labels, "read the image as integer labels (a segmentation)");
+  cmd->add_option("--nan-as", o.nan_as, "replace NaN and infinite voxels by this value");
+}
+
+const GridGeometry& LoadedInput::geometry() const {
+  return field ? field->geometry() : volume.geometry;
+}
+
+LoadedInput load_input(const InputOptions& o) {
+  LoadedInput in;
+  if (!o.path.empty() && !o.implicit.empty()) {
+    throw InputError("give an input file or --implicit, not both");
+  }
+  if (o.path.empty() && o.implicit.empty()) {
+    throw InputError("no input: give an image file (or --implicit NAME)");
+  }
+  if (!o.implicit.empty()) {
+    in.description = "implicit:" + o.implicit;
+    in.implicit = parse_implicit(o.implicit);
+    in.field = std::make_unique<ImplicitField>(in.implicit, grid_for(*in.implicit, o.resolution));
+    return in;
+  }
+  in.description = o.path;
+  VolumeReadOptions ro;
+  ro.labels = o.labels;
+  ro.nan_as = o.nan_as;
+  in.volume = read_volume(o.path, ro);
+  if (in.volume.is_labels() &&
+      std::all_of(in.volume.labels.begin(), in.volume.labels.end(), [](int l) { return l == 0; })) {
+    throw InputError("label image '" + o.path + "' holds no label other than the background 0");
+  }
+  if (!in.volume.is_labels()) in.field = std::make_unique<VolumeField>(in.volume);
+  return in;
+}
+
+void check_isovalue(const LoadedInput& input, double iso) {
+  if (input.implicit || input.volume.values.empty()) return;
+  const auto [lo, hi] = std::minmax_element(input.volume.values.begin(), input.volume.values.end());
+  if (iso < *lo || iso > *hi) {
+    std::ostringstream s;
+    s << "isovalue " << iso << " is outside the data range [" << *lo << ", " << *hi << "] of '"
+      << input.description << "'";
+    throw InputError(s.str());
+  }
+}
+
+}  // namespace octomesh

@@ -1,0 +1,42 @@
+// The input every meshing subcommand takes: an image file, or a built-in implicit function
+// sampled on a grid (--implicit NAME --resolution N).
+#pragma once
+
+#include <CLI/CLI.hpp>
+#include <memory>
+#include <optional>
+#include <string>
+
+#include "volumes/grid_field.h"
+#include "volumes/volume.h"
+
+namespace octomesh {
+
+struct InputOptions {
+  std::string path;
+  std::string implicit;   // a parse_implicit spec, instead of a file
+  int resolution = 64;    // samples along the longest axis of an implicit shape's box
+  bool labels = false;
+  std::optional<float> nan_as;
+};
+
+/// Adds INPUT (positional), --implicit, --resolution, --labels and --nan-as to `cmd`.
+void add_input_options(CLI::App* cmd, InputOptions& options, bool allow_implicit);
+
+struct LoadedInput {
+  std::string description;          // the file name, or "implicit:<spec>"
+  Volume volume;                    // the samples of an image (empty for implicit inputs)
+  ImplicitPtr implicit;             // the function of an implicit input
+  std::unique_ptr<GridField> field; // what the octree reads (null for label images)
+  const GridGeometry& geometry() const;
+};
+
+/// Reads the image or builds the implicit field. Throws InputError (no input, both inputs, bad
+/// file, bad spec).
+LoadedInput load_input(const InputOptions& options);
+
+/// Throws InputError when `iso` is outside [min, max] of the image's samples; the message gives
+/// the range. No check for implicit inputs.
+void check_isovalue(const LoadedInput& input, double iso);
+
+}  // namespace octomesh

@@ -1,0 +1,89 @@
+// Runs the octomesh binary for CLI tests and writes small hand-made image files (NRRD, whose
+// header is plain text, so each bad-input case is built exactly as intended).
+#pragma once
+
+#include <sys/wait.h>
+
+#include <cstdint>
+#include <cstdlib>
+#include <filesystem>
+#include <fstream>
+#include <sstream>
+#include <string>
+#include <vector>
+
+namespace octomesh::testing {
+
+struct RunResult {
+  int code = -1;
+  std::string out;
+  std::string err;
+};
+
+inline std::string slurp(const std::string& path) {
+  std::ifstream f(path, std::ios::binary);
+  std::stringstream s;
+  s << f.rdbuf();
+  return s.str();
+}
+
+/// A fresh scratch folder for one test.
+inline std::string scratch(const std::string& name) {
+  const std::filesystem::path p = std::filesystem::path(OCTOMESH_TEST_TMP) / ("cli_" + name);
+  std::filesystem::remove_all(p);
+  std::filesystem::create_directories(p);
+  return p.string();
+}
+
+inline RunResult run_octomesh(const std::string& args, const std::string& dir) {
+  const std::string out = dir + "/stdout.txt";
+  const std::string err = dir + "/stderr.txt";
+  const std::string cmd = std::string(OCTOMESH_BINARY) + " " + args + " >" + out + " 2>" + err +
+                          " </dev/null";
+  const int status = std::system(cmd.c_str());
+  RunResult r;
+  r.code = WIFEXITED(status) ? WEXITSTATUS(status) : -1;
+  r.out = slurp(out);
+  r.err = slurp(err);
+  return r;
+}
+
+/// Writes a raw little-endian NRRD. `sizes` lists every axis (a first axis of 3 makes a vector
+/// image); `type` is a NRRD type name ("float", "uint8", ...).
+template <typename T>
+void write_nrrd(const std::string& path, const std::string& type, const std::vector<int>& sizes,
+                const std::vector<T>& data) {
+  std::ofstream f(path, std::ios::binary);
+  f << "NRRD0004\ntype: " << type << "\ndimension: " << sizes.size() << "\nsizes:";
+  for (int s : sizes) f << " " << s;
+  f << "\nencoding: raw\nendian: little\n\n";
+  f.write(reinterpret_cast<const char*>(data.data()),
+          static_cast<std::streamsize>(data.size() * sizeof(T)));
+}
+
+/// An n^3 float ramp: value = i (the x index), so the data range is [0, n - 1].
+inline void write_ramp(const std::string& path, int n) {
+  std::vector<float> v(static_cast<size_t>(n) * n * n);
+  for (int k = 0; k < n; ++k)
+    for (int j = 0; j < n; ++j)
+      for (int i = 0; i < n; ++i) v[static_cast<size_t>(i + n * (j + n * k))] = static_cast<float>(i);
+  write_nrrd(path, "float", {n, n, n}, v);
+}
+
+inline bool contains(const std::string& text, const std::string& what) {
+  return text.find(what) != std::string::npos;
+}
+
+inline bool exists(const std::string& path) { return std::filesystem::exists(path); }
+
+/// Files in `dir` other than the captured stdout/stderr.
+inline std::vector<std::string> outputs_in(const std::string& dir) {
+  std::vector<std::string> names;
+  for (const auto& e : std::filesystem::directory_iterator(dir)) {
+    const std::string n = e.path().filename().string();
+    if (n != "stdout.txt" && n != "stderr.txt") names.push_back(n);
+  }
+  return names;
+}
+
+}  // namespace octomesh::testing
