@@ -10,4 +10,8 @@ inline constexpr double kQefRelativeSingular = 0.1;
 /// Relative area below which a triangle counts as degenerate in reports (area / longest edge^2).
 inline constexpr double kDegenerateTriangleRelArea = 1e-12;
 
+/// grid_for: an extent within this many cells of a whole number of cells is not rounded up to one
+/// more cell (absorbs the rounding of extent / spacing; in cells).
+inline constexpr double kGridCellRounding = 1e-9;
+
 }  // namespace octomesh::tol

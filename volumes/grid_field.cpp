@@ -31,7 +31,8 @@ double ImplicitField::value(const Vec3& p) const { return f_->value(grid_.to_phy
 
 Vec3 ImplicitField::gradient(const Vec3& p) const {
   // grad_index = S D^T grad_phys (the chain rule of x_phys = o + D S x_index).
-  return grid_.spacing.cwiseProduct(grid_.direction.transpose() * f_->gradient(grid_.to_physical(p)));
+  return grid_.spacing.cwiseProduct(grid_.direction.transpose() *
+                                    f_->gradient(grid_.to_physical(p)));
 }
 
 }  // namespace octomesh

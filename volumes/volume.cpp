@@ -1,5 +1,6 @@
 #include "volumes/volume.h"
 
+#include <Eigen/LU>
 #include <algorithm>
 #include <cmath>
 

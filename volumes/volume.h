@@ -8,6 +8,7 @@
 #include <Eigen/Core>
 #include <array>
 #include <cstdint>
+#include <string>
 #include <vector>
 
 namespace octomesh {
@@ -41,6 +42,9 @@ struct Volume {
   GridGeometry geometry;
   std::vector<float> values;          // size = geometry.sample_count(), or empty
   std::vector<std::int32_t> labels;   // size = geometry.sample_count(), or empty
+  /// The pixel type of the source: "uint8", "int16", "float32", ... as stored in the file the
+  /// readers read; "implicit" for sampled implicit functions; empty when unknown.
+  std::string pixel_type;
 
   bool is_labels() const { return !labels.empty(); }
   const Index3& dims() const { return geometry.dims; }
