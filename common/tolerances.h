@@ -14,4 +14,10 @@ inline constexpr double kDegenerateTriangleRelArea = 1e-12;
 /// more cell (absorbs the rounding of extent / spacing; in cells).
 inline constexpr double kGridCellRounding = 1e-9;
 
+/// Hermite data of computed (implicit) fields: at most this many safeguarded secant steps refine
+/// an edge crossing from the root of the linear interpolant of the two samples.
+inline constexpr int kHermiteRefineSteps = 6;
+/// ...and refinement stops when the bracket is narrower than this (voxels).
+inline constexpr double kHermiteRefineWidth = 1e-7;
+
 }  // namespace octomesh::tol

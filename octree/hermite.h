@@ -1,0 +1,43 @@
+// Hermite data on the edges of a sampling grid: where the isosurface {value = iso} crosses an
+// edge, and the surface normal there. Index coordinates (voxels) throughout.
+// Sign convention: a sample is inside when value >= iso (a sample equal to iso is inside); an
+// edge is a sign-change edge when exactly one of its two samples is inside.
+#pragma once
+
+#include "volumes/grid_field.h"
+
+namespace octomesh {
+
+/// True when the sample counts as inside (value >= iso; NaN is outside).
+inline bool is_inside(double value, double iso) { return value >= iso; }
+
+/// Root t in [0, 1] of the linear interpolant f0 + t (f1 - f0) = iso.
+/// \pre is_inside(f0, iso) != is_inside(f1, iso). Rounding is clamped into [0, 1].
+double linear_crossing(double f0, double f1, double iso);
+
+/// A crossing of an edge: position (index coordinates) and unit normal, the normalised gradient
+/// of the field there (it points towards larger values, i.e. into the solid); zero when the
+/// gradient vanishes or is not finite.
+struct HermiteSample {
+  Vec3 point;
+  Vec3 normal;
+};
+
+/// Parameter t in [0, 1] of the crossing on the grid edge from vertex v to v + e_axis, where
+/// f0 = field.sample(v) and f1 = field.sample(v + e_axis).
+/// Stored data (field.dense() != nullptr): the exact root of the linear interpolant along the
+/// edge (the trilinear interpolant restricted to an edge is linear). Computed fields: starting
+/// from that root, at most tol::kHermiteRefineSteps safeguarded secant steps (Illinois variant
+/// of regula falsi, with a bisection step whenever the bracket shrinks by less than half) on
+/// field.value along the edge, stopping when the bracket is below tol::kHermiteRefineWidth voxels.
+/// The bracket keeps the signs of the stored samples, so the result always lies on the edge.
+/// \pre axis in {0, 1, 2}; both vertices in the grid; is_inside(f0, iso) != is_inside(f1, iso).
+double edge_crossing_parameter(const GridField& field, const Index3& v, int axis, double f0,
+                               double f1, double iso);
+
+/// The Hermite sample of that crossing: point v + t e_axis and the normalised field.gradient at
+/// it. Same preconditions as edge_crossing_parameter.
+HermiteSample edge_crossing(const GridField& field, const Index3& v, int axis, double f0, double f1,
+                            double iso);
+
+}  // namespace octomesh
