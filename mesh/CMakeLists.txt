@@ -1,3 +1,21 @@
-# Core: the Mesh struct and the file formats written without third-party libraries.
-add_library(octomesh_mesh INTERFACE)
-target_link_libraries(octomesh_mesh INTERFACE octomesh_common)
+# mesh/: the Mesh struct helpers and the mesh file formats.
+#
+# octomesh_mesh (core, Eigen only): every format written without third-party libraries.
+add_library(octomesh_mesh STATIC
+  mesh_utils.cpp
+  format_util.cpp
+  gmsh_io.cpp
+  medit_io.cpp
+  meshb_io.cpp
+  abaqus_io.cpp
+  stl_io.cpp
+  ply_io.cpp
+  obj_io.cpp
+  off_io.cpp)
+target_link_libraries(octomesh_mesh PUBLIC octomesh_common)
+
+# octomesh_mesh_io (adapter): VTK XML (.vtu, .vtp), Exodus II (.exo) and the write_mesh /
+# read_mesh dispatch by extension. VTK headers appear only in this target's .cpp files.
+add_library(octomesh_mesh_io STATIC vtk_errors.cpp vtk_xml_io.cpp exodus_io.cpp mesh_io.cpp)
+target_link_libraries(octomesh_mesh_io PUBLIC octomesh_mesh
+                      PRIVATE VTK::CommonCore VTK::CommonDataModel VTK::IOXML VTK::IOExodus)

@@ -1,0 +1,34 @@
+// Helpers over the Mesh struct used by the readers and writers (and by anyone who builds a mesh).
+#pragma once
+
+#include <cstdint>
+#include <string>
+#include <vector>
+
+#include "mesh/mesh.h"
+
+namespace octomesh {
+
+/// Checks the array shapes of `mesh`: every cell index in [0, points.size()), each non-empty
+/// `material` / `other_material` array holds one entry per cell of its block, and `point_tags` is
+/// empty or holds one entry per point.
+/// Throws InputError "<context>: <what is wrong>" (context names the file or the caller).
+void check_mesh(const Mesh& mesh, const std::string& context);
+
+/// Sorted distinct material ids over all cell blocks (material 0 for blocks without materials).
+/// Empty for a mesh without cells.
+std::vector<std::int32_t> mesh_materials(const Mesh& mesh);
+
+/// The same mesh without the points no cell references; cells are renumbered, the order of the
+/// kept points and of all cells is unchanged.
+Mesh remove_unused_points(const Mesh& mesh);
+
+/// For writers of surface formats: throws InputError "'<path>': <format> holds surfaces only ..."
+/// when the mesh has volume cells (tets, hexes) and no surface cells. A mesh that has both is
+/// accepted: the writer then writes its triangles and quads only.
+void require_surface_cells(const Mesh& mesh, const std::string& format, const std::string& path);
+
+/// Number of cells of every type, as "N tris, N quads, N tets, N hexes" (for messages and logs).
+std::string mesh_summary(const Mesh& mesh);
+
+}  // namespace octomesh

@@ -1,0 +1,24 @@
+// Wavefront OBJ: "v" and "f" lines; materials as "usemtl material_<id>" groups.
+#pragma once
+
+#include <string>
+
+#include "mesh/mesh.h"
+
+namespace octomesh {
+
+/// Writes the surface cells of `mesh` to `path`: one "v x y z" line per point (shortest exact
+/// digits), then "f" lines (1-based) for the triangles and then the quads, preceded by
+/// "usemtl material_<id>" wherever the material changes (no usemtl when every face has material
+/// 0). Tets and hexes are not written. Throws InputError (require_surface_cells) when the mesh has
+/// volume cells and no surface cells, or when `path` cannot be written.
+void write_obj(const Mesh& mesh, const std::string& path);
+
+/// Reads "v" (x y z; further values ignored) and "f" lines with 3 or 4 corners ("i", "i/t",
+/// "i/t/n", "i//n"; negative indices count back from the last vertex); faces of other sizes are an
+/// InputError. "usemtl material_<id>" sets the material of the faces that follow (another name:
+/// material 0). Other lines (vt, vn, g, o, s, mtllib, l, ...) are ignored.
+/// Throws InputError for a missing file or a corrupt one (with the line number).
+Mesh read_obj(const std::string& path);
+
+}  // namespace octomesh
