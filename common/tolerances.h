@@ -20,4 +20,25 @@ inline constexpr int kHermiteRefineSteps = 6;
 /// ...and refinement stops when the bracket is narrower than this (voxels).
 inline constexpr double kHermiteRefineWidth = 1e-7;
 
+/// Octree / adaptive dual contouring: a leaf's vertex is kept inside its cell shrunk by this
+/// fraction of the cell's size on every side, so vertices of neighbouring leaves never coincide
+/// (no zero-length edge, no zero-area triangle from two clamped vertices).
+inline constexpr double kOctreeVertexMargin = 0.02;
+/// Feature-sensitive error: |grad f^i| below this (value units per voxel) is raised to it, so a
+/// flat trilinear interpolant makes the error large rather than infinite.
+inline constexpr double kOctreeGradientFloor = 1e-6;
+
+/// Quality metrics: a length, area, volume or Jacobian below this counts as zero and the ratio
+/// metric that would divide by it returns kMetricMax (Verdict's VERDICT_DBL_MIN, kept for
+/// compatibility with VTK/ParaView numbers; absolute, in mm^k).
+inline constexpr double kMetricDegenerate = 1e-30;
+
+/// write_volume to .vdb: voxels within this of the background value 0 are left inactive. Zero, so
+/// that the file keeps every sample exactly (only exact zeros are dropped, and they read back as 0).
+inline constexpr double kVdbBackgroundTolerance = 0.0;
+
+/// Dual contouring: a cell's vertex is kept inside the cell shrunk by this margin (voxels), so
+/// vertices of different cells never coincide and the surface closes this far outside the image.
+inline constexpr double kDcCellMargin = 1e-3;
+
 }  // namespace octomesh::tol

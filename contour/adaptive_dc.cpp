@@ -1,0 +1,309 @@
+#include "contour/adaptive_dc.h"
+
+#include <tbb/parallel_for.h>
+
+#include <algorithm>
+#include <sstream>
+#include <unordered_map>
+#include <unordered_set>
+#include <vector>
+
+#include "common/errors.h"
+
+namespace octomesh {
+
+namespace {
+
+// Rounds of "split the leaves of non-manifold vertices and rebuild"; each round splits leaves by
+// at least one level, so the voxel level (<= kOctreeMaxLevel) bounds the useful number.
+constexpr int kMaxRepairRounds = kOctreeMaxLevel + 2;
+
+// Local index (in the leaf) of the minimal edge for the leaf at ring position q (octree.h).
+constexpr int kRingLocalEdge[4] = {3, 2, 0, 1};
+
+struct Faces {
+  std::vector<std::int32_t> corner;  // all faces' vertex ids, concatenated
+  std::vector<std::int32_t> start;   // face f: corner[start[f] .. start[f + 1])
+  void add(const std::int32_t* v, int n) {
+    if (start.empty()) start.push_back(0);
+    corner.insert(corner.end(), v, v + n);
+    start.push_back(static_cast<std::int32_t>(corner.size()));
+  }
+  size_t size() const { return start.empty() ? 0 : start.size() - 1; }
+};
+
+std::uint64_t edge_key(std::int32_t a, std::int32_t b) {
+  const auto lo = static_cast<std::uint64_t>(std::min(a, b));
+  const auto hi = static_cast<std::uint64_t>(std::max(a, b));
+  return lo << 32 | hi;
+}
+
+// How well a quad's split along a-c keeps the two triangles in one plane (cosine of the angle
+// between their normals; -2 when one of them has zero area).
+double split_score(const Vec3& a, const Vec3& b, const Vec3& c, const Vec3& d) {
+  const Vec3 n1 = (b - a).cross(c - a), n2 = (c - a).cross(d - a);
+  const double l = n1.norm() * n2.norm();
+  return l > 0.0 ? n1.dot(n2) / l : -2.0;
+}
+
+// Vertices whose faces do not form a single consistently oriented fan, and vertices of edges not
+// in exactly two faces (once in each direction).
+std::vector<std::int32_t> bad_vertices(const Faces& faces, size_t vertex_count) {
+  std::vector<char> bad(vertex_count, 0);
+  // Edges.
+  std::vector<std::uint64_t> edges;
+  edges.reserve(faces.corner.size());
+  for (size_t f = 0; f < faces.size(); ++f) {
+    const int b = faces.start[f], n = faces.start[f + 1] - b;
+    for (int k = 0; k < n; ++k) {
+      const std::int32_t p = faces.corner[static_cast<size_t>(b + k)];
+      const std::int32_t q = faces.corner[static_cast<size_t>(b + (k + 1) % n)];
+      edges.push_back(edge_key(p, q) << 1 >> 1 | (p < q ? 0 : std::uint64_t{1} << 63));
+    }
+  }
+  std::sort(edges.begin(), edges.end(), [](std::uint64_t x, std::uint64_t y) {
+    const std::uint64_t mask = ~(std::uint64_t{1} << 63);
+    return (x & mask) != (y & mask) ? (x & mask) < (y & mask) : x < y;
+  });
+  const std::uint64_t mask = ~(std::uint64_t{1} << 63);
+  for (size_t i = 0; i < edges.size();) {
+    size_t j = i;
+    while (j < edges.size() && (edges[j] & mask) == (edges[i] & mask)) ++j;
+    const bool ok = j - i == 2 && (edges[i] >> 63) != (edges[i + 1] >> 63);
+    if (!ok) {
+      const std::uint64_t k = edges[i] & mask;
+      bad[static_cast<size_t>(k >> 32)] = 1;
+      bad[static_cast<size_t>(k & 0xffffffffu)] = 1;
+    }
+    i = j;
+  }
+  // Fans: per vertex the directed link edges (previous -> next corner) must form one cycle.
+  std::vector<std::int32_t> count(vertex_count + 1, 0);
+  for (std::int32_t v : faces.corner) ++count[static_cast<size_t>(v) + 1];
+  for (size_t v = 0; v < vertex_count; ++v) count[v + 1] += count[v];
+  std::vector<std::pair<std::int32_t, std::int32_t>> link(faces.corner.size());
+  std::vector<std::int32_t> fill(count.begin(), count.end() - 1);
+  for (size_t f = 0; f < faces.size(); ++f) {
+    const int b = faces.start[f], n = faces.start[f + 1] - b;
+    for (int k = 0; k < n; ++k) {
+      const std::int32_t v = faces.corner[static_cast<size_t>(b + k)];
+      link[static_cast<size_t>(fill[static_cast<size_t>(v)]++)] = {
+          faces.corner[static_cast<size_t>(b + (k + n - 1) % n)],
+          faces.corner[static_cast<size_t>(b + (k + 1) % n)]};
+    }
+  }
+  tbb::parallel_for(size_t{0}, vertex_count, [&](size_t v) {
+    auto first = link.begin() + count[v], last = link.begin() + count[v + 1];
+    const auto n = last - first;
+    if (n < 3) {
+      bad[v] = 1;
+      return;
+    }
+    std::sort(first, last);
+    for (auto it = first + 1; it != last; ++it)
+      if (it->first == (it - 1)->first) {
+        bad[v] = 1;
+        return;
+      }
+    std::int32_t at = first->second;
+    for (std::ptrdiff_t step = 1; step < n; ++step) {
+      const auto it = std::lower_bound(first, last, std::make_pair(at, std::int32_t{-1}));
+      if (it == last || it->first != at) {
+        bad[v] = 1;
+        return;
+      }
+      at = it->second;
+    }
+    if (at != first->first) bad[v] = 1;
+  });
+  std::vector<std::int32_t> out;
+  for (size_t v = 0; v < vertex_count; ++v)
+    if (bad[v]) out.push_back(static_cast<std::int32_t>(v));
+  return out;
+}
+
+}  // namespace
+
+Mesh adaptive_dual_contour(const GridField& field, const SurfaceOptions& options,
+                           AdaptiveStats* stats) {
+  Octree tree(field, options.iso, options.octree);
+  const GridGeometry& grid = field.geometry();
+  std::unordered_map<std::uint64_t, LeafSurface> cache;
+  AdaptiveStats local;
+
+  for (int round = 0;; ++round) {
+    const std::vector<MinimalEdge> edges = tree.minimal_edges(true);
+    if (edges.empty()) {
+      std::ostringstream msg;
+      msg << "adaptive dual contouring: iso = " << options.iso
+          << " crosses no edge of the grid; choose a value between the field's minimum and "
+             "maximum";
+      throw MeshingError(msg.str());
+    }
+
+    // Surface leaves in Morton order, their vertices, and one base vertex id per leaf.
+    std::vector<std::int32_t> slot(tree.leaf_count(), -1);
+    for (const MinimalEdge& e : edges)
+      for (std::int32_t l : e.ring) slot[static_cast<size_t>(l)] = 0;
+    std::vector<std::size_t> surface_leaves;
+    for (size_t i = 0; i < slot.size(); ++i)
+      if (slot[i] == 0) {
+        slot[i] = static_cast<std::int32_t>(surface_leaves.size());
+        surface_leaves.push_back(i);
+      }
+    std::vector<LeafSurface> surfaces(surface_leaves.size());
+    std::vector<char> fresh(surface_leaves.size(), 0);
+    for (size_t s = 0; s < surface_leaves.size(); ++s) {
+      const auto it = cache.find(tree.leaf_key(surface_leaves[s]));
+      if (it != cache.end()) {
+        surfaces[s] = it->second;
+      } else {
+        fresh[s] = 1;
+      }
+    }
+    tbb::parallel_for(size_t{0}, surface_leaves.size(), [&](size_t s) {
+      if (fresh[s]) surfaces[s] = tree.leaf_surface(surface_leaves[s]);
+    });
+    for (size_t s = 0; s < surface_leaves.size(); ++s)
+      if (fresh[s]) cache.emplace(tree.leaf_key(surface_leaves[s]), surfaces[s]);
+    std::vector<std::int32_t> base(surface_leaves.size() + 1, 0);
+    for (size_t s = 0; s < surface_leaves.size(); ++s)
+      base[s + 1] = base[s] + static_cast<std::int32_t>(surfaces[s].vertices.size());
+    const size_t vertex_count = static_cast<size_t>(base.back());
+    std::vector<Vec3> points(vertex_count);
+    std::vector<std::int32_t> owner(vertex_count);
+    for (size_t s = 0; s < surface_leaves.size(); ++s)
+      for (size_t k = 0; k < surfaces[s].vertices.size(); ++k) {
+        points[static_cast<size_t>(base[s]) + k] = surfaces[s].vertices[k];
+        owner[static_cast<size_t>(base[s]) + k] = static_cast<std::int32_t>(surface_leaves[s]);
+      }
+
+    // One polygon per sign-change minimal edge, oriented from inside to outside.
+    std::vector<std::array<std::int32_t, 4>> polygons;
+    std::vector<std::int8_t> sides;
+    polygons.reserve(edges.size());
+    for (const MinimalEdge& e : edges) {
+      std::array<std::int32_t, 4> ring;
+      for (int q = 0; q < 4; ++q) {
+        const size_t s = static_cast<size_t>(slot[static_cast<size_t>(e.ring[static_cast<size_t>(q)])]);
+        ring[static_cast<size_t>(q)] =
+            base[s] + surfaces[s].edge_vertex[static_cast<size_t>(4 * e.axis + kRingLocalEdge[q])];
+      }
+      std::array<std::int32_t, 4> poly{};
+      int n = 0;
+      for (int q = 0; q < 4; ++q)
+        if (ring[static_cast<size_t>(q)] != ring[static_cast<size_t>((q + 3) % 4)])
+          poly[static_cast<size_t>(n++)] = ring[static_cast<size_t>(q)];
+      if (!e.start_inside) std::reverse(poly.begin(), poly.begin() + n);
+      if (n < 3) {
+        poly = ring;  // cannot happen on a valid octree; the manifold check flags it
+        n = 4;
+      }
+      polygons.push_back(poly);
+      sides.push_back(static_cast<std::int8_t>(n));
+    }
+
+    // Faces: quads kept or split along the flatter diagonal (avoiding an existing edge).
+    Faces faces;
+    std::unordered_set<std::uint64_t> polygon_edges;
+    if (!options.quads) {
+      polygon_edges.reserve(4 * polygons.size());
+      for (size_t p = 0; p < polygons.size(); ++p)
+        for (int k = 0; k < sides[p]; ++k)
+          polygon_edges.insert(edge_key(polygons[p][static_cast<size_t>(k)],
+                                        polygons[p][static_cast<size_t>((k + 1) % sides[p])]));
+    }
+    for (size_t p = 0; p < polygons.size(); ++p) {
+      const auto& v = polygons[p];
+      if (sides[p] == 3 || options.quads) {
+        faces.add(v.data(), sides[p]);
+        continue;
+      }
+      const Vec3 &a = points[static_cast<size_t>(v[0])], &b = points[static_cast<size_t>(v[1])],
+                 &c = points[static_cast<size_t>(v[2])], &d = points[static_cast<size_t>(v[3])];
+      bool split02 = split_score(a, b, c, d) >= split_score(b, c, d, a);
+      const bool has02 = polygon_edges.count(edge_key(v[0], v[2])) != 0;
+      const bool has13 = polygon_edges.count(edge_key(v[1], v[3])) != 0;
+      if (split02 && has02 && !has13) split02 = false;
+      if (!split02 && has13 && !has02) split02 = true;
+      polygon_edges.insert(split02 ? edge_key(v[0], v[2]) : edge_key(v[1], v[3]));
+      if (split02) {
+        const std::int32_t t1[3] = {v[0], v[1], v[2]}, t2[3] = {v[0], v[2], v[3]};
+        faces.add(t1, 3);
+        faces.add(t2, 3);
+      } else {
+        const std::int32_t t1[3] = {v[1], v[2], v[3]}, t2[3] = {v[1], v[3], v[0]};
+        faces.add(t1, 3);
+        faces.add(t2, 3);
+      }
+    }
+
+    const std::vector<std::int32_t> bad = bad_vertices(faces, vertex_count);
+    if (bad.empty() || round >= kMaxRepairRounds) {
+      if (!bad.empty()) {
+        throw MeshingError("adaptive dual contouring: " + std::to_string(bad.size()) +
+                           " vertices remain non-manifold after " + std::to_string(round) +
+                           " rounds of refinement");
+      }
+      Mesh mesh;
+      mesh.points.resize(vertex_count);
+      for (size_t v = 0; v < vertex_count; ++v) mesh.points[v] = grid.to_physical(points[v]);
+      for (size_t f = 0; f < faces.size(); ++f) {
+        const std::int32_t* c = faces.corner.data() + faces.start[f];
+        if (faces.start[f + 1] - faces.start[f] == 3) {
+          mesh.tris.add({c[0], c[1], c[2]});
+        } else {
+          mesh.quads.add({c[0], c[1], c[2], c[3]});
+        }
+      }
+      local.leaves = static_cast<std::int64_t>(tree.leaf_count());
+      local.surface_leaves = static_cast<std::int64_t>(surface_leaves.size());
+      local.minimal_edges = static_cast<std::int64_t>(edges.size());
+      local.vertices = static_cast<std::int64_t>(vertex_count);
+      local.triangles = static_cast<std::int64_t>(mesh.tris.size());
+      local.quads = static_cast<std::int64_t>(mesh.quads.size());
+      local.surface_leaves_per_level.fill(0);
+      for (size_t l : surface_leaves)
+        ++local.surface_leaves_per_level[static_cast<size_t>(tree.leaf_level(l))];
+      local.octree = tree.stats();
+      if (stats != nullptr) *stats = local;
+      return mesh;
+    }
+
+    // Split the leaf of each bad vertex; at the voxel level, the coarser leaves around it.
+    std::vector<std::size_t> split;
+    std::unordered_set<std::int32_t> bad_set(bad.begin(), bad.end());
+    for (std::int32_t v : bad) {
+      const size_t l = static_cast<size_t>(owner[static_cast<size_t>(v)]);
+      if (tree.leaf_level(l) < tree.voxel_level()) split.push_back(l);
+    }
+    for (size_t f = 0; f < faces.size(); ++f) {
+      bool touches = false;
+      for (int k = faces.start[f]; k < faces.start[f + 1]; ++k)
+        if (bad_set.count(faces.corner[static_cast<size_t>(k)]) &&
+            tree.leaf_level(static_cast<size_t>(owner[static_cast<size_t>(
+                faces.corner[static_cast<size_t>(k)])])) == tree.voxel_level())
+          touches = true;
+      if (!touches) continue;
+      for (int k = faces.start[f]; k < faces.start[f + 1]; ++k) {
+        const size_t l = static_cast<size_t>(owner[static_cast<size_t>(faces.corner[static_cast<size_t>(k)])]);
+        if (tree.leaf_level(l) < tree.voxel_level()) split.push_back(l);
+      }
+    }
+    std::sort(split.begin(), split.end());
+    split.erase(std::unique(split.begin(), split.end()), split.end());
+    if (split.empty()) {
+      const Vec3 at = grid.to_physical(points[static_cast<size_t>(bad.front())]);
+      std::ostringstream msg;
+      msg << "adaptive dual contouring: " << bad.size()
+          << " vertices among voxel-level leaves are not manifold (first at " << at.transpose()
+          << " mm)";
+      throw MeshingError(msg.str());
+    }
+    local.repair_rounds = round + 1;
+    local.repaired_leaves += static_cast<std::int64_t>(split.size());
+    tree.refine(split);
+  }
+}
+
+}  // namespace octomesh

@@ -1,0 +1,45 @@
+// Adaptive dual contouring over the signed octree (seeds/003 "Adaptive Dual Contouring",
+// "Polygon Generation for Simplified Octrees", "Manifold Surface Construction"; Ju et al. 2002).
+#pragma once
+
+#include <array>
+#include <cstdint>
+
+#include "contour/surface_options.h"
+#include "mesh/mesh.h"
+#include "octree/octree.h"
+#include "volumes/grid_field.h"
+
+namespace octomesh {
+
+struct AdaptiveStats {
+  std::int64_t leaves = 0;          // leaves of the final octree
+  std::int64_t surface_leaves = 0;  // leaves in the ring of a sign-change minimal edge
+  std::int64_t minimal_edges = 0;   // sign-change minimal edges (one polygon each)
+  std::int64_t vertices = 0;
+  std::int64_t triangles = 0;
+  std::int64_t quads = 0;
+  int repair_rounds = 0;            // rounds that split leaves around a non-manifold vertex
+  std::int64_t repaired_leaves = 0;  // leaves split by those rounds
+  std::array<std::int64_t, kOctreeMaxLevel + 1> surface_leaves_per_level{};
+  OctreeStats octree;               // of the final octree
+};
+
+/// The isosurface {value = options.iso} of `field` (inside: value >= iso) by adaptive dual
+/// contouring on the octree of options.octree (see octree/octree.h for the refinement rules).
+/// One vertex per surface leaf, the QEF minimiser of its merged Hermite data kept inside the leaf
+/// (voxel-level leaves holding two sheets get one vertex per sheet, the sheets separated by the
+/// asymptotic decider, which equals splitting the cell until each part holds one sheet). One
+/// polygon per sign-change minimal edge: the edge's ring of 3 or 4 leaves gives a triangle or a
+/// quad (split along the diagonal whose two triangles bend the least, unless options.quads).
+/// Faces are counter-clockwise seen from outside (the normal points from value >= iso to value <
+/// iso); points are in physical coordinates (mm). A vertex whose faces do not form one disc (or
+/// an edge not in exactly two faces) has its leaf split and the surface rebuilt, past max_level
+/// if need be, so the result is a closed, oriented 2-manifold with no edge in more than two
+/// faces. Surfaces reaching the image border are closed there (octree.h).
+/// Throws InputError for bad options (from Octree), MeshingError when iso crosses no edge of the
+/// grid or when a non-manifold vertex remains among voxel-level leaves.
+Mesh adaptive_dual_contour(const GridField& field, const SurfaceOptions& options,
+                           AdaptiveStats* stats = nullptr);
+
+}  // namespace octomesh
