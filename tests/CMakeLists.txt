@@ -27,12 +27,17 @@ octomesh_test_suite(common octomesh_common)
 octomesh_test_suite(volumes octomesh_volumes octomesh_volume_io)
 octomesh_test_suite(mesh octomesh_mesh octomesh_mesh_io)
 octomesh_test_suite(quality octomesh_quality octomesh_mesh)
-octomesh_test_suite(octree octomesh_octree octomesh_volumes)
-octomesh_test_suite(contour octomesh_contour octomesh_octree octomesh_quality octomesh_volumes)
-octomesh_test_suite(tetmesh octomesh_tetmesh octomesh_contour octomesh_quality)
-octomesh_test_suite(hexmesh octomesh_hexmesh octomesh_contour octomesh_quality)
+octomesh_test_suite(octree octomesh_octree octomesh_volumes octomesh_volume_io)
+octomesh_test_suite(contour octomesh_contour octomesh_octree octomesh_quality octomesh_volumes
+                    octomesh_volume_io)
+octomesh_test_suite(tetmesh octomesh_tetmesh octomesh_contour octomesh_quality octomesh_volume_io
+                    octomesh_mesh_io)
+octomesh_test_suite(hexmesh octomesh_hexmesh octomesh_contour octomesh_quality octomesh_volume_io
+                    octomesh_mesh_io)
+octomesh_test_suite(adapt octomesh_adapt octomesh_quality octomesh_mesh_io)
 if(TARGET octomesh)
-  octomesh_test_suite(cli octomesh_common)
+  octomesh_test_suite(cli octomesh_common octomesh_mesh_io octomesh_volume_io
+                      nlohmann_json::nlohmann_json VTK::IOImage)
 endif()
 if(TARGET test_cli)
   add_dependencies(test_cli octomesh)

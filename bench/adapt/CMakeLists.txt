@@ -1,0 +1,1 @@
+# bench/adapt/: the UGAWG benchmark of the metric adapter. Targets land here.
