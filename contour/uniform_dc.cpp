@@ -1,0 +1,629 @@
+#include "contour/uniform_dc.h"
+
+#include <tbb/blocked_range.h>
+#include <tbb/enumerable_thread_specific.h>
+#include <tbb/parallel_for.h>
+
+#include <Eigen/Geometry>
+#include <algorithm>
+#include <array>
+#include <chrono>
+#include <cmath>
+#include <limits>
+#include <sstream>
+#include <vector>
+
+#include "common/errors.h"
+#include "common/tolerances.h"
+#include "octree/hermite.h"
+#include "octree/qef.h"
+
+namespace octomesh {
+
+namespace {
+
+// ---- the grid seen by the contourer ---------------------------------------------------------
+// Extended coordinates: sample s' = s + 1 for the image sample s, so s' = 0 and s' = n + 1 are
+// the virtual outside layer; cell c' spans samples c' and c' + 1, c' in [0, n]. Blocks hold
+// kB^3 cells; a block's buffer holds its cells' corners plus one more sample layer on every side
+// (for the neighbour cells the manifold test looks at).
+constexpr int kB = 8;
+constexpr int kL = kB + 3;  // buffer samples per axis: local sample index -1 .. kB + 1
+constexpr int kCells = kB * kB * kB;
+
+inline int buf_index(int i, int j, int k) { return (i + 1) + kL * ((j + 1) + kL * (k + 1)); }
+constexpr int kCornerOffset[8] = {0,      1,          kL,          1 + kL,
+                                  kL* kL, 1 + kL* kL, kL + kL* kL, 1 + kL + kL* kL};
+constexpr int kAxisStride[3] = {1, kL, kL* kL};
+
+// ---- cube conventions ----------------------------------------------------------------------
+// Corner b has coordinates (b & 1, b >> 1 & 1, b >> 2 & 1). Edge 4 a + u + 2 v runs along axis
+// a, with coordinate u on axis (a + 1) % 3 and v on axis (a + 2) % 3. Face 2 a + side lies in
+// the plane {coordinate a = side}.
+inline int corner_bit(int corner, int axis) { return (corner >> axis) & 1; }
+
+int edge_from_corner(int axis, int corner) {
+  return 4 * axis + corner_bit(corner, (axis + 1) % 3) + 2 * corner_bit(corner, (axis + 2) % 3);
+}
+
+int edge_lower_corner(int edge) {
+  const int a = edge / 4, u = edge & 1, v = (edge >> 1) & 1;
+  return (u << ((a + 1) % 3)) | (v << ((a + 2) % 3));
+}
+
+// The four corners of face f in cyclic order (p, q) = (0,0), (1,0), (1,1), (0,1), with
+// p = (a + 1) % 3, q = (a + 2) % 3, and the edges between consecutive corners.
+struct FaceLayout {
+  int corner[4];
+  int edge[4];  // edge[i] joins corner[i] and corner[(i + 1) % 4]
+};
+
+FaceLayout face_layout(int face) {
+  const int a = face / 2, side = face % 2, p = (a + 1) % 3, q = (a + 2) % 3;
+  const int uv[4][2] = {{0, 0}, {1, 0}, {1, 1}, {0, 1}};
+  FaceLayout f{};
+  for (int i = 0; i < 4; ++i) f.corner[i] = (side << a) | (uv[i][0] << p) | (uv[i][1] << q);
+  for (int i = 0; i < 4; ++i) {
+    const int c0 = f.corner[i], c1 = f.corner[(i + 1) % 4];
+    const int diff = c0 ^ c1;
+    const int axis = diff == 1 ? 0 : (diff == 2 ? 1 : 2);
+    f.edge[i] = edge_from_corner(axis, std::min(c0, c1));
+  }
+  return f;
+}
+
+// Sheet components of a cell for each sign configuration (bit b: corner b inside) and each set
+// of face decisions (bit f: on an ambiguous face f the two inside corners are connected across
+// the face; ignored on other faces). A component is a cycle of face segments: the boundary of
+// one disk of the surface inside the cell.
+struct CellTopology {
+  std::uint32_t edge_component = 0;  // 2 bits per edge (valid on sign-change edges)
+  std::uint8_t components = 0;
+  std::uint8_t joined_faces = 0;  // bit f: ambiguous face f's two segments in one component
+};
+
+class TopologyTable {
+ public:
+  TopologyTable() {
+    for (int f = 0; f < 6; ++f) layout_[f] = face_layout(f);
+    for (int config = 0; config < 256; ++config)
+      for (int decisions = 0; decisions < 64; ++decisions)
+        table_[config * 64 + decisions] = build(config, decisions);
+  }
+  const CellTopology& get(int config, int decisions) const {
+    return table_[config * 64 + decisions];
+  }
+  const FaceLayout& layout(int face) const { return layout_[face]; }
+
+ private:
+  CellTopology build(int config, int decisions) const {
+    int parent[12];
+    for (int e = 0; e < 12; ++e) parent[e] = e;
+    auto find = [&](int e) {
+      while (parent[e] != e) e = parent[e] = parent[parent[e]];
+      return e;
+    };
+    auto unite = [&](int x, int y) { parent[find(x)] = find(y); };
+    int seg_a[6] = {-1, -1, -1, -1, -1, -1}, seg_b[6] = {-1, -1, -1, -1, -1, -1};
+    for (int f = 0; f < 6; ++f) {
+      const FaceLayout& fl = layout_[f];
+      bool in[4], change[4];
+      int changes = 0;
+      for (int i = 0; i < 4; ++i) in[i] = (config >> fl.corner[i]) & 1;
+      for (int i = 0; i < 4; ++i) changes += change[i] = in[i] != in[(i + 1) % 4];
+      if (changes == 2) {
+        int first = -1;
+        for (int i = 0; i < 4; ++i)
+          if (change[i]) {
+            if (first < 0) {
+              first = fl.edge[i];
+            } else {
+              unite(first, fl.edge[i]);
+            }
+          }
+      } else if (changes == 4) {
+        // Cut off the corners that are not connected across the face: the outside ones when the
+        // inside corners are connected, else the inside ones.
+        const bool inside_connected = (decisions >> f) & 1;
+        int cut = 0;
+        for (int i = 0; i < 4; ++i) {
+          if (in[i] != inside_connected) {
+            const int e0 = fl.edge[(i + 3) % 4], e1 = fl.edge[i];
+            unite(e0, e1);
+            (cut++ == 0 ? seg_a[f] : seg_b[f]) = e0;
+          }
+        }
+      }
+    }
+    CellTopology t;
+    int label[12];
+    for (int e = 0; e < 12; ++e) label[e] = -1;
+    for (int e = 0; e < 12; ++e) {
+      const int c0 = edge_lower_corner(e), c1 = c0 | (1 << (e / 4));
+      if (((config >> c0) & 1) == ((config >> c1) & 1)) continue;
+      const int root = find(e);
+      if (label[root] < 0) label[root] = t.components++;
+      t.edge_component |= static_cast<std::uint32_t>(label[root]) << (2 * e);
+    }
+    for (int f = 0; f < 6; ++f)
+      if (seg_a[f] >= 0 && find(seg_a[f]) == find(seg_b[f])) t.joined_faces |= 1 << f;
+    return t;
+  }
+
+  FaceLayout layout_[6];
+  std::vector<CellTopology> table_ = std::vector<CellTopology>(256 * 64);
+};
+
+const TopologyTable& topology() {
+  static const TopologyTable table;
+  return table;
+}
+
+inline int edge_component(std::uint32_t bits, int edge) { return (bits >> (2 * edge)) & 3; }
+
+// ---- per-block work --------------------------------------------------------------------------
+
+struct Grid {
+  const GridField* field = nullptr;
+  const float* dense = nullptr;
+  std::int64_t n[3] = {0, 0, 0};       // image samples per axis
+  std::int64_t blocks[3] = {0, 0, 0};  // blocks per axis over the extended cells [0, n]
+  double iso = 0.0;
+  float nan = std::numeric_limits<float>::quiet_NaN();
+};
+
+// What phase 1 keeps of an active block for phase 2.
+struct BlockVertices {
+  bool active = false;
+  std::vector<Vec3> points;                // index coordinates
+  std::vector<std::int32_t> first_vertex;  // per cell: first local vertex, -1 when none
+  std::vector<std::uint32_t> components;   // per cell: edge -> component bits
+  std::vector<std::uint8_t> config;        // per cell: sign configuration
+  std::int64_t offset = 0;                 // global id of the first vertex
+  std::int64_t surface_cells = 0, multi_sheet_cells = 0, ambiguous_faces = 0, flipped_faces = 0;
+};
+
+// Scratch reused by one thread across blocks.
+struct Scratch {
+  std::vector<float> samples = std::vector<float>(kL * kL * kL);
+  std::vector<float> real;  // a computed field's block samples
+  std::vector<std::int32_t> stamp = std::vector<std::int32_t>(3 * kL * kL * kL, -1);
+  std::vector<HermiteSample> crossing = std::vector<HermiteSample>(3 * kL * kL * kL);
+  std::int32_t block_stamp = 0;
+};
+
+// Loads the samples of local indices [lo_local, hi_local] (inclusive, within -1 .. kB + 1) of the
+// block whose local sample 0 is extended sample `origin`; outside the image: NaN (outside).
+void load_samples(const Grid& g, const std::int64_t origin[3], int lo_local, int hi_local,
+                  Scratch& s) {
+  std::int64_t rlo[3], rhi[3];  // the image part, in image sample indices
+  bool empty = false;
+  for (int a = 0; a < 3; ++a) {
+    rlo[a] = std::max<std::int64_t>(origin[a] + lo_local - 1, 0);
+    rhi[a] = std::min<std::int64_t>(origin[a] + hi_local - 1, g.n[a] - 1);
+    if (rlo[a] > rhi[a]) empty = true;
+  }
+  for (int k = lo_local; k <= hi_local; ++k)
+    for (int j = lo_local; j <= hi_local; ++j) {
+      float* row = &s.samples[static_cast<size_t>(buf_index(lo_local, j, k))];
+      std::fill(row, row + (hi_local - lo_local + 1), g.nan);
+    }
+  if (empty) return;
+  const Index3 lo{rlo[0], rlo[1], rlo[2]};
+  const Index3 cnt{rhi[0] - rlo[0] + 1, rhi[1] - rlo[1] + 1, rhi[2] - rlo[2] + 1};
+  const int off[3] = {static_cast<int>(rlo[0] + 1 - origin[0]),
+                      static_cast<int>(rlo[1] + 1 - origin[1]),
+                      static_cast<int>(rlo[2] + 1 - origin[2])};
+  if (g.dense != nullptr) {
+    for (std::int64_t k = 0; k < cnt[2]; ++k)
+      for (std::int64_t j = 0; j < cnt[1]; ++j) {
+        const float* src = g.dense + (lo[0] + g.n[0] * (lo[1] + j + g.n[1] * (lo[2] + k)));
+        float* dst = &s.samples[static_cast<size_t>(
+            buf_index(off[0], off[1] + static_cast<int>(j), off[2] + static_cast<int>(k)))];
+        std::copy(src, src + cnt[0], dst);
+      }
+  } else {
+    s.real.resize(static_cast<size_t>(cnt[0] * cnt[1] * cnt[2]));
+    g.field->sample_block(lo, cnt, s.real.data());
+    const float* src = s.real.data();
+    for (std::int64_t k = 0; k < cnt[2]; ++k)
+      for (std::int64_t j = 0; j < cnt[1]; ++j, src += cnt[0]) {
+        float* dst = &s.samples[static_cast<size_t>(
+            buf_index(off[0], off[1] + static_cast<int>(j), off[2] + static_cast<int>(k)))];
+        std::copy(src, src + cnt[0], dst);
+      }
+  }
+}
+
+inline int cell_config(const float* corner0, double iso) {
+  int config = 0;
+  for (int b = 0; b < 8; ++b) config |= is_inside(corner0[kCornerOffset[b]], iso) << b;
+  return config;
+}
+
+// Asymptotic decisions (bit f: inside corners connected across ambiguous face f) and the mask of
+// ambiguous faces, from the cell's corner values.
+void face_decisions(const float* corner0, int config, double iso, int* decisions, int* ambiguous) {
+  const TopologyTable& topo = topology();
+  *decisions = 0;
+  *ambiguous = 0;
+  for (int f = 0; f < 6; ++f) {
+    const FaceLayout& fl = topo.layout(f);
+    const int i0 = (config >> fl.corner[0]) & 1, i1 = (config >> fl.corner[1]) & 1;
+    const int i2 = (config >> fl.corner[2]) & 1, i3 = (config >> fl.corner[3]) & 1;
+    if (!(i0 == i2 && i1 == i3 && i0 != i1)) continue;
+    *ambiguous |= 1 << f;
+    const double a0 = corner0[kCornerOffset[fl.corner[0]]];
+    const double a1 = corner0[kCornerOffset[fl.corner[1]]];
+    const double a2 = corner0[kCornerOffset[fl.corner[2]]];
+    const double a3 = corner0[kCornerOffset[fl.corner[3]]];
+    const double saddle = (a0 * a2 - a1 * a3) / (a0 + a2 - a1 - a3);
+    if (is_inside(saddle, iso)) *decisions |= 1 << f;
+  }
+}
+
+// Decisions of the cell whose corner 0 is at `corner0`, with the manifold correction: an
+// ambiguous face whose two segments would be joined into one sheet on both of its sides is
+// decided the other way (then neither side joins them; see the header of this file's caller).
+int final_decisions(const float* corner0, int config, double iso, int* ambiguous_out,
+                    int* flipped_out) {
+  const TopologyTable& topo = topology();
+  int decisions = 0, ambiguous = 0;
+  face_decisions(corner0, config, iso, &decisions, &ambiguous);
+  *ambiguous_out = ambiguous;
+  *flipped_out = 0;
+  if (ambiguous == 0) return decisions;
+  const std::uint8_t joined = topo.get(config, decisions).joined_faces;
+  int result = decisions;
+  for (int f = 0; f < 6; ++f) {
+    if (!((ambiguous >> f) & 1) || !((joined >> f) & 1)) continue;
+    const int a = f / 2, side = f % 2;
+    const float* other = corner0 + (side ? kAxisStride[a] : -kAxisStride[a]);
+    const int other_config = cell_config(other, iso);
+    int other_decisions = 0, other_ambiguous = 0;
+    face_decisions(other, other_config, iso, &other_decisions, &other_ambiguous);
+    const int other_face = 2 * a + (1 - side);
+    if ((topo.get(other_config, other_decisions).joined_faces >> other_face) & 1) {
+      result ^= 1 << f;
+      *flipped_out |= 1 << f;
+    }
+  }
+  return result;
+}
+
+// Hermite sample of the edge of local axis `a` from local sample (i, j, k) of the block.
+HermiteSample compute_crossing(const Grid& g, const std::int64_t origin[3], const float* samples,
+                               int i, int j, int k, int a) {
+  const int idx = buf_index(i, j, k);
+  const double f0 = samples[idx], f1 = samples[idx + kAxisStride[a]];
+  const bool in0 = is_inside(f0, g.iso);
+  Index3 v{origin[0] + i - 1, origin[1] + j - 1, origin[2] + k - 1};  // image index of the start
+  Vec3 dir = Vec3::Zero();
+  dir[a] = in0 ? -1.0 : 1.0;  // towards the inside end
+  HermiteSample h;
+  const bool real = !std::isnan(f0) && !std::isnan(f1);
+  if (!real) {
+    // An edge to a sample outside the image (or a NaN sample): the crossing sits at the inside
+    // sample, with the edge direction as normal.
+    h.point = Vec3(static_cast<double>(v[0]), static_cast<double>(v[1]), static_cast<double>(v[2]));
+    if (!in0) h.point[a] += 1.0;
+    h.normal = dir;
+    return h;
+  }
+  if (g.dense != nullptr) {
+    const double t = linear_crossing(f0, f1, g.iso);
+    h.point = Vec3(static_cast<double>(v[0]), static_cast<double>(v[1]), static_cast<double>(v[2]));
+    h.point[a] += t;
+    const Vec3 grad = g.field->gradient(h.point);
+    const double len = grad.norm();
+    h.normal = (len > 0.0 && std::isfinite(len)) ? Vec3(grad / len) : Vec3(Vec3::Zero());
+  } else {
+    h = edge_crossing(*g.field, v, a, f0, f1, g.iso);
+  }
+  if (h.normal.squaredNorm() == 0.0) h.normal = dir;
+  return h;
+}
+
+void block_vertices(const Grid& g, std::int64_t bx, std::int64_t by, std::int64_t bz, Scratch& s,
+                    BlockVertices& out) {
+  const std::int64_t origin[3] = {bx * kB, by * kB, bz * kB};
+  // Phase 1a: the block's own corner samples decide whether it is active.
+  load_samples(g, origin, 0, kB, s);
+  bool any_in = false, any_out = false;
+  for (int k = 0; k <= kB && !(any_in && any_out); ++k)
+    for (int j = 0; j <= kB; ++j) {
+      const float* row = &s.samples[static_cast<size_t>(buf_index(0, j, k))];
+      for (int i = 0; i <= kB; ++i) {
+        if (is_inside(row[i], g.iso)) {
+          any_in = true;
+        } else {
+          any_out = true;
+        }
+      }
+    }
+  if (!(any_in && any_out)) return;
+  out.active = true;
+  load_samples(g, origin, -1, kB + 1, s);
+  ++s.block_stamp;
+  out.first_vertex.assign(kCells, -1);
+  out.components.assign(kCells, 0);
+  out.config.assign(kCells, 0);
+  const TopologyTable& topo = topology();
+  const float* samples = s.samples.data();
+  for (int k = 0; k < kB; ++k)
+    for (int j = 0; j < kB; ++j)
+      for (int i = 0; i < kB; ++i) {
+        const float* c0 = samples + buf_index(i, j, k);
+        const int config = cell_config(c0, g.iso);
+        if (config == 0 || config == 255) continue;
+        int ambiguous = 0, flipped = 0;
+        const int decisions = final_decisions(c0, config, g.iso, &ambiguous, &flipped);
+        // A face is shared by two cells: count it from its lower cell only.
+        for (int f = 0; f < 6; f += 2) {
+          out.ambiguous_faces += (ambiguous >> (f + 1)) & 1;
+          out.flipped_faces += (flipped >> (f + 1)) & 1;
+        }
+        const CellTopology& t = topo.get(config, decisions);
+        const int cell = i + kB * (j + kB * k);
+        out.first_vertex[static_cast<size_t>(cell)] = static_cast<std::int32_t>(out.points.size());
+        out.components[static_cast<size_t>(cell)] = t.edge_component;
+        out.config[static_cast<size_t>(cell)] = static_cast<std::uint8_t>(config);
+        ++out.surface_cells;
+        out.multi_sheet_cells += t.components > 1;
+        Qef qef[4];
+        for (int e = 0; e < 12; ++e) {
+          const int a = e / 4, lc = edge_lower_corner(e);
+          const int c1 = lc | (1 << a);
+          if (((config >> lc) & 1) == ((config >> c1) & 1)) continue;
+          const int si = i + corner_bit(lc, 0), sj = j + corner_bit(lc, 1),
+                    sk = k + corner_bit(lc, 2);
+          const size_t slot = static_cast<size_t>(a * kL * kL * kL + buf_index(si, sj, sk));
+          if (s.stamp[slot] != s.block_stamp) {
+            s.crossing[slot] = compute_crossing(g, origin, samples, si, sj, sk, a);
+            s.stamp[slot] = s.block_stamp;
+          }
+          const HermiteSample& h = s.crossing[slot];
+          qef[edge_component(t.edge_component, e)].add(h.point, h.normal);
+        }
+        const Vec3 lo(static_cast<double>(origin[0] + i - 1) + tol::kDcCellMargin,
+                      static_cast<double>(origin[1] + j - 1) + tol::kDcCellMargin,
+                      static_cast<double>(origin[2] + k - 1) + tol::kDcCellMargin);
+        const Vec3 hi = lo + Vec3::Constant(1.0 - 2.0 * tol::kDcCellMargin);
+        for (int c = 0; c < t.components; ++c) {
+          const Qef::Solution sol = qef[c].solve(lo, hi);
+          out.points.push_back(sol.x);
+        }
+      }
+}
+
+// ---- polygons ----------------------------------------------------------------------------------
+
+struct BlockFaces {
+  std::vector<std::array<std::int32_t, 4>> quads;
+};
+
+struct Blocks {
+  const Grid* grid = nullptr;
+  std::vector<BlockVertices>* vertices = nullptr;
+  std::int64_t index(std::int64_t bx, std::int64_t by, std::int64_t bz) const {
+    return bx + grid->blocks[0] * (by + grid->blocks[1] * bz);
+  }
+  // Global vertex of extended cell (x, y, z) for its edge `edge`.
+  std::int32_t vertex(std::int64_t x, std::int64_t y, std::int64_t z, int edge) const {
+    const BlockVertices& b = (*vertices)[static_cast<size_t>(index(x / kB, y / kB, z / kB))];
+    const int cell = static_cast<int>((x % kB) + kB * ((y % kB) + kB * (z % kB)));
+    const std::int32_t first = b.first_vertex[static_cast<size_t>(cell)];
+    return static_cast<std::int32_t>(b.offset + first +
+                                     edge_component(b.components[static_cast<size_t>(cell)], edge));
+  }
+};
+
+void block_faces(const Blocks& blocks, std::int64_t bx, std::int64_t by, std::int64_t bz,
+                 BlockFaces& out) {
+  const BlockVertices& bv = (*blocks.vertices)[static_cast<size_t>(blocks.index(bx, by, bz))];
+  if (!bv.active) return;
+  const std::int64_t origin[3] = {bx * kB, by * kB, bz * kB};
+  for (int k = 0; k < kB; ++k)
+    for (int j = 0; j < kB; ++j)
+      for (int i = 0; i < kB; ++i) {
+        const int cell = i + kB * (j + kB * k);
+        if (bv.first_vertex[static_cast<size_t>(cell)] < 0) continue;
+        const std::int64_t c[3] = {origin[0] + i, origin[1] + j, origin[2] + k};
+        const int config = bv.config[static_cast<size_t>(cell)];
+        for (int a = 0; a < 3; ++a) {
+          // The edge from this cell's corner 0 along a, with the three cells below it in p and q
+          // (they exist: an edge with a sign change never lies in the virtual layer).
+          const bool in0 = config & 1, in1 = (config >> (1 << a)) & 1;
+          if (in0 == in1) continue;
+          const int p = (a + 1) % 3, q = (a + 2) % 3;
+          std::int32_t ids[4];
+          const int du[4] = {1, 0, 0, 1}, dv[4] = {1, 1, 0, 0};
+          for (int r = 0; r < 4; ++r) {
+            std::int64_t x[3] = {c[0], c[1], c[2]};
+            x[p] -= du[r];
+            x[q] -= dv[r];
+            ids[r] = blocks.vertex(x[0], x[1], x[2], 4 * a + du[r] + 2 * dv[r]);
+          }
+          // Counter-clockwise around +a; the outward normal is +a when corner 0 is inside.
+          if (in0) {
+            out.quads.push_back({ids[0], ids[1], ids[2], ids[3]});
+          } else {
+            out.quads.push_back({ids[3], ids[2], ids[1], ids[0]});
+          }
+        }
+      }
+}
+
+}  // namespace
+
+int better_diagonal(const Vec3& a, const Vec3& b, const Vec3& c, const Vec3& d) {
+  // Minimum angle of a triangle compared through its cotangent: the smallest angle is opposite
+  // the shortest side; cot = dot / |cross| of the two sides meeting there (larger cot = smaller
+  // angle). Returns the cotangent, +inf for a degenerate triangle.
+  auto min_angle_cot = [](const Vec3& p0, const Vec3& p1, const Vec3& p2) {
+    const double l0 = (p1 - p2).squaredNorm(), l1 = (p2 - p0).squaredNorm(),
+                 l2 = (p0 - p1).squaredNorm();
+    const Vec3* apex = &p0;
+    const Vec3 *u = &p1, *w = &p2;
+    if (l1 <= l0 && l1 <= l2) {
+      apex = &p1;
+      u = &p2;
+      w = &p0;
+    } else if (l2 <= l0 && l2 <= l1) {
+      apex = &p2;
+      u = &p0;
+      w = &p1;
+    }
+    const Vec3 e1 = *u - *apex, e2 = *w - *apex;
+    const double cr = e1.cross(e2).norm();
+    if (!(cr > 0.0)) return std::numeric_limits<double>::infinity();
+    return e1.dot(e2) / cr;
+  };
+  const Vec3 n0a = (b - a).cross(c - a), n0b = (c - a).cross(d - a);
+  const Vec3 n1a = (b - a).cross(d - a), n1b = (c - b).cross(d - b);
+  const bool fold0 = !(n0a.dot(n0b) > 0.0), fold1 = !(n1a.dot(n1b) > 0.0);
+  if (fold0 != fold1) return fold0 ? 1 : 0;
+  const double cot0 = std::max(min_angle_cot(a, b, c), min_angle_cot(a, c, d));
+  const double cot1 = std::max(min_angle_cot(a, b, d), min_angle_cot(b, c, d));
+  return cot1 < cot0 ? 1 : 0;
+}
+
+Mesh uniform_dual_contour(const GridField& field, const SurfaceOptions& options,
+                          SurfaceStats* stats) {
+  using Clock = std::chrono::steady_clock;
+  const auto t0 = Clock::now();
+  const GridGeometry& geo = field.geometry();
+  if (!std::isfinite(options.iso)) {
+    std::ostringstream msg;
+    msg << "--iso: " << options.iso << " is not a finite number";
+    throw InputError(msg.str());
+  }
+  for (int a = 0; a < 3; ++a)
+    if (geo.dims[static_cast<size_t>(a)] < 2) {
+      std::ostringstream msg;
+      msg << "surface extraction: the grid has " << geo.dims[0] << "x" << geo.dims[1] << "x"
+          << geo.dims[2] << " samples; at least 2 per axis are needed";
+      throw InputError(msg.str());
+    }
+  Grid g;
+  g.field = &field;
+  g.dense = field.dense();
+  g.iso = options.iso;
+  for (int a = 0; a < 3; ++a) {
+    g.n[a] = geo.dims[static_cast<size_t>(a)];
+    g.blocks[a] = (g.n[a] + 1 + kB - 1) / kB;  // extended cells 0 .. n
+  }
+  const std::int64_t nblocks = g.blocks[0] * g.blocks[1] * g.blocks[2];
+  std::vector<BlockVertices> verts(static_cast<size_t>(nblocks));
+
+  tbb::enumerable_thread_specific<Scratch> scratch;
+  tbb::parallel_for(tbb::blocked_range<std::int64_t>(0, nblocks, 1),
+                    [&](const tbb::blocked_range<std::int64_t>& r) {
+                      Scratch& s = scratch.local();
+                      for (std::int64_t b = r.begin(); b != r.end(); ++b) {
+                        const std::int64_t bx = b % g.blocks[0];
+                        const std::int64_t by = (b / g.blocks[0]) % g.blocks[1];
+                        const std::int64_t bz = b / (g.blocks[0] * g.blocks[1]);
+                        block_vertices(g, bx, by, bz, s, verts[static_cast<size_t>(b)]);
+                      }
+                    });
+  std::int64_t total_vertices = 0;
+  SurfaceStats st;
+  st.blocks = nblocks;
+  for (BlockVertices& b : verts) {
+    b.offset = total_vertices;
+    total_vertices += static_cast<std::int64_t>(b.points.size());
+    st.active_blocks += b.active;
+    st.surface_cells += b.surface_cells;
+    st.multi_sheet_cells += b.multi_sheet_cells;
+    st.ambiguous_faces += b.ambiguous_faces;
+    st.flipped_faces += b.flipped_faces;
+  }
+  if (total_vertices == 0) {
+    std::ostringstream msg;
+    msg << "surface extraction: the isovalue " << options.iso
+        << " is above every sample: nothing is inside";
+    throw MeshingError(msg.str());
+  }
+  if (total_vertices > std::numeric_limits<std::int32_t>::max()) {
+    throw MeshingError("surface extraction: more than 2^31 vertices; use --adaptive");
+  }
+  const auto t1 = Clock::now();
+
+  Blocks blocks{&g, &verts};
+  std::vector<BlockFaces> faces(static_cast<size_t>(nblocks));
+  tbb::parallel_for(tbb::blocked_range<std::int64_t>(0, nblocks, 1),
+                    [&](const tbb::blocked_range<std::int64_t>& r) {
+                      for (std::int64_t b = r.begin(); b != r.end(); ++b) {
+                        const std::int64_t bx = b % g.blocks[0];
+                        const std::int64_t by = (b / g.blocks[0]) % g.blocks[1];
+                        const std::int64_t bz = b / (g.blocks[0] * g.blocks[1]);
+                        block_faces(blocks, bx, by, bz, faces[static_cast<size_t>(b)]);
+                      }
+                    });
+  const auto t2 = Clock::now();
+
+  Mesh mesh;
+  mesh.points.resize(static_cast<size_t>(total_vertices));
+  std::vector<std::int64_t> quad_offset(static_cast<size_t>(nblocks) + 1, 0);
+  for (std::int64_t b = 0; b < nblocks; ++b)
+    quad_offset[static_cast<size_t>(b) + 1] =
+        quad_offset[static_cast<size_t>(b)] +
+        static_cast<std::int64_t>(faces[static_cast<size_t>(b)].quads.size());
+  const std::int64_t nquads = quad_offset.back();
+  if (options.quads) {
+    mesh.quads.cells.resize(static_cast<size_t>(nquads));
+  } else {
+    mesh.tris.cells.resize(static_cast<size_t>(2 * nquads));
+  }
+  tbb::parallel_for(tbb::blocked_range<std::int64_t>(0, nblocks, 1),
+                    [&](const tbb::blocked_range<std::int64_t>& r) {
+                      for (std::int64_t b = r.begin(); b != r.end(); ++b) {
+                        const BlockVertices& bv = verts[static_cast<size_t>(b)];
+                        for (size_t v = 0; v < bv.points.size(); ++v)
+                          mesh.points[static_cast<size_t>(bv.offset) + v] =
+                              geo.to_physical(bv.points[v]);
+                      }
+                    });
+  tbb::parallel_for(tbb::blocked_range<std::int64_t>(0, nblocks, 1),
+                    [&](const tbb::blocked_range<std::int64_t>& r) {
+                      for (std::int64_t b = r.begin(); b != r.end(); ++b) {
+                        const auto& quads = faces[static_cast<size_t>(b)].quads;
+                        std::int64_t out = quad_offset[static_cast<size_t>(b)];
+                        for (const auto& q : quads) {
+                          if (options.quads) {
+                            mesh.quads.cells[static_cast<size_t>(out)] = q;
+                          } else {
+                            const Vec3& pa = mesh.points[static_cast<size_t>(q[0])];
+                            const Vec3& pb = mesh.points[static_cast<size_t>(q[1])];
+                            const Vec3& pc = mesh.points[static_cast<size_t>(q[2])];
+                            const Vec3& pd = mesh.points[static_cast<size_t>(q[3])];
+                            auto& t = mesh.tris.cells;
+                            if (better_diagonal(pa, pb, pc, pd) == 0) {
+                              t[static_cast<size_t>(2 * out)] = {q[0], q[1], q[2]};
+                              t[static_cast<size_t>(2 * out + 1)] = {q[0], q[2], q[3]};
+                            } else {
+                              t[static_cast<size_t>(2 * out)] = {q[0], q[1], q[3]};
+                              t[static_cast<size_t>(2 * out + 1)] = {q[1], q[2], q[3]};
+                            }
+                          }
+                          ++out;
+                        }
+                      }
+                    });
+  const auto t3 = Clock::now();
+  if (stats != nullptr) {
+    st.crossings = nquads;
+    st.vertices = total_vertices;
+    st.quads = options.quads ? nquads : 0;
+    st.triangles = options.quads ? 0 : 2 * nquads;
+    st.seconds_vertices = std::chrono::duration<double>(t1 - t0).count();
+    st.seconds_faces = std::chrono::duration<double>(t2 - t1).count();
+    st.seconds_assembly = std::chrono::duration<double>(t3 - t2).count();
+    st.seconds_total = std::chrono::duration<double>(t3 - t0).count();
+    *stats = st;
+  }
+  return mesh;
+}
+
+}  // namespace octomesh
