@@ -2,6 +2,7 @@
 
 #include <gmpxx.h>
 
+#include <algorithm>
 #include <cmath>
 #include <cstdint>
 #include <limits>
@@ -17,47 +18,87 @@ constexpr double kOrient3dBound = (7.0 + 56.0 * kEps) * kEps;
 // Absolute slack covering gradual underflow in the products (each loses at most 2^-1075).
 constexpr double kUnderflowSlack = 1e-300;
 
-// Writes the n doubles in `in` as integers scaled by one common power of two 2^-k (k chosen so
-// that every input becomes an integer). Orientation determinants are homogeneous in the inputs'
-// differences, so the common positive factor does not change any sign.
-void to_scaled_integers(const double* in, int n, mpz_class* out) {
-  long mantissa[12];
-  int exponent[12];
+// Exact integer arithmetic wide enough for the determinants of 40-bit inputs: 3 x 41-bit factors
+// and a sum of 6 terms need 126 bits. (__extension__ keeps -Wpedantic quiet about __int128.)
+__extension__ typedef __int128 Int128;
+constexpr int kSmallBits = 40;
+
+int sign_of(Int128 v) { return (v > 0) - (v < 0); }
+int sign_of(const mpz_class& v) { return sgn(v); }
+
+// The n doubles of `in` as integers times one common power of two (2^k, k the smallest exponent
+// of the inputs' odd mantissas). Orientation determinants are homogeneous in the inputs'
+// differences, so the common positive factor does not change any sign. Fills `small` and returns
+// true when every scaled value fits in kSmallBits bits (grid-like data: the common case of exact
+// degeneracy); otherwise fills `big`.
+template <int N>
+bool to_scaled_integers(const double (&in)[N], Int128 (&small)[N], mpz_class (&big)[N]) {
+  long mantissa[N];
+  int exponent[N];
   int min_exponent = std::numeric_limits<int>::max();
-  for (int i = 0; i < n; ++i) {
+  for (int i = 0; i < N; ++i) {
     int e = 0;
     const double f = std::frexp(in[i], &e);
     mantissa[i] = static_cast<long>(std::ldexp(f, 53));  // exact: |f| < 1 has at most 53 bits
     exponent[i] = e - 53;
-    if (mantissa[i] != 0 && exponent[i] < min_exponent) min_exponent = exponent[i];
+    if (mantissa[i] != 0) {
+      const int zeros = __builtin_ctzl(static_cast<unsigned long>(mantissa[i]));
+      mantissa[i] >>= zeros;  // arithmetic shift of an exact multiple of 2^zeros
+      exponent[i] += zeros;
+      min_exponent = std::min(min_exponent, exponent[i]);
+    }
   }
-  for (int i = 0; i < n; ++i) {
-    out[i] = mantissa[i];
-    if (mantissa[i] != 0)
-      mpz_mul_2exp(out[i].get_mpz_t(), out[i].get_mpz_t(),
-                   static_cast<mp_bitcnt_t>(exponent[i] - min_exponent));
+  bool fits = true;
+  for (int i = 0; i < N && fits; ++i) {
+    if (mantissa[i] == 0) continue;
+    const int shift = exponent[i] - min_exponent;
+    const unsigned long magnitude =
+        static_cast<unsigned long>(mantissa[i] < 0 ? -mantissa[i] : mantissa[i]);
+    const int bits = 64 - __builtin_clzl(magnitude);
+    fits = shift + bits <= kSmallBits;
   }
+  for (int i = 0; i < N; ++i) {
+    const int shift = mantissa[i] == 0 ? 0 : exponent[i] - min_exponent;
+    if (fits) {
+      small[i] = static_cast<Int128>(mantissa[i]) * (static_cast<Int128>(1) << shift);
+    } else {
+      big[i] = mantissa[i];
+      if (shift > 0) {
+        mpz_mul_2exp(big[i].get_mpz_t(), big[i].get_mpz_t(), static_cast<mp_bitcnt_t>(shift));
+      }
+    }
+  }
+  return fits;
+}
+
+template <typename T>
+int orient3d_sign(const T (&v)[12]) {
+  const T ux = v[3] - v[0], uy = v[4] - v[1], uz = v[5] - v[2];
+  const T wx = v[6] - v[0], wy = v[7] - v[1], wz = v[8] - v[2];
+  const T tx = v[9] - v[0], ty = v[10] - v[1], tz = v[11] - v[2];
+  const T det = tx * (uy * wz - uz * wy) + ty * (uz * wx - ux * wz) + tz * (ux * wy - uy * wx);
+  return sign_of(det);
+}
+
+template <typename T>
+int orient2d_sign(const T (&v)[6]) {
+  const T det = (v[0] - v[4]) * (v[3] - v[5]) - (v[1] - v[5]) * (v[2] - v[4]);
+  return sign_of(det);
 }
 
 int orient3d_exact(const Vec3& a, const Vec3& b, const Vec3& c, const Vec3& d) {
   const double in[12] = {a.x(), a.y(), a.z(), b.x(), b.y(), b.z(),
                          c.x(), c.y(), c.z(), d.x(), d.y(), d.z()};
-  mpz_class v[12];
-  to_scaled_integers(in, 12, v);
-  const mpz_class ux = v[3] - v[0], uy = v[4] - v[1], uz = v[5] - v[2];
-  const mpz_class wx = v[6] - v[0], wy = v[7] - v[1], wz = v[8] - v[2];
-  const mpz_class tx = v[9] - v[0], ty = v[10] - v[1], tz = v[11] - v[2];
-  const mpz_class det =
-      tx * (uy * wz - uz * wy) + ty * (uz * wx - ux * wz) + tz * (ux * wy - uy * wx);
-  return sgn(det);
+  Int128 small[12];
+  mpz_class big[12];
+  return to_scaled_integers(in, small, big) ? orient3d_sign(small) : orient3d_sign(big);
 }
 
 int orient2d_exact(const double a[2], const double b[2], const double c[2]) {
   const double in[6] = {a[0], a[1], b[0], b[1], c[0], c[1]};
-  mpz_class v[6];
-  to_scaled_integers(in, 6, v);
-  const mpz_class det = (v[0] - v[4]) * (v[3] - v[5]) - (v[1] - v[5]) * (v[2] - v[4]);
-  return sgn(det);
+  Int128 small[6];
+  mpz_class big[6];
+  return to_scaled_integers(in, small, big) ? orient2d_sign(small) : orient2d_sign(big);
 }
 
 // Double evaluation of the orient2d determinant and its forward error bound.
@@ -74,16 +115,44 @@ void project(const Vec3& p, int axis, double out[2]) {
   out[1] = p[(axis + 2) % 3];
 }
 
-// The three normal components of (b - a) x (c - a), exactly.
-void exact_normal(const Vec3& a, const Vec3& b, const Vec3& c, mpz_class n[3]) {
-  const double in[9] = {a.x(), a.y(), a.z(), b.x(), b.y(), b.z(), c.x(), c.y(), c.z()};
-  mpz_class v[9];
-  to_scaled_integers(in, 9, v);
-  const mpz_class ux = v[3] - v[0], uy = v[4] - v[1], uz = v[5] - v[2];
-  const mpz_class wx = v[6] - v[0], wy = v[7] - v[1], wz = v[8] - v[2];
+// The three normal components of (b - a) x (c - a), exactly, in T.
+template <typename T>
+void normal_of(const T (&v)[9], T (&n)[3]) {
+  const T ux = v[3] - v[0], uy = v[4] - v[1], uz = v[5] - v[2];
+  const T wx = v[6] - v[0], wy = v[7] - v[1], wz = v[8] - v[2];
   n[0] = uy * wz - uz * wy;
   n[1] = uz * wx - ux * wz;
   n[2] = ux * wy - uy * wx;
+}
+
+template <typename T, typename Abs>
+int dominant_of(const T (&n)[3], Abs abs_compare) {
+  if (sign_of(n[0]) == 0 && sign_of(n[1]) == 0 && sign_of(n[2]) == 0) return 2;
+  int best = 0;
+  for (int axis = 1; axis < 3; ++axis) {
+    if (abs_compare(n[axis], n[best]) > 0) best = axis;
+  }
+  return best;
+}
+
+// Exact dominant axis of the normal of (a, b, c); ties go to the lowest axis.
+int dominant_axis_exact(const Vec3& a, const Vec3& b, const Vec3& c) {
+  const double in[9] = {a.x(), a.y(), a.z(), b.x(), b.y(), b.z(), c.x(), c.y(), c.z()};
+  Int128 small[9];
+  mpz_class big[9];
+  if (to_scaled_integers(in, small, big)) {
+    Int128 n[3];
+    normal_of(small, n);
+    return dominant_of(n, [](Int128 x, Int128 y) {
+      const Int128 ax = x < 0 ? -x : x, ay = y < 0 ? -y : y;
+      return (ax > ay) - (ax < ay);
+    });
+  }
+  mpz_class n[3];
+  normal_of(big, n);
+  return dominant_of(n, [](const mpz_class& x, const mpz_class& y) {
+    return mpz_cmpabs(x.get_mpz_t(), y.get_mpz_t());
+  });
 }
 
 }  // namespace
@@ -139,14 +208,7 @@ int dominant_normal_axis(const Vec3& a, const Vec3& b, const Vec3& c) {
     }
     if (wins) return axis;
   }
-  mpz_class n[3];
-  exact_normal(a, b, c, n);
-  if (sgn(n[0]) == 0 && sgn(n[1]) == 0 && sgn(n[2]) == 0) return 2;
-  int best = 0;
-  for (int axis = 1; axis < 3; ++axis) {
-    if (mpz_cmpabs(n[axis].get_mpz_t(), n[best].get_mpz_t()) > 0) best = axis;
-  }
-  return best;
+  return dominant_axis_exact(a, b, c);
 }
 
 bool collinear(const Vec3& a, const Vec3& b, const Vec3& c) {
@@ -177,6 +239,16 @@ bool strictly_inside_triangle(const Vec3& p, const Vec3& a, const Vec3& b, const
   if (s == 0) return false;
   return orient2d_projected(a, b, p, axis) == s && orient2d_projected(b, c, p, axis) == s &&
          orient2d_projected(c, a, p, axis) == s;
+}
+
+int hex_orientation(const std::array<Vec3, 8>& corners) {
+  int result = 1;
+  for (const auto& t : kHexCornerTets) {
+    const int s = orient3d(corners[t[0]], corners[t[1]], corners[t[2]], corners[t[3]]);
+    if (s < 0) return -1;
+    if (s == 0) result = 0;
+  }
+  return result;
 }
 
 }  // namespace octomesh

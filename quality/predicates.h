@@ -11,6 +11,9 @@
 // Nothing here throws. Safe to call from several threads at once.
 #pragma once
 
+#include <array>
+#include <cstdint>
+
 #include "mesh/mesh.h"
 
 namespace octomesh {
@@ -45,5 +48,21 @@ bool strictly_inside_segment(const Vec3& p, const Vec3& a, const Vec3& b);
 /// True when p lies in the plane of the non-degenerate triangle (a, b, c) and strictly inside it
 /// (not on its edges or corners), decided exactly. False for a degenerate triangle.
 bool strictly_inside_triangle(const Vec3& p, const Vec3& a, const Vec3& b, const Vec3& c);
+
+/// The Verdict corner tetrahedra of a hexahedron in VTK order: row i is (i, n1, n2, n3), the
+/// corner and its three neighbours ordered so that the corner Jacobian det[n1 - i, n2 - i, n3 - i]
+/// is positive for a valid hex (and equals 1 at every corner of the unit cube).
+inline constexpr std::array<std::array<int, 4>, 8> kHexCornerTets = {{{0, 1, 3, 4},
+                                                                      {1, 2, 0, 5},
+                                                                      {2, 3, 1, 6},
+                                                                      {3, 0, 2, 7},
+                                                                      {4, 7, 5, 0},
+                                                                      {5, 4, 6, 1},
+                                                                      {6, 5, 7, 2},
+                                                                      {7, 6, 4, 3}}};
+
+/// Exact orientation of a hexahedron (VTK order) from its 8 corner tets: +1 when all are
+/// positive, -1 when any is negative, 0 when none is negative and some are flat.
+int hex_orientation(const std::array<Vec3, 8>& corners);
 
 }  // namespace octomesh
