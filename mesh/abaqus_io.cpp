@@ -84,9 +84,9 @@ std::vector<std::string_view> fields(std::string_view line) {
 /// Cell slot (0 tri, 1 quad, 2 tet, 3 hex) of an Abaqus element type; -1 if unsupported.
 int slot_of(const std::string& type) {
   static const std::map<std::string, int> kTypes = {
-      {"S3", 0},   {"S3R", 0},  {"STRI3", 0}, {"M3D3", 0},  {"CPS3", 0},  {"R3D3", 0},
-      {"S4", 1},   {"S4R", 1},  {"M3D4", 1},  {"CPS4", 1},  {"R3D4", 1},  {"C3D4", 2},
-      {"C3D8", 3}, {"C3D8R", 3}, {"C3D8I", 3},
+      {"S3", 0},   {"S3R", 0},  {"STRI3", 0}, {"M3D3", 0},  {"CPS3", 0},
+      {"R3D3", 0}, {"S4", 1},   {"S4R", 1},   {"M3D4", 1},  {"CPS4", 1},
+      {"R3D4", 1}, {"C3D4", 2}, {"C3D8", 3},  {"C3D8R", 3}, {"C3D8I", 3},
   };
   const auto it = kTypes.find(type);
   return it == kTypes.end() ? -1 : it->second;
@@ -117,8 +117,8 @@ bool material_of_elset(const std::string& name, std::int32_t& material) {
     negative = true;
     digits = digits.substr(1);
   }
-  if (digits.empty() || !std::all_of(digits.begin(), digits.end(),
-                                     [](unsigned char c) { return std::isdigit(c); })) {
+  if (digits.empty() ||
+      !std::all_of(digits.begin(), digits.end(), [](unsigned char c) { return std::isdigit(c); })) {
     return false;
   }
   if (digits.size() > 10) return false;
@@ -259,7 +259,8 @@ Mesh read_abaqus(const std::string& path) {
         if (f.size() < 3) in.fail("a *NODE line needs an id and 2 or 3 coordinates");
         const long long id = in.to_int(f[0], "a node id");
         Vec3 p = Vec3::Zero();
-        for (size_t k = 1; k < f.size() && k <= 3; ++k) p[static_cast<int>(k) - 1] = in.to_double(f[k], "a coordinate");
+        for (size_t k = 1; k < f.size() && k <= 3; ++k)
+          p[static_cast<int>(k) - 1] = in.to_double(f[k], "a coordinate");
         if (!data.node_index.emplace(id, static_cast<std::int32_t>(data.points.size())).second) {
           in.fail("node " + std::to_string(id) + " is defined twice");
         }
@@ -310,7 +311,8 @@ Mesh read_abaqus(const std::string& path) {
   Mesh mesh;
   mesh.points = std::move(data.points);
   auto fill = [&](auto& block, int s) {
-    constexpr int N = std::tuple_size<typename std::decay_t<decltype(block.cells)>::value_type>::value;
+    constexpr int N =
+        std::tuple_size<typename std::decay_t<decltype(block.cells)>::value_type>::value;
     for (const RawElement& e : data.elements[s]) {
       std::array<std::int32_t, N> cell;
       for (int k = 0; k < N; ++k) {

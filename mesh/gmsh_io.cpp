@@ -135,33 +135,47 @@ struct GmshData {
   std::map<std::pair<int, int>, std::string> physical_names;  // (dim, tag) -> name
   std::map<std::pair<int, int>, int> entity_physical;         // (dim, entity tag) -> physical
   std::vector<Vec3> points;
-  std::unordered_map<long long, std::int32_t> node_index;     // node tag -> point index
-  std::vector<RawCell> cells[4];                              // tri, quad, tet, hex
+  std::unordered_map<long long, std::int32_t> node_index;  // node tag -> point index
+  std::vector<RawCell> cells[4];                           // tri, quad, tet, hex
 };
 
 int node_count(int type) {
   switch (type) {
-    case kTypePoint: return 1;
-    case kTypeLine: return 2;
-    case kTypeTri: return 3;
-    case kTypeQuad: return 4;
-    case kTypeTet: return 4;
-    case kTypeHex: return 8;
-    default: return -1;
+    case kTypePoint:
+      return 1;
+    case kTypeLine:
+      return 2;
+    case kTypeTri:
+      return 3;
+    case kTypeQuad:
+      return 4;
+    case kTypeTet:
+      return 4;
+    case kTypeHex:
+      return 8;
+    default:
+      return -1;
   }
 }
 
 int slot_of(int type) {
   switch (type) {
-    case kTypeTri: return 0;
-    case kTypeQuad: return 1;
-    case kTypeTet: return 2;
-    case kTypeHex: return 3;
-    default: return -1;
+    case kTypeTri:
+      return 0;
+    case kTypeQuad:
+      return 1;
+    case kTypeTet:
+      return 2;
+    case kTypeHex:
+      return 3;
+    default:
+      return -1;
   }
 }
 
-int dim_of_type(int type) { return type == kTypePoint ? 0 : type == kTypeLine ? 1 : type <= 3 ? 2 : 3; }
+int dim_of_type(int type) {
+  return type == kTypePoint ? 0 : type == kTypeLine ? 1 : type <= 3 ? 2 : 3;
+}
 
 [[noreturn]] void unsupported_type(io::TextCursor& in, long long type) {
   in.fail("element type " + std::to_string(type) +
@@ -220,8 +234,7 @@ void read_entities(io::TextCursor& in, GmshData& data) {
 }
 
 void add_node(io::TextCursor& in, GmshData& data, long long tag, const Vec3& p) {
-  const auto inserted =
-      data.node_index.emplace(tag, static_cast<std::int32_t>(data.points.size()));
+  const auto inserted = data.node_index.emplace(tag, static_cast<std::int32_t>(data.points.size()));
   if (!inserted.second) in.fail("node tag " + std::to_string(tag) + " appears twice");
   if (data.points.size() >= static_cast<size_t>(std::numeric_limits<std::int32_t>::max())) {
     in.fail("too many nodes for 32-bit indices");
@@ -360,8 +373,8 @@ void fill_block(const std::string& path, GmshData& data, std::vector<RawCell>& r
     for (int k = 0; k < N; ++k) {
       const auto it = data.node_index.find(c.nodes[static_cast<size_t>(k)]);
       if (it == data.node_index.end()) {
-        throw InputError("'" + path + "': element " + std::to_string(c.tag) +
-                         " references node " + std::to_string(c.nodes[static_cast<size_t>(k)]) +
+        throw InputError("'" + path + "': element " + std::to_string(c.tag) + " references node " +
+                         std::to_string(c.nodes[static_cast<size_t>(k)]) +
                          ", which is not in $Nodes");
       }
       cell[static_cast<size_t>(k)] = it->second;

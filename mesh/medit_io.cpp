@@ -84,8 +84,8 @@ void read_cells(io::TextCursor& in, const std::string& keyword, CellBlock<N>& bl
     for (int k = 0; k < N; ++k) {
       const long long v = in.need_int("a vertex index");
       if (v < 1 || static_cast<size_t>(v) > point_count) {
-        in.fail(keyword + " " + std::to_string(i + 1) + " references vertex " +
-                std::to_string(v) + " (expected 1 to " + std::to_string(point_count) + ")");
+        in.fail(keyword + " " + std::to_string(i + 1) + " references vertex " + std::to_string(v) +
+                " (expected 1 to " + std::to_string(point_count) + ")");
       }
       cell[static_cast<size_t>(k)] = static_cast<std::int32_t>(v - 1);
     }

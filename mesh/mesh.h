@@ -46,8 +46,8 @@ struct CellBlock {
 };
 
 struct Mesh {
-  std::vector<Vec3> points;                 // physical coordinates (mm)
-  std::vector<std::uint32_t> point_tags;    // empty, or one PointTag bit set per point
+  std::vector<Vec3> points;               // physical coordinates (mm)
+  std::vector<std::uint32_t> point_tags;  // empty, or one PointTag bit set per point
   CellBlock<3> tris;
   CellBlock<4> quads;
   CellBlock<4> tets;

@@ -24,8 +24,8 @@ void check_block(const CellBlock<N>& block, const char* name, size_t point_count
   for (size_t i = 0; i < block.cells.size(); ++i) {
     for (std::int32_t v : block.cells[i]) {
       if (v < 0 || static_cast<size_t>(v) >= point_count) {
-        throw InputError(context + ": " + name + " " + std::to_string(i) +
-                         " references point " + std::to_string(v) + " (expected 0 to " +
+        throw InputError(context + ": " + name + " " + std::to_string(i) + " references point " +
+                         std::to_string(v) + " (expected 0 to " +
                          std::to_string(static_cast<long long>(point_count) - 1) + ")");
       }
     }
@@ -61,9 +61,8 @@ void renumber(CellBlock<N>& block, const std::vector<std::int32_t>& new_index) {
 void check_mesh(const Mesh& mesh, const std::string& context) {
   const size_t n = mesh.points.size();
   if (!mesh.point_tags.empty() && mesh.point_tags.size() != n) {
-    throw InputError(context + ": " + std::to_string(mesh.point_tags.size()) +
-                     " point tags for " + std::to_string(n) +
-                     " points (expected none or one per point)");
+    throw InputError(context + ": " + std::to_string(mesh.point_tags.size()) + " point tags for " +
+                     std::to_string(n) + " points (expected none or one per point)");
   }
   check_block(mesh.tris, "triangle", n, context);
   check_block(mesh.quads, "quad", n, context);

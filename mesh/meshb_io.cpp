@@ -70,8 +70,7 @@ class MeshbWriter {
 
 template <int N>
 std::uint64_t block_bytes(const CellBlock<N>& block, int version) {
-  return block.empty() ? 0
-                       : MeshbWriter::header_bytes(version) + 4 + block.size() * 4ull * (N + 1);
+  return block.empty() ? 0 : MeshbWriter::header_bytes(version) + 4 + block.size() * 4ull * (N + 1);
 }
 
 template <int N>
@@ -94,8 +93,7 @@ struct MeshbReader {
                         : static_cast<std::uint32_t>(in.get<std::int32_t>("a keyword offset"));
   }
   long long count(const char* what) {
-    const long long n =
-        version >= 4 ? in.get<std::int64_t>(what) : in.get<std::int32_t>(what);
+    const long long n = version >= 4 ? in.get<std::int64_t>(what) : in.get<std::int32_t>(what);
     if (n < 0 || n > std::numeric_limits<std::int32_t>::max()) {
       in.fail("bad " + std::string(what) + " " + std::to_string(n) + " at byte " +
               std::to_string(in.pos()));
@@ -200,8 +198,8 @@ Mesh read_meshb(const std::string& path) {
         break;
       case kKwdVertices: {
         const long long n = r.count("the vertex count");
-        const size_t per = static_cast<size_t>(dim) * (r.version == 1 ? 4 : 8) +
-                           (r.version >= 4 ? 8 : 4);
+        const size_t per =
+            static_cast<size_t>(dim) * (r.version == 1 ? 4 : 8) + (r.version >= 4 ? 8 : 4);
         in.require(static_cast<size_t>(n) * per, "the vertices");
         mesh.points.assign(static_cast<size_t>(n), Vec3::Zero());
         for (Vec3& p : mesh.points) {

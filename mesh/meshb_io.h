@@ -13,10 +13,10 @@
 
 namespace octomesh {
 
-/// Writes `mesh` to `path` as a binary .meshb (host byte order) of version 2 (version 3, with 64-bit
-/// offsets, when the file would exceed 2 GiB): Dimension 3, Vertices (reference 0), Triangles,
-/// Quadrilaterals, Tetrahedra, Hexahedra (reference = material), End.
-/// Throws InputError when `path` cannot be written or the mesh's arrays are inconsistent.
+/// Writes `mesh` to `path` as a binary .meshb (host byte order) of version 2 (version 3, with
+/// 64-bit offsets, when the file would exceed 2 GiB): Dimension 3, Vertices (reference 0),
+/// Triangles, Quadrilaterals, Tetrahedra, Hexahedra (reference = material), End. Throws InputError
+/// when `path` cannot be written or the mesh's arrays are inconsistent.
 void write_meshb(const Mesh& mesh, const std::string& path);
 
 /// Reads a binary .meshb of version 1 to 4, of either byte order. Element references become

@@ -53,14 +53,29 @@ std::int32_t material_of_name(std::string_view name) {
   }
 }
 
+/// OBJ statements that carry nothing octomesh reads (texture and normal data, groups, free-form
+/// geometry, display attributes); anything else is not OBJ.
+bool is_ignored_statement(std::string_view key) {
+  static const char* const kIgnored[] = {
+      "vt",       "vn",       "vp",     "l",          "p",         "g",     "o",     "s",
+      "mg",       "mtllib",   "usemap", "maplib",     "cstype",    "deg",   "bmat",  "step",
+      "curv",     "curv2",    "surf",   "parm",       "trim",      "hole",  "scrv",  "sp",
+      "end",      "con",      "lod",    "shadow_obj", "trace_obj", "ctech", "stech", "bevel",
+      "c_interp", "d_interp", "call",   "csh"};
+  for (const char* k : kIgnored) {
+    if (key == k) return true;
+  }
+  return false;
+}
+
 }  // namespace
 
 void write_obj(const Mesh& mesh, const std::string& path) {
   check_mesh(mesh, "'" + path + "'");
   require_surface_cells(mesh, "OBJ", path);
   io::OutputFile file(path);
-  std::string out = "# written by octomesh: " + std::to_string(mesh.points.size()) +
-                    " vertices, " + std::to_string(mesh.tris.size()) + " triangles, " +
+  std::string out = "# written by octomesh: " + std::to_string(mesh.points.size()) + " vertices, " +
+                    std::to_string(mesh.tris.size()) + " triangles, " +
                     std::to_string(mesh.quads.size()) + " quads\n";
   for (const Vec3& p : mesh.points) {
     out += "v ";
@@ -112,8 +127,8 @@ Mesh read_obj(const std::string& path) {
         const long long count = static_cast<long long>(mesh.points.size());
         if (v < 0) v = count + v + 1;  // relative: -1 is the last vertex so far
         if (v < 1 || v > count) {
-          in.fail("face corner " + std::string(corner) + " references vertex " +
-                  std::to_string(v) + " (expected 1 to " + std::to_string(count) + ")");
+          in.fail("face corner " + std::string(corner) + " references vertex " + std::to_string(v) +
+                  " (expected 1 to " + std::to_string(count) + ")");
         }
         if (n < 4) corners[n] = static_cast<std::int32_t>(v - 1);
         ++n;
@@ -128,8 +143,10 @@ Mesh read_obj(const std::string& path) {
       }
     } else if (key == "usemtl") {
       material = material_of_name(in.rest_of_line());
-    } else {
+    } else if (is_ignored_statement(key)) {
       in.rest_of_line();
+    } else {
+      in.fail("'" + std::string(key) + "' is not an OBJ statement (expected v, f, usemtl, ...)");
     }
   }
   return mesh;

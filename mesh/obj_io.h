@@ -17,7 +17,8 @@ void write_obj(const Mesh& mesh, const std::string& path);
 /// Reads "v" (x y z; further values ignored) and "f" lines with 3 or 4 corners ("i", "i/t",
 /// "i/t/n", "i//n"; negative indices count back from the last vertex); faces of other sizes are an
 /// InputError. "usemtl material_<id>" sets the material of the faces that follow (another name:
-/// material 0). Other lines (vt, vn, g, o, s, mtllib, l, ...) are ignored.
+/// material 0). The other OBJ statements (vt, vn, g, o, s, mtllib, l, ...) are ignored; a line
+/// that is no OBJ statement is an InputError.
 /// Throws InputError for a missing file or a corrupt one (with the line number).
 Mesh read_obj(const std::string& path);
 

@@ -17,11 +17,11 @@ enum class Scalar { kInt8, kUint8, kInt16, kUint16, kInt32, kUint32, kFloat32, k
 
 bool parse_scalar(std::string_view name, Scalar& out) {
   static const std::map<std::string_view, Scalar> kNames = {
-      {"char", Scalar::kInt8},     {"int8", Scalar::kInt8},       {"uchar", Scalar::kUint8},
-      {"uint8", Scalar::kUint8},   {"short", Scalar::kInt16},     {"int16", Scalar::kInt16},
-      {"ushort", Scalar::kUint16}, {"uint16", Scalar::kUint16},   {"int", Scalar::kInt32},
-      {"int32", Scalar::kInt32},   {"uint", Scalar::kUint32},     {"uint32", Scalar::kUint32},
-      {"float", Scalar::kFloat32}, {"float32", Scalar::kFloat32}, {"double", Scalar::kFloat64},
+      {"char", Scalar::kInt8},       {"int8", Scalar::kInt8},       {"uchar", Scalar::kUint8},
+      {"uint8", Scalar::kUint8},     {"short", Scalar::kInt16},     {"int16", Scalar::kInt16},
+      {"ushort", Scalar::kUint16},   {"uint16", Scalar::kUint16},   {"int", Scalar::kInt32},
+      {"int32", Scalar::kInt32},     {"uint", Scalar::kUint32},     {"uint32", Scalar::kUint32},
+      {"float", Scalar::kFloat32},   {"float32", Scalar::kFloat32}, {"double", Scalar::kFloat64},
       {"float64", Scalar::kFloat64},
   };
   const auto it = kNames.find(name);
@@ -59,14 +59,22 @@ class BodyReader {
   double value(Scalar type, const char* what) {
     if (encoding_ == Encoding::kAscii) return text_.need_double(what);
     switch (type) {
-      case Scalar::kInt8: return bytes_.get<std::int8_t>(what);
-      case Scalar::kUint8: return bytes_.get<std::uint8_t>(what);
-      case Scalar::kInt16: return bytes_.get<std::int16_t>(what);
-      case Scalar::kUint16: return bytes_.get<std::uint16_t>(what);
-      case Scalar::kInt32: return bytes_.get<std::int32_t>(what);
-      case Scalar::kUint32: return bytes_.get<std::uint32_t>(what);
-      case Scalar::kFloat32: return bytes_.get<float>(what);
-      case Scalar::kFloat64: return bytes_.get<double>(what);
+      case Scalar::kInt8:
+        return bytes_.get<std::int8_t>(what);
+      case Scalar::kUint8:
+        return bytes_.get<std::uint8_t>(what);
+      case Scalar::kInt16:
+        return bytes_.get<std::int16_t>(what);
+      case Scalar::kUint16:
+        return bytes_.get<std::uint16_t>(what);
+      case Scalar::kInt32:
+        return bytes_.get<std::int32_t>(what);
+      case Scalar::kUint32:
+        return bytes_.get<std::uint32_t>(what);
+      case Scalar::kFloat32:
+        return bytes_.get<float>(what);
+      case Scalar::kFloat64:
+        return bytes_.get<double>(what);
     }
     return 0;
   }
@@ -179,7 +187,8 @@ Mesh read_ply(const std::string& path) {
       Element e;
       std::string_view name;
       std::string_view count;
-      if (!words.next(name) || !words.next(count)) header.fail("'element' needs a name and a count");
+      if (!words.next(name) || !words.next(count))
+        header.fail("'element' needs a name and a count");
       e.name = std::string(name);
       e.count = header.to_int(count, "an element count");
       if (e.count < 0) header.fail("negative element count");
@@ -266,11 +275,10 @@ Mesh read_ply(const std::string& path) {
                        static_cast<std::int32_t>(corners[2])},
                       m);
       } else if (corners.size() == 4) {
-        mesh.quads.add({static_cast<std::int32_t>(corners[0]),
-                        static_cast<std::int32_t>(corners[1]),
-                        static_cast<std::int32_t>(corners[2]),
-                        static_cast<std::int32_t>(corners[3])},
-                       m);
+        mesh.quads.add(
+            {static_cast<std::int32_t>(corners[0]), static_cast<std::int32_t>(corners[1]),
+             static_cast<std::int32_t>(corners[2]), static_cast<std::int32_t>(corners[3])},
+            m);
       } else {
         in.fail("face " + std::to_string(i) + " has " + std::to_string(corners.size()) +
                 " corners (octomesh reads faces of 3 or 4 corners)");

@@ -1,5 +1,6 @@
 #include "mesh/stl_io.h"
 
+#include <Eigen/Geometry>
 #include <array>
 #include <charconv>
 #include <cstdint>
@@ -187,7 +188,8 @@ Mesh read_stl(const std::string& path) {
     size_t pos = 5;
     while (pos < data.size() && data[pos] != '\n') ++pos;
     // A binary file whose header starts with "solid" but whose size is wrong is truncated.
-    if (data.find("facet", pos) != std::string::npos || data.find("endsolid") != std::string::npos) {
+    if (data.find("facet", pos) != std::string::npos ||
+        data.find("endsolid") != std::string::npos) {
       return read_ascii(path, data);
     }
   }

@@ -4,6 +4,7 @@
 #include <vtkCellData.h>
 #include <vtkCellType.h>
 #include <vtkDataArray.h>
+#include <vtkExecutive.h>
 #include <vtkIdList.h>
 #include <vtkIntArray.h>
 #include <vtkPointData.h>
@@ -68,9 +69,9 @@ void add_materials(const CellBlock<N>& block, vtkIntArray* material, vtkIntArray
 void add_arrays(const Mesh& mesh, bool volumes, vtkDataSet* data) {
   auto material = Ptr<vtkIntArray>::New();
   material->SetName("material");
-  const bool has_other = !mesh.tris.other_material.empty() || !mesh.quads.other_material.empty() ||
-                         (volumes && (!mesh.tets.other_material.empty() ||
-                                      !mesh.hexes.other_material.empty()));
+  const bool has_other =
+      !mesh.tris.other_material.empty() || !mesh.quads.other_material.empty() ||
+      (volumes && (!mesh.tets.other_material.empty() || !mesh.hexes.other_material.empty()));
   Ptr<vtkIntArray> other;
   if (has_other) {
     other = Ptr<vtkIntArray>::New();
@@ -120,6 +121,7 @@ void run_reader(Reader* reader, const std::string& path, const char* kind) {
   }
   vtkio::VtkErrors errors;
   errors.watch(reader);
+  errors.watch(reader->GetExecutive());
   reader->SetReaderErrorObserver(errors.observer());
   reader->SetParserErrorObserver(errors.observer());
   if (reader->CanReadFile(path.c_str()) == 0) {
@@ -242,12 +244,24 @@ Mesh read_vtu(const std::string& path) {
     grid->GetCellPoints(i, ids);
     const vtkIdType* p = ids->GetPointer(0);
     switch (type) {
-      case VTK_TRIANGLE: add_cell(mesh.tris, p, kIdentity, i, arrays, true); break;
-      case VTK_QUAD: add_cell(mesh.quads, p, kIdentity, i, arrays, true); break;
-      case VTK_PIXEL: add_cell(mesh.quads, p, kPixelToQuad, i, arrays, true); break;
-      case VTK_TETRA: add_cell(mesh.tets, p, kIdentity, i, arrays, false); break;
-      case VTK_HEXAHEDRON: add_cell(mesh.hexes, p, kIdentity, i, arrays, false); break;
-      case VTK_VOXEL: add_cell(mesh.hexes, p, kVoxelToHex, i, arrays, false); break;
+      case VTK_TRIANGLE:
+        add_cell(mesh.tris, p, kIdentity, i, arrays, true);
+        break;
+      case VTK_QUAD:
+        add_cell(mesh.quads, p, kIdentity, i, arrays, true);
+        break;
+      case VTK_PIXEL:
+        add_cell(mesh.quads, p, kPixelToQuad, i, arrays, true);
+        break;
+      case VTK_TETRA:
+        add_cell(mesh.tets, p, kIdentity, i, arrays, false);
+        break;
+      case VTK_HEXAHEDRON:
+        add_cell(mesh.hexes, p, kIdentity, i, arrays, false);
+        break;
+      case VTK_VOXEL:
+        add_cell(mesh.hexes, p, kVoxelToHex, i, arrays, false);
+        break;
       case VTK_VERTEX:
       case VTK_POLY_VERTEX:
       case VTK_LINE:
