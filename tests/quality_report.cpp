@@ -1,0 +1,137 @@
+// The quality report: validity decisions, problems, JSON fields and text on meshes with known
+// exact answers (Kuhn 2^3 grid, 3^3 hex grid, an open surface, an empty mesh).
+#include <gtest/gtest.h>
+
+#include <nlohmann/json.hpp>
+
+#include "quality/report.h"
+
+namespace octomesh {
+namespace {
+
+Mesh kuhn_grid(int n) {
+  Mesh m;
+  const int v = n + 1;
+  for (int k = 0; k <= n; ++k) {
+    for (int j = 0; j <= n; ++j) {
+      for (int i = 0; i <= n; ++i) m.points.emplace_back(i, j, k);
+    }
+  }
+  auto id = [v](int i, int j, int k) { return static_cast<std::int32_t>((k * v + j) * v + i); };
+  const int perms[6][3] = {{0, 1, 2}, {0, 2, 1}, {1, 0, 2}, {1, 2, 0}, {2, 0, 1}, {2, 1, 0}};
+  const bool odd[6] = {false, true, true, false, false, true};
+  for (int k = 0; k < n; ++k) {
+    for (int j = 0; j < n; ++j) {
+      for (int i = 0; i < n; ++i) {
+        for (int p = 0; p < 6; ++p) {
+          int c[3] = {i, j, k};
+          std::int32_t t[4] = {id(i, j, k), 0, 0, 0};
+          for (int s = 0; s < 3; ++s) {
+            ++c[perms[p][s]];
+            t[s + 1] = id(c[0], c[1], c[2]);
+          }
+          if (odd[p]) std::swap(t[1], t[2]);
+          m.tets.add({t[0], t[1], t[2], t[3]});
+        }
+      }
+    }
+  }
+  return m;
+}
+
+Mesh hex_grid(int n) {
+  Mesh m;
+  const int v = n + 1;
+  for (int k = 0; k <= n; ++k) {
+    for (int j = 0; j <= n; ++j) {
+      for (int i = 0; i <= n; ++i) m.points.emplace_back(i, j, k);
+    }
+  }
+  auto id = [v](int i, int j, int k) { return static_cast<std::int32_t>((k * v + j) * v + i); };
+  for (int k = 0; k < n; ++k) {
+    for (int j = 0; j < n; ++j) {
+      for (int i = 0; i < n; ++i) {
+        m.hexes.add({id(i, j, k), id(i + 1, j, k), id(i + 1, j + 1, k), id(i, j + 1, k),
+                     id(i, j, k + 1), id(i + 1, j, k + 1), id(i + 1, j + 1, k + 1),
+                     id(i, j + 1, k + 1)});
+      }
+    }
+  }
+  return m;
+}
+
+TEST(QualityReport, KuhnGridIsValidWithExactJson) {
+  const QualityReport r = compute_quality_report(kuhn_grid(2));
+  EXPECT_TRUE(r.valid);
+  EXPECT_TRUE(r.problems.empty());
+  EXPECT_EQ(r.tets, 48);
+  const nlohmann::json j = nlohmann::json::parse(to_json(r).dump());
+  EXPECT_EQ(j["cells"]["tetrahedra"].get<int>(), 48);
+  EXPECT_EQ(j["volume"]["boundary_faces"].get<int>(), 48);  // 12 n^2
+  EXPECT_EQ(j["volume"]["hanging_nodes"].get<int>(), 0);
+  EXPECT_TRUE(j["volume"]["valid"].get<bool>());
+  EXPECT_EQ(j["volume"]["boundary"]["genus"].get<int>(), 0);
+  EXPECT_NEAR(j["volume"]["total_volume"].get<double>(), 8.0, 1e-13);
+  // Every Kuhn tet has minimum dihedral 45 degrees: all 48 in the bin [45, 50).
+  const auto& counts = j["tet_min_dihedral_histogram"]["counts"];
+  ASSERT_EQ(counts.size(), 36u);
+  EXPECT_EQ(counts[9].get<int>(), 48);
+  EXPECT_NEAR(j["metrics"]["tetrahedron"]["min_dihedral"]["min"].get<double>(), 45.0, 1e-10);
+  EXPECT_NEAR(j["metrics"]["tetrahedron"]["volume"]["mean"].get<double>(), 1.0 / 6.0, 1e-14);
+  EXPECT_FALSE(j.contains("surface"));
+  EXPECT_FALSE(j.contains("hexes_with_2plus_boundary_faces"));
+  EXPECT_FALSE(j["metrics"].contains("hexahedron"));
+
+  const std::string text = to_text(r);
+  EXPECT_NE(text.find("valid: yes"), std::string::npos);
+  EXPECT_NE(text.find("minimum dihedral angle"), std::string::npos);
+  EXPECT_NE(text.find("conforming"), std::string::npos);
+  EXPECT_EQ(text.find("problem:"), std::string::npos);
+}
+
+TEST(QualityReport, HexGridCountsHexesWithTwoOrMoreBoundaryFaces) {
+  // 3^3 grid: 8 corner hexes (3 boundary faces), 12 edge hexes (2), 6 face hexes (1), 1 inside.
+  const QualityReport r = compute_quality_report(hex_grid(3));
+  EXPECT_TRUE(r.valid);
+  EXPECT_EQ(r.hexes_with_2plus_boundary_faces, 20);
+  EXPECT_EQ(r.volume.hexes_by_boundary_faces[0], 1);
+  EXPECT_EQ(r.volume.hexes_by_boundary_faces[1], 6);
+  EXPECT_EQ(r.volume.hexes_by_boundary_faces[2], 12);
+  EXPECT_EQ(r.volume.hexes_by_boundary_faces[3], 8);
+  const nlohmann::json j = to_json(r);
+  EXPECT_EQ(j["hexes_with_2plus_boundary_faces"].get<int>(), 20);
+  EXPECT_NEAR(j["metrics"]["hexahedron"]["scaled_jacobian"]["min"].get<double>(), 1.0, 1e-14);
+  EXPECT_EQ(j["metrics"]["hexahedron"]["scaled_jacobian"]["histogram"]["counts"][19].get<int>(),
+            27);
+  EXPECT_NE(to_text(r).find("hexahedra with 2 or more boundary faces: 20"), std::string::npos);
+}
+
+TEST(QualityReport, OpenSurfaceAndInvertedCellAreProblems) {
+  Mesh open;
+  open.points = {Vec3(0, 0, 0), Vec3(1, 0, 0), Vec3(0, 1, 0), Vec3(0, 0, 1)};
+  open.tris.add({0, 2, 1});
+  open.tris.add({0, 1, 3});
+  open.tris.add({1, 2, 3});
+  QualityReport r = compute_quality_report(open);
+  EXPECT_FALSE(r.valid);
+  ASSERT_EQ(r.problems.size(), 1u);
+  EXPECT_EQ(r.problems[0], "3 boundary (open) edges");
+  EXPECT_NE(to_text(r).find("problem: 3 boundary (open) edges"), std::string::npos);
+  EXPECT_EQ(to_json(r)["surface"]["boundary_edges"].get<int>(), 3);
+
+  Mesh inverted = kuhn_grid(1);
+  std::swap(inverted.tets.cells[4][1], inverted.tets.cells[4][2]);
+  r = compute_quality_report(inverted);
+  EXPECT_FALSE(r.valid);
+  EXPECT_EQ(r.volume.inverted, 1);
+  ASSERT_GE(r.problems.size(), 1u);
+  EXPECT_EQ(r.problems[0].rfind("1 inverted cells", 0), 0u);
+
+  r = compute_quality_report(Mesh{});
+  EXPECT_FALSE(r.valid);
+  ASSERT_EQ(r.problems.size(), 1u);
+  EXPECT_EQ(r.problems[0], "the mesh has no cells");
+}
+
+}  // namespace
+}  // namespace octomesh
