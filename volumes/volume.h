@@ -18,7 +18,8 @@ using Mat3 = Eigen::Matrix3d;
 using Index3 = std::array<std::int64_t, 3>;
 
 /// Placement of a regular grid: dims (samples per axis), spacing (mm), origin (mm, physical
-/// position of sample (0,0,0)), direction (columns are the physical directions of the i, j, k axes).
+/// position of sample (0,0,0)), direction (columns are the physical directions of the i, j, k
+/// axes).
 struct GridGeometry {
   Index3 dims{0, 0, 0};
   Vec3 spacing{1.0, 1.0, 1.0};
@@ -40,8 +41,8 @@ struct GridGeometry {
 /// Dense samples: either float values or int32 labels (exactly one of the two is non-empty).
 struct Volume {
   GridGeometry geometry;
-  std::vector<float> values;          // size = geometry.sample_count(), or empty
-  std::vector<std::int32_t> labels;   // size = geometry.sample_count(), or empty
+  std::vector<float> values;         // size = geometry.sample_count(), or empty
+  std::vector<std::int32_t> labels;  // size = geometry.sample_count(), or empty
   /// The pixel type of the source: "uint8", "int16", "float32", ... as stored in the file the
   /// readers read; "implicit" for sampled implicit functions; empty when unknown.
   std::string pixel_type;
