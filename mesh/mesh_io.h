@@ -10,8 +10,9 @@ namespace octomesh {
 
 /// Writes by extension (.vtu .vtp .msh .mesh .meshb .inp .exo .stl .ply .obj .off; case
 /// insensitive). Writes to a temporary file and renames it (common/atomic_file.h): no partial
-/// output. Surface formats (.vtp .stl .ply .obj .off) write the tris and quads of a mesh that has
-/// them and ignore its tets and hexes.
+/// output. Surface formats (.vtp .stl .ply .obj .off) write surface_cells(mesh) of a mesh that
+/// has tris or quads besides tets or hexes (mesh/mesh_utils.h): the points only the volume cells
+/// use are dropped and the others renumbered.
 /// Throws InputError for an unknown extension (the message lists the known ones), a missing or
 /// unwritable output folder, or a mesh the format cannot hold (volume cells only, to a surface
 /// format), or inconsistent mesh arrays (an index out of range...).

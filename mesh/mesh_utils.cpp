@@ -102,6 +102,15 @@ Mesh remove_unused_points(const Mesh& mesh) {
   return out;
 }
 
+Mesh surface_cells(const Mesh& mesh) {
+  Mesh surface;
+  surface.points = mesh.points;
+  surface.point_tags = mesh.point_tags;
+  surface.tris = mesh.tris;
+  surface.quads = mesh.quads;
+  return remove_unused_points(surface);
+}
+
 void require_surface_cells(const Mesh& mesh, const std::string& format, const std::string& path) {
   if (mesh.has_volume_cells() && !mesh.has_surface_cells()) {
     throw InputError("'" + path + "': " + format +

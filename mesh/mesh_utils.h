@@ -23,9 +23,13 @@ std::vector<std::int32_t> mesh_materials(const Mesh& mesh);
 /// kept points and of all cells is unchanged.
 Mesh remove_unused_points(const Mesh& mesh);
 
+/// The surface part of `mesh`: its tris and quads (with materials and other_material) and only
+/// the points they use, renumbered in their original order; point tags follow their points.
+Mesh surface_cells(const Mesh& mesh);
+
 /// For writers of surface formats: throws InputError "'<path>': <format> holds surfaces only ..."
 /// when the mesh has volume cells (tets, hexes) and no surface cells. A mesh that has both is
-/// accepted: the writer then writes its triangles and quads only.
+/// accepted: the writer then writes surface_cells(mesh).
 void require_surface_cells(const Mesh& mesh, const std::string& format, const std::string& path);
 
 /// Number of cells of every type, as "N tris, N quads, N tets, N hexes" (for messages and logs).

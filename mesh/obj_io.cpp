@@ -73,6 +73,10 @@ bool is_ignored_statement(std::string_view key) {
 void write_obj(const Mesh& mesh, const std::string& path) {
   check_mesh(mesh, "'" + path + "'");
   require_surface_cells(mesh, "OBJ", path);
+  if (mesh.has_volume_cells()) {
+    write_obj(surface_cells(mesh), path);
+    return;
+  }
   io::OutputFile file(path);
   std::string out = "# written by octomesh: " + std::to_string(mesh.points.size()) + " vertices, " +
                     std::to_string(mesh.tris.size()) + " triangles, " +

@@ -10,7 +10,8 @@ namespace octomesh {
 /// Writes the surface cells of `mesh` to `path`: one "v x y z" line per point (shortest exact
 /// digits), then "f" lines (1-based) for the triangles and then the quads, preceded by
 /// "usemtl material_<id>" wherever the material changes (no usemtl when every face has material
-/// 0). Tets and hexes are not written. Throws InputError (require_surface_cells) when the mesh has
+/// 0). Of a mesh with tets or hexes, surface_cells(mesh) is written (the volume cells and the
+/// points only they use are dropped). Throws InputError (require_surface_cells) when the mesh has
 /// volume cells and no surface cells, or when `path` cannot be written.
 void write_obj(const Mesh& mesh, const std::string& path);
 

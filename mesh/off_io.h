@@ -9,7 +9,8 @@ namespace octomesh {
 
 /// Writes the surface cells of `mesh` to `path`: "OFF", "<points> <faces> 0", the points
 /// (shortest exact digits), then "3 a b c" for triangles and "4 a b c d" for quads (0-based).
-/// Materials are not stored. Tets and hexes are not written. Throws InputError
+/// Materials are not stored. Of a mesh with tets or hexes, surface_cells(mesh) is written (the
+/// volume cells and the points only they use are dropped). Throws InputError
 /// (require_surface_cells) when the mesh has volume cells and no surface cells, or when `path`
 /// cannot be written.
 void write_off(const Mesh& mesh, const std::string& path);

@@ -9,8 +9,9 @@ namespace octomesh {
 
 /// Writes the surface cells of `mesh` to `path` as binary little-endian PLY: element vertex
 /// (double x, y, z), element face (list uchar int vertex_indices, int material). Triangles come
-/// first, then quads. Tets and hexes are not written. Throws InputError (require_surface_cells)
-/// when the mesh has volume cells and no surface cells, or when `path` cannot be written.
+/// first, then quads. Of a mesh with tets or hexes, surface_cells(mesh) is written (the volume
+/// cells and the points only they use are dropped). Throws InputError (require_surface_cells) when
+/// the mesh has volume cells and no surface cells, or when `path` cannot be written.
 void write_ply(const Mesh& mesh, const std::string& path);
 
 /// Reads ASCII, binary little-endian and binary big-endian PLY of any property types: x, y, z of

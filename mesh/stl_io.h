@@ -9,8 +9,9 @@ namespace octomesh {
 
 /// Writes the surface cells of `mesh` to `path` as binary STL: each triangle, and each quad split
 /// into (a, b, c) and (a, c, d), with its unit normal; coordinates rounded to float; attribute 0.
-/// Tets and hexes are not written. Throws InputError (require_surface_cells) when the mesh has
-/// volume cells and no surface cells, or when `path` cannot be written.
+/// Of a mesh with tets or hexes, surface_cells(mesh) is written (the volume cells and the points
+/// only they use are dropped). Throws InputError (require_surface_cells) when the mesh has volume
+/// cells and no surface cells, or when `path` cannot be written.
 void write_stl(const Mesh& mesh, const std::string& path);
 
 /// Reads a binary or ASCII STL file (binary when the size is 84 + 50 * the triangle count of the

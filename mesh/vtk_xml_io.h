@@ -16,7 +16,8 @@ namespace octomesh {
 /// mesh's arrays are inconsistent.
 void write_vtu(const Mesh& mesh, const std::string& path);
 
-/// Writes the surface cells of `mesh` to `path` as a .vtp file (Polys). Throws InputError
+/// Writes the surface cells of `mesh` to `path` as a .vtp file (Polys); of a mesh with tets or
+/// hexes, surface_cells(mesh) is written. Throws InputError
 /// (require_surface_cells) for a mesh with volume cells and no surface cells, or when `path`
 /// cannot be written.
 void write_vtp(const Mesh& mesh, const std::string& path);

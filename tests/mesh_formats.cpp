@@ -63,12 +63,12 @@ Mesh surface_mesh() {
   return m;
 }
 
-/// `mesh` with only its tris and quads (what surface formats keep).
+/// `mesh` with only its tris and quads and the points they use (what surface formats keep).
 Mesh surface_part(const Mesh& mesh) {
   Mesh s = mesh;
   s.tets = {};
   s.hexes = {};
-  return s;
+  return remove_unused_points(s);
 }
 
 template <int N>
@@ -156,8 +156,10 @@ TEST_P(SurfaceFormat, RoundTripIsExact) {
   const auto [ext, has_materials] = GetParam();
   const Mesh mesh = surface_mesh();
   expect_same(mesh, round_trip(mesh, std::string("surface") + ext), has_materials);
-  // A mixed mesh: its surface cells are written, the volume cells dropped without a word.
+  // A mixed mesh: its surface cells are written, the volume cells dropped without a word, and
+  // with them the 2 apexes that only tets use.
   const Mesh mixed = mixed_mesh();
+  ASSERT_EQ(surface_part(mixed).points.size(), 8u);
   expect_same(surface_part(mixed), round_trip(mixed, std::string("mixed_surface") + ext),
               has_materials);
 }
