@@ -144,5 +144,28 @@ TEST(QualityPredicates, ProjectionAxisAndCoplanarHelpers) {
   EXPECT_TRUE(strictly_inside_triangle(Vec3(1, 1, 1), t0, t2, t1));  // orientation-free
 }
 
+// Exactly coplanar integer points on x + y + z = B, for B small (the 128-bit integer path of the
+// exact stage) and B > 2^45 (the GMP path); one unit off the plane gives the sign of the normal
+// (B^2, B^2, B^2).
+TEST(QualityPredicates, ExactStageOnSmallAndLargeIntegers) {
+  for (const double big : {1000.0, 35184372101177.0 /* 2^45 + 12345 */, 4503599627370493.0}) {
+    const Vec3 a(big, 0, 0), b(0, big, 0), c(0, 0, big);
+    const double k1 = std::floor(big / 3.0), k2 = std::floor(big / 5.0);
+    const Vec3 d(k1, k2, big - k1 - k2);
+    EXPECT_EQ(orient3d(a, b, c, d), 0) << big;
+    EXPECT_EQ(orient3d(a, b, c, d + Vec3(0, 0, 1)), 1) << big;
+    EXPECT_EQ(orient3d(a, b, c, d - Vec3(0, 0, 1)), -1) << big;
+    EXPECT_EQ(orient3d(b, a, c, d + Vec3(0, 0, 1)), -1) << big;
+    const double pa[2] = {big, 0}, pb[2] = {0, big}, pc[2] = {k1, big - k1};
+    const double above[2] = {k1, big - k1 + 1}, below[2] = {k1, big - k1 - 1};
+    EXPECT_EQ(orient2d(pa, pb, pc), 0) << big;
+    // From a to b the line runs up-left: x + y > B lies to its right (clockwise).
+    EXPECT_EQ(orient2d(pa, pb, above), -1) << big;
+    EXPECT_EQ(orient2d(pa, pb, below), 1) << big;
+    EXPECT_TRUE(collinear(Vec3(big, 0, 7), Vec3(0, big, 7), Vec3(k1, big - k1, 7)));
+    EXPECT_EQ(dominant_normal_axis(a, b, c), 0);  // equal components: the lowest axis
+  }
+}
+
 }  // namespace
 }  // namespace octomesh

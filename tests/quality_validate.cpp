@@ -290,6 +290,25 @@ TEST(QualityValidate, TetTJunctionIsAHangingNode) {
   EXPECT_TRUE(v.valid());
 }
 
+TEST(QualityValidate, VertexInsideAFaceIsAHangingNode) {
+  // Tet (a, b, c, d) above face abc; below it, three tets fan from the centroid g of abc.
+  Mesh m;
+  m.points = {Vec3(0, 0, 0), Vec3(3, 0, 0), Vec3(0, 3, 0),
+              Vec3(0, 0, 3), Vec3(1, 1, 0), Vec3(1, 1, -1)};
+  const int a = 0, b = 1, c = 2, d = 3, g = 4, e = 5;
+  m.tets.add({a, b, c, d});
+  m.tets.add({a, g, b, e});
+  m.tets.add({b, g, c, e});
+  m.tets.add({c, g, a, e});
+  const VolumeCheck v = check_volume(m);
+  EXPECT_EQ(v.inverted, 0);
+  EXPECT_EQ(v.hanging_nodes, 1);
+  EXPECT_EQ(v.interior_faces, 3);
+  EXPECT_EQ(v.boundary_faces, 10);
+  EXPECT_NEAR(v.total_volume, 6.0, 1e-14);
+  EXPECT_FALSE(v.conforming());
+}
+
 TEST(QualityValidate, HexCubeOfEightIsValid) {
   const Mesh m = hex_grid(2);
   const VolumeCheck v = check_volume(m);
