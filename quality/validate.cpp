@@ -6,7 +6,6 @@
 
 #include <Eigen/Geometry>
 #include <algorithm>
-#include <atomic>
 #include <cmath>
 #include <numeric>
 #include <string>
@@ -20,6 +19,9 @@ namespace octomesh {
 namespace {
 
 using Id = std::int32_t;
+
+// Block size of the deterministic parallel reductions (cells or faces per block).
+constexpr size_t kReduceGrain = 4096;
 
 // ---- union-find -------------------------------------------------------------------------------
 
@@ -216,8 +218,10 @@ SurfaceCheck check_faces(const std::vector<Vec3>& points, const FaceList& faces)
     std::int64_t degenerate = 0;
     double area = 0.0, volume = 0.0;
   };
-  const Sums sums = tbb::parallel_reduce(
-      tbb::blocked_range<size_t>(0, nf), Sums{},
+  // Deterministic reduction over fixed blocks: the floating-point sums do not depend on the
+  // number of threads or on scheduling.
+  const Sums sums = tbb::parallel_deterministic_reduce(
+      tbb::blocked_range<size_t>(0, nf, kReduceGrain), Sums{},
       [&](const tbb::blocked_range<size_t>& r, Sums s) {
         for (size_t f = r.begin(); f != r.end(); ++f) {
           if (face_is_degenerate(points, faces, f)) ++s.degenerate;
@@ -549,8 +553,8 @@ VolumeCheck check_volume(const Mesh& mesh) {
     return a;
   };
   const auto& pts = mesh.points;
-  const Sums tet_sums = tbb::parallel_reduce(
-      tbb::blocked_range<size_t>(0, mesh.tets.size()), Sums{},
+  const Sums tet_sums = tbb::parallel_deterministic_reduce(
+      tbb::blocked_range<size_t>(0, mesh.tets.size(), kReduceGrain), Sums{},
       [&](const tbb::blocked_range<size_t>& r, Sums s) {
         for (size_t t = r.begin(); t != r.end(); ++t) {
           const auto& c = mesh.tets.cells[t];
@@ -563,8 +567,8 @@ VolumeCheck check_volume(const Mesh& mesh) {
         return s;
       },
       join);
-  const Sums hex_sums = tbb::parallel_reduce(
-      tbb::blocked_range<size_t>(0, mesh.hexes.size()), Sums{},
+  const Sums hex_sums = tbb::parallel_deterministic_reduce(
+      tbb::blocked_range<size_t>(0, mesh.hexes.size(), kReduceGrain), Sums{},
       [&](const tbb::blocked_range<size_t>& r, Sums s) {
         for (size_t h = r.begin(); h != r.end(); ++h) {
           std::array<Vec3, 8> p;
