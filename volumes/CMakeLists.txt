@@ -1,5 +1,6 @@
 # Core: grid geometry, samples, implicit functions, the fields the octree reads. Eigen only.
-add_library(octomesh_volumes STATIC volume.cpp grid_field.cpp implicit.cpp)
+add_library(octomesh_volumes STATIC volume.cpp grid_field.cpp implicit.cpp
+            volume_stats.cpp)
 target_link_libraries(octomesh_volumes PUBLIC octomesh_common)
 
 # Adapter: image files through ITK (NIfTI, MetaImage, NRRD, DICOM), VTK (.vti) and OpenVDB
