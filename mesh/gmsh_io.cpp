@@ -135,6 +135,7 @@ struct GmshData {
   std::map<std::pair<int, int>, std::string> physical_names;  // (dim, tag) -> name
   std::map<std::pair<int, int>, int> entity_physical;         // (dim, entity tag) -> physical
   std::vector<Vec3> points;
+  std::vector<long long> node_tags;  // one per point, in file order until index_nodes
   std::unordered_map<long long, std::int32_t> node_index;  // node tag -> point index
   std::vector<RawCell> cells[4];                           // tri, quad, tet, hex
 };
@@ -234,12 +235,38 @@ void read_entities(io::TextCursor& in, GmshData& data) {
 }
 
 void add_node(io::TextCursor& in, GmshData& data, long long tag, const Vec3& p) {
-  const auto inserted = data.node_index.emplace(tag, static_cast<std::int32_t>(data.points.size()));
-  if (!inserted.second) in.fail("node tag " + std::to_string(tag) + " appears twice");
   if (data.points.size() >= static_cast<size_t>(std::numeric_limits<std::int32_t>::max())) {
     in.fail("too many nodes for 32-bit indices");
   }
+  data.node_tags.push_back(tag);
   data.points.push_back(p);
+}
+
+/// Orders the points by node tag (the order Gmsh numbers them in) and maps tags to indices.
+void index_nodes(const std::string& path, GmshData& data) {
+  const size_t n = data.points.size();
+  if (!std::is_sorted(data.node_tags.begin(), data.node_tags.end())) {
+    std::vector<size_t> order(n);
+    for (size_t i = 0; i < n; ++i) order[i] = i;
+    std::stable_sort(order.begin(), order.end(),
+                     [&](size_t a, size_t b) { return data.node_tags[a] < data.node_tags[b]; });
+    std::vector<Vec3> points(n);
+    std::vector<long long> tags(n);
+    for (size_t i = 0; i < n; ++i) {
+      points[i] = data.points[order[i]];
+      tags[i] = data.node_tags[order[i]];
+    }
+    data.points = std::move(points);
+    data.node_tags = std::move(tags);
+  }
+  data.node_index.reserve(n);
+  for (size_t i = 0; i < n; ++i) {
+    if (i > 0 && data.node_tags[i] == data.node_tags[i - 1]) {
+      throw InputError("'" + path + "': node tag " + std::to_string(data.node_tags[i]) +
+                       " appears twice in $Nodes");
+    }
+    data.node_index.emplace(data.node_tags[i], static_cast<std::int32_t>(i));
+  }
 }
 
 void read_nodes_41(io::TextCursor& in, GmshData& data) {
@@ -248,7 +275,7 @@ void read_nodes_41(io::TextCursor& in, GmshData& data) {
   in.need_int("the smallest node tag");
   in.need_int("the largest node tag");
   data.points.reserve(static_cast<size_t>(std::min<long long>(total, 1LL << 26)));
-  data.node_index.reserve(static_cast<size_t>(std::min<long long>(total, 1LL << 26)));
+  data.node_tags.reserve(static_cast<size_t>(std::min<long long>(total, 1LL << 26)));
   std::vector<long long> tags;
   for (long long b = 0; b < blocks; ++b) {
     const long long dim = in.need_int("a node block's entity dimension");
@@ -538,6 +565,7 @@ Mesh read_gmsh(const std::string& path) {
   }
   if (!have_nodes) in.fail("no $Nodes section");
   if (!have_elements) in.fail("no $Elements section");
+  index_nodes(path, data);
   Mesh mesh;
   mesh.points = std::move(data.points);
   fill_block(path, data, data.cells[0], mesh.tris);

@@ -24,7 +24,8 @@ void write_gmsh(const Mesh& mesh, const std::string& path);
 /// Triangles (type 2), quadrangles (3), tetrahedra (4) and hexahedra (5) are read; points (15)
 /// and lines (1) are skipped; any other element type is an InputError naming it. The material of
 /// an element is its physical group: the id in a "material_<id>" name, else the physical tag;
-/// 0 for elements without a physical group. Cells of each type are ordered by element tag.
+/// 0 for elements without a physical group. Points are ordered by node tag, the cells of each
+/// type by element tag.
 /// Throws InputError for a missing file or a corrupt or truncated one (with the line number).
 Mesh read_gmsh(const std::string& path);
 

@@ -1,7 +1,9 @@
 // Round trips through every mesh writer and reader, and the failure modes of the dispatch.
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cstdio>
+#include <cstdlib>
 #include <filesystem>
 #include <fstream>
 #include <string>
@@ -308,12 +310,14 @@ TEST(MeshFormats, ReadsGmsh41WithSeveralNodeBlocks) {
                          "3 1 4 2\n3 1 7 3 4\n2 7 3 1 5\n"
                          "$EndElements\n";
   const Mesh m = read_mesh(path);
+  // Points in node tag order: tags 1, 3, 4, 5, 7.
   ASSERT_EQ(m.points.size(), 5u);
-  EXPECT_EQ(m.points[1], Vec3(1, 0, 0));
-  EXPECT_EQ(m.points[4], Vec3(0.5, 0.5, 0.5));
+  EXPECT_EQ(m.points[1], Vec3(0, 1, 0));
+  EXPECT_EQ(m.points[3], Vec3(0.5, 0.5, 0.5));
+  EXPECT_EQ(m.points[4], Vec3(1, 0, 0));
   ASSERT_EQ(m.tets.size(), 2u);
-  EXPECT_EQ(m.tets.cells[0], (std::array<std::int32_t, 4>{1, 2, 0, 4}));  // tag 2 first
-  EXPECT_EQ(m.tets.cells[1], (std::array<std::int32_t, 4>{0, 1, 2, 3}));
+  EXPECT_EQ(m.tets.cells[0], (std::array<std::int32_t, 4>{4, 1, 0, 3}));  // tag 2 first
+  EXPECT_EQ(m.tets.cells[1], (std::array<std::int32_t, 4>{0, 4, 1, 2}));
   EXPECT_EQ(m.tets.material_of(0), 4);
   EXPECT_TRUE(m.tris.empty());
 }
@@ -344,6 +348,47 @@ TEST(MeshFormats, ReadsObjCornerForms) {
   EXPECT_EQ(m.tris.material_of(0), 9);
   EXPECT_EQ(m.quads.material_of(0), 0);
   EXPECT_EQ(m.quads.cells[0], (std::array<std::int32_t, 4>{0, 1, 2, 3}));
+}
+
+/// (cell, material) pairs of a block, sorted: the block up to the order of its cells.
+template <int N>
+std::vector<std::pair<std::array<std::int32_t, N>, std::int32_t>> sorted_cells(
+    const CellBlock<N>& block) {
+  std::vector<std::pair<std::array<std::int32_t, N>, std::int32_t>> out;
+  for (size_t i = 0; i < block.size(); ++i) out.emplace_back(block.cells[i], block.material_of(i));
+  std::sort(out.begin(), out.end());
+  return out;
+}
+
+TEST(MeshFormats, GmshOpensOurMshAndWeReadWhatGmshWrites) {
+  // Gmsh (Debian package gmsh, installed by scripts/setup.sh) reads our MSH 4.1 and saves it as
+  // 4.1 and 2.2; reading those gives our mesh back: the same nodes (Gmsh keeps node tags and
+  // writes 16 digits), the same cells and materials (Gmsh regroups the elements by entity).
+  const Mesh mesh = mixed_mesh();
+  const std::string ours = tmp_path("for_gmsh.msh");
+  write_mesh(mesh, ours);
+  for (const char* format : {"msh41", "msh22"}) {
+    SCOPED_TRACE(format);
+    const std::string theirs = tmp_path(std::string("from_gmsh_") + format + ".msh");
+    const std::string log = tmp_path("gmsh.log");
+    fs::remove(theirs);
+    const std::string command =
+        "gmsh '" + ours + "' -0 -format " + format + " -o '" + theirs + "' > '" + log + "' 2>&1";
+    ASSERT_EQ(std::system(command.c_str()), 0) << command;
+    std::ifstream in(log);
+    const std::string text((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+    EXPECT_EQ(text.find("Error"), std::string::npos) << text;
+    EXPECT_EQ(text.find("Warning"), std::string::npos) << text;
+    const Mesh back = read_mesh(theirs);
+    ASSERT_EQ(back.points.size(), mesh.points.size());
+    for (size_t i = 0; i < mesh.points.size(); ++i) {
+      EXPECT_LE((back.points[i] - mesh.points[i]).norm(), 1e-15 * mesh.points[i].norm()) << i;
+    }
+    EXPECT_EQ(sorted_cells(back.tris), sorted_cells(mesh.tris));
+    EXPECT_EQ(sorted_cells(back.quads), sorted_cells(mesh.quads));
+    EXPECT_EQ(sorted_cells(back.tets), sorted_cells(mesh.tets));
+    EXPECT_EQ(sorted_cells(back.hexes), sorted_cells(mesh.hexes));
+  }
 }
 
 // ---- failures ----------------------------------------------------------------------------
