@@ -391,6 +391,34 @@ TEST(MeshFormats, GmshOpensOurMshAndWeReadWhatGmshWrites) {
   }
 }
 
+/// How many elements `gmsh -check` reports with a negative volume in the .msh file `path`.
+int gmsh_negative_volumes(const std::string& path) {
+  const std::string log = tmp_path("gmsh_check.log");
+  const std::string command = "gmsh '" + path + "' -check > '" + log + "' 2>&1";
+  EXPECT_EQ(std::system(command.c_str()), 0) << command;
+  std::ifstream in(log);
+  int count = 0;
+  for (std::string line; std::getline(in, line);) {
+    count += line.find("has negative volume") != std::string::npos;
+  }
+  return count;
+}
+
+TEST(MeshFormats, GmshSeesOurPositiveCellsAsPositive) {
+  // VTK order = Gmsh order: Gmsh finds no negative volume in our positive tets and hex, and
+  // exactly the two cells we turn inside out.
+  Mesh mesh = mixed_mesh();
+  const std::string path = tmp_path("orientation.msh");
+  write_mesh(mesh, path);
+  EXPECT_EQ(gmsh_negative_volumes(path), 0);
+  std::swap(mesh.tets.cells[0][1], mesh.tets.cells[0][2]);
+  auto& h = mesh.hexes.cells[0];
+  std::swap(h[1], h[3]);
+  std::swap(h[5], h[7]);
+  write_mesh(mesh, path);
+  EXPECT_EQ(gmsh_negative_volumes(path), 2);
+}
+
 // ---- failures ----------------------------------------------------------------------------
 
 TEST(MeshFormats, TruncatedFilesNameTheFile) {
