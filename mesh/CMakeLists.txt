@@ -18,4 +18,5 @@ target_link_libraries(octomesh_mesh PUBLIC octomesh_common)
 # read_mesh dispatch by extension. VTK headers appear only in this target's .cpp files.
 add_library(octomesh_mesh_io STATIC vtk_errors.cpp vtk_xml_io.cpp exodus_io.cpp mesh_io.cpp)
 target_link_libraries(octomesh_mesh_io PUBLIC octomesh_mesh
-                      PRIVATE VTK::CommonCore VTK::CommonDataModel VTK::IOXML VTK::IOExodus)
+                      PRIVATE VTK::CommonCore VTK::CommonDataModel VTK::IOXML VTK::IOExodus
+                              VTK::exodusII)

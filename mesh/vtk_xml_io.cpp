@@ -105,6 +105,7 @@ void run_writer(Writer* writer, vtkDataObject* data, const std::string& path) {
   writer->SetDataModeToAppended();
   writer->EncodeAppendedDataOff();
   writer->SetCompressorTypeToZLib();
+  writer->SetHeaderTypeToUInt64();  // block headers of arrays beyond 4 GiB
   const int ok = writer->Write();
   if (ok != 1 || errors.failed()) {
     throw InputError("'" + path + "': VTK could not write the file: " +
