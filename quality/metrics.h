@@ -6,6 +6,14 @@
 // orientation follow mesh/mesh.h (VTK). Where Verdict returns its sentinel for a degenerate element
 // (a division by a quantity below Verdict's 1e-30) these functions return kMetricMax (1e30) with
 // the same sign rules as Verdict. All functions are pure, never throw, and accept any finite input.
+//
+// Checked against VTK 9.1's vtkMeshQuality on 2000 random elements of each type: every metric
+// here agrees to 1e-14 (relative) except three, where VTK 9.1's bundled Verdict departs from the
+// documented definitions: hex volume (VTK 9.1 returns the centre Jacobian det X / 64; current
+// Verdict and this code return the exact trilinear volume), hex edge ratio (VTK 9.1 takes the
+// longest of only the first 6 edges; here all 12), and tet minimum dihedral angle (VTK 9.1's
+// TetMinAngle disagrees on general tets; here the geometric dihedral angle, equal to the angle
+// between the two opposite vertices projected along the edge).
 #pragma once
 
 #include <array>

@@ -6,6 +6,7 @@
 
 #include <Eigen/Geometry>
 #include <cmath>
+#include <random>
 
 #include "common/errors.h"
 #include "quality/metrics.h"
@@ -59,6 +60,37 @@ TEST(QualityMetrics, RightCornerTetHandValues) {
   EXPECT_NEAR(m.mean_ratio, 12.0 * std::pow(0.5, 2.0 / 3.0) / 9.0, kTight);
   EXPECT_NEAR(m.min_dihedral, std::acos(1.0 / s3) * 180.0 / M_PI, 1e-10);  // 54.7356
   EXPECT_NEAR(m.max_dihedral, 90.0, 1e-10);
+}
+
+// The dihedral angle at edge (i, j) is the angle between the other two vertices projected onto
+// the plane normal to the edge: an independent definition, checked on random tets of both signs.
+TEST(QualityMetrics, DihedralAnglesMatchEdgeProjectionDefinition) {
+  std::mt19937 rng(7);
+  std::uniform_real_distribution<double> u(-0.4, 0.4);
+  for (int trial = 0; trial < 500; ++trial) {
+    std::array<Vec3, 4> p = {Vec3(0, 0, 0), Vec3(1, 0, 0), Vec3(0, 1, 0), Vec3(0, 0, 1)};
+    for (Vec3& q : p) q += Vec3(u(rng), u(rng), u(rng));
+    double lo = 180.0, hi = 0.0;
+    for (int i = 0; i < 4; ++i) {
+      for (int j = i + 1; j < 4; ++j) {
+        int k = -1, l = -1;
+        for (int x = 0; x < 4; ++x) {
+          if (x == i || x == j) continue;
+          (k < 0 ? k : l) = x;
+        }
+        const Vec3 e = (p[j] - p[i]).normalized();
+        Vec3 a = p[k] - p[i], b = p[l] - p[i];
+        a -= a.dot(e) * e;
+        b -= b.dot(e) * e;
+        const double angle = std::acos(a.dot(b) / (a.norm() * b.norm())) * 180.0 / M_PI;
+        lo = std::min(lo, angle);
+        hi = std::max(hi, angle);
+      }
+    }
+    const TetMetrics m = tet_metrics(p);
+    EXPECT_NEAR(m.min_dihedral, lo, 1e-9);
+    EXPECT_NEAR(m.max_dihedral, hi, 1e-9);
+  }
 }
 
 TEST(QualityMetrics, InvertedAndFlatTets) {
