@@ -225,6 +225,38 @@ TEST(QualityValidate, IcosahedronIsAClosedSphere) {
   EXPECT_NEAR(s.area, 5.0 * std::sqrt(3.0) * 4.0, 1e-12);
 }
 
+TEST(QualityValidate, QuadTorusHasGenusOne) {
+  // An n x m grid of quads wrapped on a torus (R = 3, r = 1), outward: V = nm, E = 2nm, F = nm.
+  const int n = 24, m = 12;
+  Mesh t;
+  for (int i = 0; i < n; ++i) {
+    for (int j = 0; j < m; ++j) {
+      const double u = 2 * M_PI * i / n, v = 2 * M_PI * j / m;
+      t.points.emplace_back((3 + std::cos(v)) * std::cos(u), (3 + std::cos(v)) * std::sin(u),
+                            std::sin(v));
+    }
+  }
+  auto id = [&](int i, int j) { return static_cast<std::int32_t>((i % n) * m + (j % m)); };
+  for (int i = 0; i < n; ++i) {
+    for (int j = 0; j < m; ++j)
+      t.quads.add({id(i, j), id(i + 1, j), id(i + 1, j + 1), id(i, j + 1)});
+  }
+  SurfaceCheck s = check_surface(t);
+  EXPECT_EQ(s.vertices, n * m);
+  EXPECT_EQ(s.edges, 2 * n * m);
+  EXPECT_EQ(s.euler_characteristic, 0);
+  EXPECT_EQ(s.genus, 1);
+  EXPECT_TRUE(s.closed_manifold());
+  EXPECT_TRUE(s.oriented());
+  // The polyhedral torus is inscribed in the smooth one (volume 2 pi^2 R r^2 = 59.2).
+  EXPECT_GT(s.enclosed_volume, 0.9 * 2 * M_PI * M_PI * 3);
+  EXPECT_LT(s.enclosed_volume, 2 * M_PI * M_PI * 3);
+  // Flipping every quad flips the sign of the volume and keeps the orientation consistent.
+  for (auto& q : t.quads.cells) std::swap(q[1], q[3]);
+  const double flipped = check_surface(t).enclosed_volume;
+  EXPECT_NEAR(flipped, -s.enclosed_volume, 1e-12);
+}
+
 TEST(QualityValidate, KuhnCubeIsValid) {
   const Mesh m = kuhn_grid(1);
   const VolumeCheck v = check_volume(m);
