@@ -6,6 +6,7 @@ add_library(octomesh_mesh STATIC
   format_util.cpp
   gmsh_io.cpp
   medit_io.cpp
+  medit_sol.cpp
   meshb_io.cpp
   abaqus_io.cpp
   stl_io.cpp
