@@ -43,8 +43,8 @@ struct SurfaceCheck {
   std::int64_t degenerate_faces = 0;      // repeated ids, or all corners on one line (exact)
   std::int64_t components = 0;            // connected through shared vertices
   std::int64_t euler_characteristic = 0;  // vertices - edges + faces
-  std::int64_t genus = -1;                // (2 components - chi) / 2 when closed_manifold()
-                                          // and oriented(), else -1
+  std::int64_t genus = -1;                // (2 components - chi) / 2, summed over components,
+                                          // when closed_manifold() and oriented(), else -1
   double area = 0.0;                      // mm^2; a quad counts as the mean of its two
                                           // triangulations
   double enclosed_volume = 0.0;           // mm^3, signed (divergence theorem; positive for an
@@ -78,7 +78,9 @@ struct VolumeCheck {
   std::int64_t overshared_faces = 0;   // faces in more than two cells
   std::int64_t misoriented_faces = 0;  // faces in two cells traversed in the same direction
   std::int64_t hanging_nodes = 0;      // vertices of boundary faces lying strictly inside an
-                                       // edge or a face of another boundary face (exact)
+                                       // edge or a face of another boundary face (exact; a
+                                       // non-planar quad face counts as the 4 triangles of its
+                                       // two diagonal splits)
   std::int64_t boundary_faces = 0;     // faces in exactly one cell
   std::int64_t interior_faces = 0;     // faces in exactly two cells
   std::array<std::int64_t, 5> tets_by_boundary_faces{};   // [k]: tets with k boundary faces
@@ -90,7 +92,8 @@ struct VolumeCheck {
   bool conforming() const {
     return overshared_faces == 0 && misoriented_faces == 0 && hanging_nodes == 0;
   }
-  /// conforming(), no inverted cell, and a closed, oriented boundary.
+  /// conforming(), no inverted cell, and a closed, oriented boundary (boundary vertices where
+  /// two parts touch at a point only are allowed: boundary.nonmanifold_vertices is not tested).
   bool valid() const {
     return conforming() && inverted == 0 && boundary.boundary_edges == 0 &&
            boundary.nonmanifold_edges == 0 && boundary.oriented();
