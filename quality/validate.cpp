@@ -2,7 +2,6 @@
 
 #include <tbb/parallel_for.h>
 #include <tbb/parallel_reduce.h>
-#include <tbb/parallel_sort.h>
 
 #include <Eigen/Geometry>
 #include <algorithm>
@@ -46,6 +45,30 @@ class DisjointSets {
  private:
   std::vector<size_t> parent_;
 };
+
+// Sorts `items` by `less`, given that `bucket_of(item)` (in [0, buckets)) is the leading part of
+// the order: a counting sort into buckets, then each (small) bucket sorted on its own. Linear in
+// the number of items for mesh keys bucketed by their smallest vertex id.
+template <typename T, typename Bucket, typename Less>
+std::vector<T> bucket_sort(const std::vector<T>& items, size_t buckets, Bucket bucket_of,
+                           Less less) {
+  std::vector<size_t> start(buckets + 1, 0);
+  for (const T& item : items) ++start[bucket_of(item) + 1];
+  for (size_t b = 0; b < buckets; ++b) start[b + 1] += start[b];
+  std::vector<T> sorted(items.size());
+  {
+    std::vector<size_t> fill(start.begin(), start.end() - 1);
+    for (const T& item : items) sorted[fill[bucket_of(item)]++] = item;
+  }
+  tbb::parallel_for(tbb::blocked_range<size_t>(0, buckets),
+                    [&](const tbb::blocked_range<size_t>& r) {
+                      for (size_t b = r.begin(); b != r.end(); ++b) {
+                        std::sort(sorted.begin() + static_cast<std::ptrdiff_t>(start[b]),
+                                  sorted.begin() + static_cast<std::ptrdiff_t>(start[b + 1]), less);
+                      }
+                    });
+  return sorted;
+}
 
 template <int N>
 void check_block_ids(const CellBlock<N>& block, const char* what, size_t num_points) {
@@ -135,12 +158,13 @@ SurfaceCheck check_faces(const std::vector<Vec3>& points, const FaceList& faces)
                             static_cast<std::uint8_t>(k), static_cast<std::uint8_t>(a < b)});
     }
   }
-  tbb::parallel_sort(half_edges.begin(), half_edges.end(),
-                     [](const HalfEdge& x, const HalfEdge& y) {
-                       if (x.key != y.key) return x.key < y.key;
-                       if (x.face != y.face) return x.face < y.face;
-                       return x.side < y.side;
-                     });
+  half_edges = bucket_sort(
+      half_edges, points.size(), [](const HalfEdge& h) { return static_cast<size_t>(h.key >> 32); },
+      [](const HalfEdge& x, const HalfEdge& y) {
+        if (x.key != y.key) return x.key < y.key;
+        if (x.face != y.face) return x.face < y.face;
+        return x.side < y.side;
+      });
 
   // Corners around a vertex are joined when their faces share an edge at that vertex; a vertex
   // whose corners fall into more than one set has more than one fan.
@@ -320,29 +344,14 @@ std::vector<CellFace> cell_faces(const Mesh& mesh) {
       faces[4 * nt + 6 * h + f] = quad_face(v, static_cast<std::int64_t>(nt + h), f);
     }
   });
-  // Bucket by the smallest id (a counting sort), then sort each small bucket: linear in the
-  // number of faces, and the same order as a full sort by (hi, lo, tag).
-  const size_t np = mesh.points.size();
-  std::vector<size_t> start(np + 1, 0);
-  for (const CellFace& f : faces) ++start[(f.hi >> 32) + 1];
-  for (size_t v = 0; v < np; ++v) start[v + 1] += start[v];
-  std::vector<CellFace> sorted(faces.size());
-  {
-    std::vector<size_t> fill(start.begin(), start.end() - 1);
-    for (const CellFace& f : faces) sorted[fill[f.hi >> 32]++] = f;
-  }
-  tbb::parallel_for(tbb::blocked_range<size_t>(0, np), [&](const tbb::blocked_range<size_t>& r) {
-    for (size_t v = r.begin(); v != r.end(); ++v) {
-      std::sort(sorted.begin() + static_cast<std::ptrdiff_t>(start[v]),
-                sorted.begin() + static_cast<std::ptrdiff_t>(start[v + 1]),
-                [](const CellFace& a, const CellFace& b) {
-                  if (a.hi != b.hi) return a.hi < b.hi;
-                  if (a.lo != b.lo) return a.lo < b.lo;
-                  return a.tag < b.tag;
-                });
-    }
-  });
-  return sorted;
+  // Bucketed by the smallest id, which leads the key.
+  return bucket_sort(
+      faces, mesh.points.size(), [](const CellFace& f) { return static_cast<size_t>(f.hi >> 32); },
+      [](const CellFace& a, const CellFace& b) {
+        if (a.hi != b.hi) return a.hi < b.hi;
+        if (a.lo != b.lo) return a.lo < b.lo;
+        return a.tag < b.tag;
+      });
 }
 
 struct FaceMatching {
