@@ -353,9 +353,11 @@ Hierarchy build_hierarchy(const std::vector<Box>& boxes) {
 // Keeps the smallest `limit` pairs seen.
 struct Collector {
   std::size_t count = 0;
+  std::size_t without_degenerate = 0;
   std::vector<std::pair<int, int>> examples;
-  void add(int a, int b, std::size_t limit) {
+  void add(int a, int b, bool degenerate, std::size_t limit) {
     ++count;
+    if (!degenerate) ++without_degenerate;
     if (limit == 0) return;
     examples.emplace_back(std::min(a, b), std::max(a, b));
     if (examples.size() >= 2 * limit + 16) trim(limit);
@@ -399,8 +401,13 @@ std::vector<Face> collect_faces(const Mesh& mesh) {
 SelfIntersection find_self_intersections(const Mesh& mesh, std::size_t max_examples) {
   const std::vector<Face> faces = collect_faces(mesh);
   SelfIntersection result;
-  if (faces.size() < 2) return result;
   const std::vector<Vec3>& pts = mesh.points;
+  std::vector<char> flat(faces.size());
+  tbb::parallel_for(std::size_t{0}, faces.size(), [&](std::size_t f) {
+    flat[f] = collinear(pts[faces[f][0]], pts[faces[f][1]], pts[faces[f][2]]) ? 1 : 0;
+  });
+  result.degenerate_faces = static_cast<std::size_t>(std::count(flat.begin(), flat.end(), 1));
+  if (faces.size() < 2) return result;
 
   std::vector<Box> boxes(faces.size());
   tbb::parallel_for(std::size_t{0}, faces.size(), [&](std::size_t f) {
@@ -439,7 +446,11 @@ SelfIntersection find_self_intersections(const Mesh& mesh, std::size_t max_examp
                ++r) {
             if (!overlap(box, h.face_box[r])) continue;
             const Face& other = faces[static_cast<std::size_t>(h.order[r])];
-            if (faces_intersect(pts, face, other)) out.add(h.order[s], h.order[r], max_examples);
+            if (faces_intersect(pts, face, other)) {
+              const bool degenerate = flat[static_cast<std::size_t>(h.order[s])] ||
+                                      flat[static_cast<std::size_t>(h.order[r])];
+              out.add(h.order[s], h.order[r], degenerate, max_examples);
+            }
           }
           continue;
         }
@@ -451,6 +462,7 @@ SelfIntersection find_self_intersections(const Mesh& mesh, std::size_t max_examp
   });
   for (Collector& c : collectors) {
     result.pairs += c.count;
+    result.pairs_without_degenerate += c.without_degenerate;
     result.examples.insert(result.examples.end(), c.examples.begin(), c.examples.end());
   }
   std::sort(result.examples.begin(), result.examples.end());

@@ -31,6 +31,12 @@ namespace octomesh {
 struct SelfIntersection {
   std::size_t pairs = 0;                      // number of intersecting face pairs
   std::vector<std::pair<int, int>> examples;  // the smallest pairs (first < second), sorted
+  // Of `pairs`, those where neither face has zero area (collinear corners, exact).
+  std::size_t pairs_without_degenerate = 0;
+  // Faces of zero area. pairs_without_degenerate + degenerate_faces is the count of the
+  // convention that reports each zero-area face once (paired with itself) instead of testing it
+  // against the others: 103,805 for vtkFlyingEdges3D on ch2bet at iso 60, as in ANCHORS.md.
+  std::size_t degenerate_faces = 0;
 };
 
 /// Counts the intersecting face pairs of the mesh's triangles and quads (definitions above) and

@@ -41,6 +41,8 @@ TEST(SelfIntersection, CrossingPairAndSeparatedPair) {
   m.tris.add({a, b, c});
   const SelfIntersection r = find_self_intersections(m);
   EXPECT_EQ(r.pairs, 1u);
+  EXPECT_EQ(r.pairs_without_degenerate, 1u);
+  EXPECT_EQ(r.degenerate_faces, 0u);
   ASSERT_EQ(r.examples.size(), 1u);
   EXPECT_EQ(r.examples[0], std::make_pair(0, 1));
 
@@ -202,6 +204,21 @@ TEST(SelfIntersection, ZeroAreaTriangles) {
     dot.tris.add({q, q, q});
   }
   EXPECT_EQ(count(dot), 1u);
+  // The zero-area faces are counted, and pairs holding one are told apart.
+  const SelfIntersection r = find_self_intersections(dot);
+  EXPECT_EQ(r.degenerate_faces, 2u);
+  EXPECT_EQ(r.pairs_without_degenerate, 0u);
+  Mesh mixed = pierce;  // the piercing segment plus a crossing non-degenerate face
+  {
+    const int a = add_point(mixed, 1, 0.25, -1);
+    const int b = add_point(mixed, 1, 0.25, 1);
+    const int c = add_point(mixed, 3, 3, 0.5);
+    mixed.tris.add({a, b, c});
+  }
+  const SelfIntersection rm = find_self_intersections(mixed);
+  EXPECT_EQ(rm.pairs, 2u);  // the new face crosses the base triangle, not the segment
+  EXPECT_EQ(rm.pairs_without_degenerate, 1u);
+  EXPECT_EQ(rm.degenerate_faces, 1u);
 }
 
 TEST(SelfIntersection, DuplicateFace) {
