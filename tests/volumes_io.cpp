@@ -128,6 +128,15 @@ TEST(VolumesIo, VdbGridNameAndBackground) {
   const Volume r = read_volume(dir + "/v.vdb#density");
   expect_geometry(r.geometry, v.geometry, 1e-12);
   EXPECT_EQ(r.values, v.values);
+  // Zeros inside a box whose faces all hold active voxels: no stored box, the active bounding box
+  // gives the dims, and the inactive voxels inside read as the background 0.
+  Volume holes = test_volume(true);
+  holes.values[static_cast<size_t>(holes.geometry.flat_index(3, 2, 1))] = 0.0f;
+  holes.values[static_cast<size_t>(holes.geometry.flat_index(0, 0, 0))] = 0.0f;
+  write_volume(holes, dir + "/holes.vdb");
+  const Volume rh = read_volume(dir + "/holes.vdb");
+  expect_geometry(rh.geometry, holes.geometry, 1e-12);
+  EXPECT_EQ(rh.values, holes.values);
   EXPECT_EQ(error_of(dir + "/v.vdb#pressure"),
             "'" + dir + "/v.vdb' has no grid named 'pressure'; its grids: density (float)");
 }

@@ -21,6 +21,7 @@
 #include <fstream>
 #include <limits>
 #include <mutex>
+#include <optional>
 #include <vector>
 
 #include "common/atomic_file.h"
@@ -258,6 +259,29 @@ void find_non_finite(const unsigned char* buf, size_t count, bool swap, std::int
   }
 }
 
+// The uncompressed length a file records: a gzip file's trailer (ISIZE, the length mod 2^32 of
+// its last member), or a plain file's size.
+struct StoredLength {
+  bool gzip = false;
+  std::uint64_t bytes = 0;
+};
+
+std::optional<StoredLength> stored_length(const std::string& path) {
+  std::ifstream in(path, std::ios::binary | std::ios::ate);
+  const std::streamoff size = in.tellg();
+  if (!in || size < 18) return std::nullopt;
+  unsigned char magic[2] = {0, 0};
+  in.seekg(0);
+  in.read(reinterpret_cast<char*>(magic), 2);
+  if (magic[0] != 0x1f || magic[1] != 0x8b) return StoredLength{false, std::uint64_t(size)};
+  unsigned char t[4];
+  in.seekg(size - 4);
+  in.read(reinterpret_cast<char*>(t), 4);
+  if (!in) return std::nullopt;
+  return StoredLength{true, std::uint64_t(t[0]) | std::uint64_t(t[1]) << 8 |
+                                std::uint64_t(t[2]) << 16 | std::uint64_t(t[3]) << 24};
+}
+
 NiftiPayload scan_nifti(const std::string& path) {
   NiftiPayload p;
   gzFile f = gzopen(path.c_str(), "rb");
@@ -290,6 +314,19 @@ NiftiPayload scan_nifti(const std::string& path) {
   p.checked = true;
   p.expected = samples * width;
   const bool is_float32 = datatype == 16, is_float64 = datatype == 64;
+  // Integer samples cannot be NaN: the length alone matters, and a gzip trailer that records
+  // exactly the announced length (mod 2^32) spares a second inflation of the file.
+  const std::uint64_t needed = static_cast<std::uint64_t>(vox_offset) + p.expected;
+  if (!is_float32 && !is_float64) {
+    const auto length = stored_length(path);
+    const bool whole = length && (length->gzip ? length->bytes == (needed & 0xffffffffu)
+                                               : length->bytes >= needed);
+    if (whole) {
+      p.available = p.expected;
+      gzclose(f);
+      return p;
+    }
+  }
   // Skip the extensions up to vox_offset.
   const auto skip = static_cast<z_off_t>(vox_offset) - static_cast<z_off_t>(kHeader);
   if (skip > 0 && gzseek(f, skip, SEEK_CUR) < 0) p.corrupt = true;

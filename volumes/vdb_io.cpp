@@ -154,8 +154,12 @@ void write_vdb(const Volume& volume, const std::string& path) {
                                      static_cast<int>(i / (g.dims[0] * g.dims[1]))),
                       data[s]);
   }
-  grid->insertMeta(kDenseMin, openvdb::Vec3IMetadata(openvdb::Vec3i(0, 0, 0)));
-  grid->insertMeta(kDenseMax, openvdb::Vec3IMetadata(openvdb::Vec3i(hi.x(), hi.y(), hi.z())));
+  // Only a volume whose active voxels do not reach every face needs its box stored; otherwise
+  // the file is an ordinary grid that any OpenVDB reader sees the same way.
+  if (grid->evalActiveVoxelBoundingBox() != box) {
+    grid->insertMeta(kDenseMin, openvdb::Vec3IMetadata(openvdb::Vec3i(0, 0, 0)));
+    grid->insertMeta(kDenseMax, openvdb::Vec3IMetadata(openvdb::Vec3i(hi.x(), hi.y(), hi.z())));
+  }
   try {
     openvdb::io::File file(path);
     file.write({grid});
