@@ -1,5 +1,6 @@
 #include "contour/adaptive_dc.h"
 
+#include <Eigen/Geometry>
 #include <tbb/parallel_for.h>
 
 #include <algorithm>
@@ -9,6 +10,7 @@
 #include <vector>
 
 #include "common/errors.h"
+#include "common/tolerances.h"
 
 namespace octomesh {
 
@@ -20,6 +22,40 @@ constexpr int kMaxRepairRounds = kOctreeMaxLevel + 2;
 
 // Local index (in the leaf) of the minimal edge for the leaf at ring position q (octree.h).
 constexpr int kRingLocalEdge[4] = {3, 2, 0, 1};
+
+// How well a quad's split along a-c keeps the two triangles in one plane (cosine of the angle
+// between their normals; -2 when one of them has zero area).
+double split_score(const Vec3& a, const Vec3& b, const Vec3& c, const Vec3& d) {
+  const Vec3 n1 = (b - a).cross(c - a), n2 = (c - a).cross(d - a);
+  const double l = n1.norm() * n2.norm();
+  return l > 0.0 ? n1.dot(n2) / l : -2.0;
+}
+
+struct Polygon {
+  std::array<std::int32_t, 4> v{};  // vertex ids, counter-clockwise seen from outside
+  int n = 0;                        // 3 or 4
+  Vec3 outward;                     // the minimal edge's direction from inside to outside
+};
+
+bool faces_outward(const Vec3& a, const Vec3& b, const Vec3& c, const Vec3& d) {
+  return (b - a).cross(c - a).dot(d) > 0.0;
+}
+
+// How a polygon may be split so that every triangle faces its outward direction: 0 (along v0-v2)
+// or 1 (along v1-v3), the flatter split when both do; for a triangle 0 when it faces outward;
+// -1 when nothing faces outward.
+int facing_split(const std::vector<Vec3>& x, const Polygon& p) {
+  const Vec3& a = x[static_cast<size_t>(p.v[0])];
+  const Vec3& b = x[static_cast<size_t>(p.v[1])];
+  const Vec3& c = x[static_cast<size_t>(p.v[2])];
+  if (p.n == 3) return faces_outward(a, b, c, p.outward) ? 0 : -1;
+  const Vec3& d = x[static_cast<size_t>(p.v[3])];
+  const bool ok02 = faces_outward(a, b, c, p.outward) && faces_outward(a, c, d, p.outward);
+  const bool ok13 = faces_outward(b, c, d, p.outward) && faces_outward(b, d, a, p.outward);
+  if (ok02 != ok13) return ok02 ? 0 : 1;
+  if (!ok02) return -1;
+  return split_score(a, b, c, d) >= split_score(b, c, d, a) ? 0 : 1;
+}
 
 struct Faces {
   std::vector<std::int32_t> corner;  // all faces' vertex ids, concatenated
@@ -36,14 +72,6 @@ std::uint64_t edge_key(std::int32_t a, std::int32_t b) {
   const auto lo = static_cast<std::uint64_t>(std::min(a, b));
   const auto hi = static_cast<std::uint64_t>(std::max(a, b));
   return lo << 32 | hi;
-}
-
-// How well a quad's split along a-c keeps the two triangles in one plane (cosine of the angle
-// between their normals; -2 when one of them has zero area).
-double split_score(const Vec3& a, const Vec3& b, const Vec3& c, const Vec3& d) {
-  const Vec3 n1 = (b - a).cross(c - a), n2 = (c - a).cross(d - a);
-  const double l = n1.norm() * n2.norm();
-  return l > 0.0 ? n1.dot(n2) / l : -2.0;
 }
 
 // Vertices whose faces do not form a single consistently oriented fan, and vertices of edges not
@@ -170,58 +198,78 @@ Mesh adaptive_dual_contour(const GridField& field, const SurfaceOptions& options
     for (size_t s = 0; s < surface_leaves.size(); ++s)
       base[s + 1] = base[s] + static_cast<std::int32_t>(surfaces[s].vertices.size());
     const size_t vertex_count = static_cast<size_t>(base.back());
-    std::vector<Vec3> points(vertex_count);
+    std::vector<Vec3> points(vertex_count), mass(vertex_count);
     std::vector<std::int32_t> owner(vertex_count);
     for (size_t s = 0; s < surface_leaves.size(); ++s)
       for (size_t k = 0; k < surfaces[s].vertices.size(); ++k) {
         points[static_cast<size_t>(base[s]) + k] = surfaces[s].vertices[k];
+        mass[static_cast<size_t>(base[s]) + k] = surfaces[s].mass_points[k];
         owner[static_cast<size_t>(base[s]) + k] = static_cast<std::int32_t>(surface_leaves[s]);
       }
 
-    // One polygon per sign-change minimal edge, oriented from inside to outside.
-    std::vector<std::array<std::int32_t, 4>> polygons;
-    std::vector<std::int8_t> sides;
+    // One polygon per sign-change minimal edge, oriented from inside to outside (in index space;
+    // a mirroring direction matrix reverses every face at the end).
+    std::vector<Polygon> polygons;
     polygons.reserve(edges.size());
     for (const MinimalEdge& e : edges) {
       std::array<std::int32_t, 4> ring;
       for (int q = 0; q < 4; ++q) {
-        const size_t s = static_cast<size_t>(slot[static_cast<size_t>(e.ring[static_cast<size_t>(q)])]);
+        const size_t s =
+            static_cast<size_t>(slot[static_cast<size_t>(e.ring[static_cast<size_t>(q)])]);
         ring[static_cast<size_t>(q)] =
-            base[s] + surfaces[s].edge_vertex[static_cast<size_t>(4 * e.axis + kRingLocalEdge[q])];
+            base[s] +
+            surfaces[s].edge_vertex[static_cast<size_t>(4 * e.axis + kRingLocalEdge[q])];
       }
-      std::array<std::int32_t, 4> poly{};
-      int n = 0;
+      Polygon poly;
       for (int q = 0; q < 4; ++q)
         if (ring[static_cast<size_t>(q)] != ring[static_cast<size_t>((q + 3) % 4)])
-          poly[static_cast<size_t>(n++)] = ring[static_cast<size_t>(q)];
-      if (!e.start_inside) std::reverse(poly.begin(), poly.begin() + n);
-      if (n < 3) {
-        poly = ring;  // cannot happen on a valid octree; the manifold check flags it
-        n = 4;
+          poly.v[static_cast<size_t>(poly.n++)] = ring[static_cast<size_t>(q)];
+      if (poly.n < 3) {
+        poly.v = ring;  // cannot happen on a balanced octree; the manifold check flags it
+        poly.n = 4;
       }
+      if (!e.start_inside) std::reverse(poly.v.begin(), poly.v.begin() + poly.n);
+      poly.outward = Vec3::Zero();
+      poly.outward[e.axis] = e.start_inside ? 1.0 : -1.0;
       polygons.push_back(poly);
-      sides.push_back(static_cast<std::int8_t>(n));
     }
 
-    // Faces: quads kept or split along the flatter diagonal (avoiding an existing edge).
+    // A polygon that no diagonal splits into triangles facing its edge's outward direction is a
+    // fold (minimisers pulled apart by sharp or noisy data): its vertices go back to their mass
+    // points, repeated while anything changes.
+    for (int fold_round = 0; fold_round < tol::kDcFoldRounds; ++fold_round) {
+      std::int64_t changed = 0;
+      for (const Polygon& p : polygons) {
+        if (facing_split(points, p) >= 0) continue;
+        for (int k = 0; k < p.n; ++k) {
+          const size_t v = static_cast<size_t>(p.v[static_cast<size_t>(k)]);
+          if (points[v] != mass[v]) {
+            points[v] = mass[v];
+            ++changed;
+          }
+        }
+      }
+      local.reverted_vertices += changed;
+      if (changed == 0) break;
+    }
+
+    // Faces: quads kept or split along the better facing diagonal (avoiding an existing edge).
     Faces faces;
     std::unordered_set<std::uint64_t> polygon_edges;
     if (!options.quads) {
       polygon_edges.reserve(4 * polygons.size());
-      for (size_t p = 0; p < polygons.size(); ++p)
-        for (int k = 0; k < sides[p]; ++k)
-          polygon_edges.insert(edge_key(polygons[p][static_cast<size_t>(k)],
-                                        polygons[p][static_cast<size_t>((k + 1) % sides[p])]));
+      for (const Polygon& p : polygons)
+        for (int k = 0; k < p.n; ++k)
+          polygon_edges.insert(
+              edge_key(p.v[static_cast<size_t>(k)], p.v[static_cast<size_t>((k + 1) % p.n)]));
     }
-    for (size_t p = 0; p < polygons.size(); ++p) {
-      const auto& v = polygons[p];
-      if (sides[p] == 3 || options.quads) {
-        faces.add(v.data(), sides[p]);
+    for (const Polygon& p : polygons) {
+      const auto& v = p.v;
+      if (p.n == 3 || options.quads) {
+        faces.add(v.data(), p.n);
         continue;
       }
-      const Vec3 &a = points[static_cast<size_t>(v[0])], &b = points[static_cast<size_t>(v[1])],
-                 &c = points[static_cast<size_t>(v[2])], &d = points[static_cast<size_t>(v[3])];
-      bool split02 = split_score(a, b, c, d) >= split_score(b, c, d, a);
+      bool split02 = facing_split(points, p) != 1;
       const bool has02 = polygon_edges.count(edge_key(v[0], v[2])) != 0;
       const bool has13 = polygon_edges.count(edge_key(v[1], v[3])) != 0;
       if (split02 && has02 && !has13) split02 = false;
@@ -248,12 +296,15 @@ Mesh adaptive_dual_contour(const GridField& field, const SurfaceOptions& options
       Mesh mesh;
       mesh.points.resize(vertex_count);
       for (size_t v = 0; v < vertex_count; ++v) mesh.points[v] = grid.to_physical(points[v]);
+      const bool mirror = grid.direction.determinant() < 0.0;
       for (size_t f = 0; f < faces.size(); ++f) {
         const std::int32_t* c = faces.corner.data() + faces.start[f];
         if (faces.start[f + 1] - faces.start[f] == 3) {
-          mesh.tris.add({c[0], c[1], c[2]});
+          mesh.tris.add(mirror ? std::array<std::int32_t, 3>{c[0], c[2], c[1]}
+                               : std::array<std::int32_t, 3>{c[0], c[1], c[2]});
         } else {
-          mesh.quads.add({c[0], c[1], c[2], c[3]});
+          mesh.quads.add(mirror ? std::array<std::int32_t, 4>{c[0], c[3], c[2], c[1]}
+                                : std::array<std::int32_t, 4>{c[0], c[1], c[2], c[3]});
         }
       }
       local.leaves = static_cast<std::int64_t>(tree.leaf_count());

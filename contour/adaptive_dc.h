@@ -21,6 +21,7 @@ struct AdaptiveStats {
   std::int64_t quads = 0;
   int repair_rounds = 0;            // rounds that split leaves around a non-manifold vertex
   std::int64_t repaired_leaves = 0;  // leaves split by those rounds
+  std::int64_t reverted_vertices = 0;  // vertices moved back to their mass point (folds)
   std::array<std::int64_t, kOctreeMaxLevel + 1> surface_leaves_per_level{};
   OctreeStats octree;               // of the final octree
 };

@@ -304,6 +304,11 @@ void check_options(const OctreeOptions& o, int depth, const GridGeometry& grid) 
     throw InputError("octree option max_level_difference = " +
                      std::to_string(o.max_level_difference) + " is not accepted; use 1 or 2");
   }
+  if (o.seed_level < 0 || o.seed_level > kOctreeMaxLevel) {
+    throw InputError("octree option seed_level = " + std::to_string(o.seed_level) +
+                     " is not accepted; it must be in [0, " + std::to_string(kOctreeMaxLevel) +
+                     "]");
+  }
   for (const RegionOfInterest& r : o.regions) {
     if (r.level < 0 || r.level > depth) {
       throw InputError("octree region of interest level = " + std::to_string(r.level) +
@@ -493,11 +498,21 @@ Qef lattice_qef(const Octree& tree, const CellProbe& cell, int n, const double* 
   return total;
 }
 
-Qef::Solution solve_in_cell(const Qef& qef, const CellProbe& cell) {
+std::pair<Vec3, Vec3> vertex_box(const CellProbe& cell) {
   const double s = static_cast<double>(cell.size());
   const Vec3 lo = Octree::to_index(to_vec(cell.origin())) +
                   Vec3::Constant(tol::kOctreeVertexMargin * s);
-  const Vec3 hi = lo + Vec3::Constant((1.0 - 2.0 * tol::kOctreeVertexMargin) * s);
+  return {lo, lo + Vec3::Constant((1.0 - 2.0 * tol::kOctreeVertexMargin) * s)};
+}
+
+Vec3 mass_in_cell(const Qef& qef, const CellProbe& cell) {
+  const auto [lo, hi] = vertex_box(cell);
+  if (qef.count() == 0) return 0.5 * (lo + hi);
+  return qef.mass_point().cwiseMax(lo).cwiseMin(hi);
+}
+
+Qef::Solution solve_in_cell(const Qef& qef, const CellProbe& cell) {
+  const auto [lo, hi] = vertex_box(cell);
   Qef::Solution sol = qef.solve(lo, hi);
   sol.x = sol.x.cwiseMax(lo).cwiseMin(hi);
   return sol;
@@ -511,49 +526,76 @@ void Octree::build() {
   const GridGeometry& grid = field_->geometry();
   const float* dense = field_->dense();
 
-  // Min/max pyramid of stored data: level p holds blocks of 2^(kBlockLog + p) cells, each over
-  // the closed vertex range of its block (off-image vertices count as -infinity).
-  pyramid_levels_ = dense != nullptr && depth_ >= kBlockLog ? depth_ - kBlockLog + 1 : 0;
-  if (pyramid_levels_ > 0) {
-    pyramid_offset_.assign(static_cast<size_t>(pyramid_levels_ + 1), 0);
-    for (int p = 0; p < pyramid_levels_; ++p) {
-      const std::int64_t nb = std::int64_t{1} << (depth_ - kBlockLog - p);
-      pyramid_offset_[static_cast<size_t>(p + 1)] = pyramid_offset_[static_cast<size_t>(p)] + nb * nb * nb;
+  // Min/max pyramid. Stored data: base cells of 2^kBlockLog voxels, each over the closed vertex
+  // range of its block (off-image vertices count as -infinity). Computed fields: base cells of
+  // level seed_level over their 8 corners.
+  if (dense != nullptr) {
+    pyramid_base_ = depth_ >= kBlockLog ? depth_ - kBlockLog : -1;
+  } else {
+    pyramid_base_ = std::min(std::max(options_.seed_level, 0), depth_);
+  }
+  if (pyramid_base_ >= 0) {
+    pyramid_offset_.assign(static_cast<size_t>(pyramid_base_ + 2), 0);
+    for (int p = 0; p <= pyramid_base_; ++p) {
+      const std::int64_t nb = std::int64_t{1} << (pyramid_base_ - p);
+      pyramid_offset_[static_cast<size_t>(p + 1)] =
+          pyramid_offset_[static_cast<size_t>(p)] + nb * nb * nb;
     }
     pyramid_min_.assign(static_cast<size_t>(pyramid_offset_.back()), 0.0f);
     pyramid_max_.assign(pyramid_min_.size(), 0.0f);
-    const std::int64_t nb = std::int64_t{1} << (depth_ - kBlockLog);
-    const std::int64_t bs = std::int64_t{1} << kBlockLog;
+    const std::int64_t nb = std::int64_t{1} << pyramid_base_;
+    const std::int64_t bs = std::int64_t{1} << (depth_ - pyramid_base_);
+    std::vector<float> seed;  // computed fields: the corners of the base cells
+    if (dense == nullptr) {
+      const std::int64_t m = nb + 1;
+      seed.resize(static_cast<size_t>(m * m * m));
+      tbb::parallel_for(std::int64_t{0}, m, [&](std::int64_t k) {
+        for (std::int64_t j = 0; j < m; ++j)
+          for (std::int64_t i = 0; i < m; ++i)
+            seed[static_cast<size_t>(i + m * (j + m * k))] = value({i * bs, j * bs, k * bs});
+      });
+    }
     tbb::parallel_for(std::int64_t{0}, nb, [&](std::int64_t bz) {
       for (std::int64_t by = 0; by < nb; ++by)
         for (std::int64_t bx = 0; bx < nb; ++bx) {
           const Index3 b{bx, by, bz};
-          Index3 lo, hi;
-          bool clipped = false;
-          for (int a = 0; a < 3; ++a) {
-            const size_t s = static_cast<size_t>(a);
-            lo[s] = std::max<std::int64_t>(b[s] * bs - kOctreeOffset, 0);
-            hi[s] = std::min<std::int64_t>(b[s] * bs + bs - kOctreeOffset, dims_[s] - 1);
-            if (b[s] * bs - kOctreeOffset < 0 || b[s] * bs + bs - kOctreeOffset > dims_[s] - 1)
-              clipped = true;
-          }
           float mn = std::numeric_limits<float>::infinity(), mx = kOffImage;
-          if (clipped) mn = kOffImage;
-          for (std::int64_t k = lo[2]; k <= hi[2]; ++k)
-            for (std::int64_t j = lo[1]; j <= hi[1]; ++j) {
-              const float* row = dense + (lo[0] + dims_[0] * (j + dims_[1] * k));
-              for (std::int64_t i = 0; i <= hi[0] - lo[0]; ++i) {
-                mn = std::min(mn, row[i]);
-                mx = std::max(mx, row[i]);
-              }
+          if (dense == nullptr) {
+            const std::int64_t m = nb + 1;
+            for (int c = 0; c < 8; ++c) {
+              const float f = seed[static_cast<size_t>((bx + (c & 1)) +
+                                                       m * ((by + (c >> 1 & 1)) +
+                                                            m * (bz + (c >> 2 & 1))))];
+              mn = std::min(mn, f);
+              mx = std::max(mx, f);
             }
+          } else {
+            Index3 lo, hi;
+            bool clipped = false;
+            for (int a = 0; a < 3; ++a) {
+              const size_t s = static_cast<size_t>(a);
+              lo[s] = std::max<std::int64_t>(b[s] * bs - kOctreeOffset, 0);
+              hi[s] = std::min<std::int64_t>(b[s] * bs + bs - kOctreeOffset, dims_[s] - 1);
+              if (b[s] * bs - kOctreeOffset < 0 || b[s] * bs + bs - kOctreeOffset > dims_[s] - 1)
+                clipped = true;
+            }
+            if (clipped) mn = kOffImage;
+            for (std::int64_t k = lo[2]; k <= hi[2]; ++k)
+              for (std::int64_t j = lo[1]; j <= hi[1]; ++j) {
+                const float* row = dense + (lo[0] + dims_[0] * (j + dims_[1] * k));
+                for (std::int64_t i = 0; i <= hi[0] - lo[0]; ++i) {
+                  mn = std::min(mn, row[i]);
+                  mx = std::max(mx, row[i]);
+                }
+              }
+          }
           const size_t at = static_cast<size_t>(bx + nb * (by + nb * bz));
           pyramid_min_[at] = mn;
           pyramid_max_[at] = mx;
         }
     });
-    for (int p = 1; p < pyramid_levels_; ++p) {
-      const std::int64_t n = std::int64_t{1} << (depth_ - kBlockLog - p);
+    for (int p = 1; p <= pyramid_base_; ++p) {
+      const std::int64_t n = std::int64_t{1} << (pyramid_base_ - p);
       const size_t base = static_cast<size_t>(pyramid_offset_[static_cast<size_t>(p)]);
       const size_t below = static_cast<size_t>(pyramid_offset_[static_cast<size_t>(p - 1)]);
       for (std::int64_t z = 0; z < n; ++z)
@@ -573,17 +615,18 @@ void Octree::build() {
     }
   }
 
-  // Min and max over the closed vertex set of a cell (stored data only).
+  // Whether the min/max of a cell is known (stored data: always; computed: at seed level or
+  // coarser), and that min/max.
+  auto range_known = [&](int level) { return dense != nullptr || level <= pyramid_base_; };
   auto cell_range = [&](int level, const Index3& index) -> std::pair<float, float> {
-    const int log_size = depth_ - level;
-    if (log_size >= kBlockLog) {
-      const int p = log_size - kBlockLog;
-      const std::int64_t n = std::int64_t{1} << (depth_ - kBlockLog - p);
+    if (pyramid_base_ >= 0 && level <= pyramid_base_) {
+      const int p = pyramid_base_ - level;
+      const std::int64_t n = std::int64_t{1} << level;
       const size_t at = static_cast<size_t>(pyramid_offset_[static_cast<size_t>(p)] +
                                             index[0] + n * (index[1] + n * index[2]));
       return {pyramid_min_[at], pyramid_max_[at]};
     }
-    const std::int64_t s = std::int64_t{1} << log_size;
+    const std::int64_t s = std::int64_t{1} << (depth_ - level);
     float mn = std::numeric_limits<float>::infinity(), mx = kOffImage;
     for (std::int64_t k = 0; k <= s; ++k)
       for (std::int64_t j = 0; j <= s; ++j)
@@ -616,13 +659,14 @@ void Octree::build() {
     for (double x : v) (x >= 0.0 ? any_in : any_out) = true;
     if (dense != nullptr) {
       if (!straddles(cell_range(level, index))) return Decision::kLeaf;
-    } else if (!(any_in && any_out)) {
+    } else if (!(any_in && any_out) &&
+               !(range_known(level) && straddles(cell_range(level, index)))) {
       return Decision::kLeaf;
     }
     if (cell.touches_outside(dims_)) return Decision::kSplit;
     if (!sign_test(v)) return Decision::kSplit;
     if (any_in && any_out && boundary_loops(2, v) != 1) return Decision::kSplit;
-    if (dense != nullptr) {
+    if (range_known(level + 1)) {
       // A child with surface that its corners do not show would be lost in this leaf.
       for (int c = 0; c < 8; ++c) {
         const Index3 ch = child_of(index, c);
@@ -946,6 +990,7 @@ LeafSurface Octree::leaf_surface(std::size_t i) const {
     const Qef q = lattice_qef(*this, cell, n, v.data());
     const Qef::Solution sol = solve_in_cell(q, cell);
     out.vertices.push_back(sol.x);
+    out.mass_points.push_back(mass_in_cell(q, cell));
     out.residuals.push_back(sol.residual);
     return out;
   }
@@ -983,12 +1028,14 @@ LeafSurface Octree::leaf_surface(std::size_t i) const {
   }
   if (components == 0) {
     out.vertices.push_back(to_index(to_vec(cell.origin()) + Vec3::Constant(0.5)));
+    out.mass_points.push_back(out.vertices.back());
     out.residuals.push_back(0.0);
     return out;
   }
   for (int k = 0; k < components; ++k) {
     const Qef::Solution sol = solve_in_cell(qefs[static_cast<size_t>(k)], cell);
     out.vertices.push_back(sol.x);
+    out.mass_points.push_back(mass_in_cell(qefs[static_cast<size_t>(k)], cell));
     out.residuals.push_back(sol.residual);
   }
   for (int e = 0; e < 12; ++e)

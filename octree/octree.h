@@ -58,6 +58,7 @@ struct MinimalEdge {
 /// axis + 2, mod 3), the vertex that a polygon around that edge uses.
 struct LeafSurface {
   std::vector<Vec3> vertices;       // index coordinates (voxels), each inside the leaf's cell
+  std::vector<Vec3> mass_points;    // the mass point of each vertex's crossings (same box)
   std::vector<double> residuals;    // QEF residual at each vertex (voxels^2)
   std::array<std::int8_t, 12> edge_vertex{0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0};
 };
@@ -74,8 +75,9 @@ class Octree {
  public:
   /// Builds the octree of `field` at isovalue `iso` (inside: value >= iso) top-down.
   /// A cell is never refined when it is homogeneous: for stored data (field.dense()) decided
-  /// exactly by a min/max pyramid over 8^3 blocks; for computed fields by the signs of its
-  /// 3 x 3 x 3 lattice of samples, so only cells near the surface are sampled. Otherwise it is
+  /// exactly by a min/max pyramid over 8^3 blocks; for computed fields by the seed samples
+  /// (options.seed_level) and the signs of its 3 x 3 x 3 lattice of samples, so only cells near
+  /// the surface are sampled. Otherwise it is
   /// refined (up to max_level) while any of these holds: level < min_level or a region of
   /// interest asks for more; the chosen error (feature-sensitive, in voxels, or QEF residual, in
   /// voxels^2) or the external field's maximum over its lattice exceeds error_tol; Ju's sign test
@@ -159,9 +161,11 @@ class Octree {
   Index3 dims_{0, 0, 0};
   std::vector<std::unordered_set<std::uint64_t>> nodes_;  // per level: packed index of every node
   std::vector<std::uint64_t> keys_;                       // leaves, sorted Morton keys
-  std::vector<float> pyramid_min_, pyramid_max_;          // stored data: min/max per block level
-  std::vector<std::int64_t> pyramid_offset_;              // first entry of each pyramid level
-  int pyramid_levels_ = 0;
+  // Min/max pyramid: entry level p holds the cells of level pyramid_base_ - p (stored data: exact
+  // over all their vertices; computed fields: over the seed samples).
+  std::vector<float> pyramid_min_, pyramid_max_;
+  std::vector<std::int64_t> pyramid_offset_;  // first entry of each pyramid level
+  int pyramid_base_ = -1;                     // -1: no pyramid
   OctreeStats stats_;
 };
 

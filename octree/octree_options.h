@@ -1,6 +1,7 @@
 // Options that control the adaptive signed octree: where it refines and how far.
 // Levels count from the root: level 0 is the root cell (covering the next power of two of the
-// grid), level L = ceil(log2(max cells per axis)) is the voxel level, the finest there is.
+// grid plus an outside layer), level L = octree_voxel_level(grid) = ceil(log2(max samples per
+// axis + 1)) is the voxel level, the finest there is (octree/octree.h).
 #pragma once
 
 #include <vector>
@@ -35,6 +36,12 @@ struct OctreeOptions {
   /// refined while the field's maximum over the cell exceeds error_tol. Not owned; may be null.
   const GridField* error_field = nullptr;
   int max_level_difference = 1;  // 1: 2:1 balance of face/edge/vertex neighbours; 2 allowed
+  /// Computed (implicit) fields only: before refining, the field is sampled at every corner of
+  /// the level-`seed_level` cells ((2^seed_level + 1)^3 samples, capped at the voxel level, where
+  /// the test is exact); a cell at that level or coarser is homogeneous only when those samples
+  /// inside it are on one side of iso. Finer cells are judged by their 3 x 3 x 3 lattice, so a
+  /// feature that no sample sees is missed. Stored fields use an exact min/max pyramid instead.
+  int seed_level = 7;
 };
 
 }  // namespace octomesh
