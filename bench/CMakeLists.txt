@@ -1,1 +1,17 @@
-# Side-by-side benchmarks against VTK, OpenVDB and CGAL.
+# Side-by-side benchmarks against VTK, OpenVDB and CGAL. Its own set of targets: the third-party
+# headers used here never reach the core.
+
+# surface_bench: octomesh's surfaces against vtkFlyingEdges3D, vtkMarchingCubes and OpenVDB's
+# volumeToMesh on the same volumes. The octomesh rows, the file inputs and the quality columns
+# appear as soon as the libraries that provide them exist.
+add_executable(surface_bench surface_bench.cpp)
+target_link_libraries(surface_bench PRIVATE octomesh_volumes octomesh_warnings CLI11::CLI11
+                      VTK::CommonCore VTK::CommonDataModel VTK::FiltersCore VTK::FiltersGeneral
+                      OpenVDB::openvdb)
+foreach(lib octomesh_contour octomesh_quality octomesh_volume_io)
+  if(TARGET ${lib})
+    target_link_libraries(surface_bench PRIVATE ${lib})
+    string(TOUPPER ${lib} flag)
+    target_compile_definitions(surface_bench PRIVATE HAVE_${flag}=1)
+  endif()
+endforeach()
