@@ -38,6 +38,7 @@ void run_surface(SurfaceCli& cli) {
     return load_input(cli.input);
   }();
   if (cli.input.labels) {
+    check_labels(input);
     throw InputError("surface --labels (multi-material interfaces) is not available yet");
   }
   if (!cli.iso) {

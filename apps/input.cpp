@@ -46,12 +46,16 @@ LoadedInput load_input(const InputOptions& o) {
   ro.labels = o.labels;
   ro.nan_as = o.nan_as;
   in.volume = read_volume(o.path, ro);
-  if (in.volume.is_labels() &&
-      std::all_of(in.volume.labels.begin(), in.volume.labels.end(), [](int l) { return l == 0; })) {
-    throw InputError("label image '" + o.path + "' holds no label other than the background 0");
-  }
   if (!in.volume.is_labels()) in.field = std::make_unique<VolumeField>(in.volume);
   return in;
+}
+
+void check_labels(const LoadedInput& input) {
+  const auto& l = input.volume.labels;
+  if (std::all_of(l.begin(), l.end(), [](std::int32_t v) { return v == 0; })) {
+    throw InputError("label image '" + input.description +
+                     "' holds no label other than the background 0");
+  }
 }
 
 void check_isovalue(const LoadedInput& input, double iso) {

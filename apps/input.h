@@ -35,6 +35,9 @@ struct LoadedInput {
 /// file, bad spec).
 LoadedInput load_input(const InputOptions& options);
 
+/// Throws InputError when a label input holds no label but the background 0.
+void check_labels(const LoadedInput& input);
+
 /// Throws InputError when `iso` is outside [min, max] of the image's samples; the message gives
 /// the range. No check for implicit inputs.
 void check_isovalue(const LoadedInput& input, double iso);

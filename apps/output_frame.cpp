@@ -1,5 +1,6 @@
 #include "apps/output_frame.h"
 
+#include <Eigen/LU>
 #include <map>
 #include <utility>
 

@@ -13,8 +13,8 @@ struct RenderOptions {
   int height = 900;
   bool edges = true;      // draw cell edges (skipped above edge_limit cells)
   size_t edge_limit = 400000;
-  double azimuth = 30.0;  // degrees, camera turned about the view-up axis
-  double elevation = 20.0;
+  double azimuth = -40.0;  // degrees about the superior axis, from the anterior view
+  double elevation = 15.0;
   char clip_axis = 'x';   // volume meshes: the normal of the cutting plane
 };
 

@@ -136,12 +136,18 @@ void render_mesh_png(const Mesh& mesh, const std::string& png_path, const Render
   window->SetOffScreenRendering(1);
   window->AddRenderer(renderer);
   window->SetSize(o.width, o.height);
+  // Physical LPS frame: look from the anterior (-y) with the superior (+z) axis up, then turn.
+  vtkCamera* camera = renderer->GetActiveCamera();
+  const double centre[3] = {0.5 * (bounds[0] + bounds[1]), 0.5 * (bounds[2] + bounds[3]),
+                            0.5 * (bounds[4] + bounds[5])};
+  camera->SetFocalPoint(centre);
+  camera->SetPosition(centre[0], centre[1] - 1.0, centre[2]);
+  camera->SetViewUp(0.0, 0.0, 1.0);
+  camera->Azimuth(o.azimuth);
+  camera->Elevation(o.elevation);
+  camera->OrthogonalizeViewUp();
   renderer->ResetCamera();
-  renderer->GetActiveCamera()->Azimuth(o.azimuth);
-  renderer->GetActiveCamera()->Elevation(o.elevation);
-  renderer->GetActiveCamera()->OrthogonalizeViewUp();
-  renderer->ResetCamera();
-  renderer->GetActiveCamera()->Zoom(1.15);
+  camera->Zoom(1.4);
   window->Render();
 
   vtkNew<vtkWindowToImageFilter> capture;
