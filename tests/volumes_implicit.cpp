@@ -60,6 +60,9 @@ TEST(VolumesImplicit, TorusAndShellValues) {
   EXPECT_NEAR(t->value(Vec3(0, 0, 0)), -12.0, kExact);
   EXPECT_NEAR(t->value(Vec3(0, -23, 4)), 3.0, kExact);
   EXPECT_NEAR(t->exact_volume(), 2.0 * kPi * kPi * 20.0 * 64.0, 1e-9);
+  // On the z axis: f = 8 - sqrt(400 + z^2), d/dz = -z / sqrt(400 + z^2).
+  EXPECT_NEAR((t->gradient(Vec3(0, 0, 15)) - Vec3(0, 0, -15.0 / 25.0)).norm(), 0.0, kExact);
+  EXPECT_EQ(t->gradient(Vec3(20, 0, 0)), Vec3::Zero());  // the core circle
   const auto s = make_shell(Vec3::Zero(), 10.0, 20.0);
   EXPECT_NEAR(s->value(Vec3(15, 0, 0)), 5.0, kExact);
   EXPECT_NEAR(s->value(Vec3(0, 0, 0)), -10.0, kExact);

@@ -210,6 +210,44 @@ TEST(VolumesIo, MetaImageHandWrittenUint8AndInt16) {
   EXPECT_EQ(s16.labels, std::vector<std::int32_t>(shorts.begin(), shorts.end()));
 }
 
+// A NIfTI-1 file written byte by byte: int16 samples with scl_slope 2 and scl_inter -5.
+TEST(VolumesIo, NiftiHandWrittenScaledInt16) {
+  const std::string dir = scratch("nifti_scaled");
+  std::vector<char> h(352, 0);
+  auto put = [&h](size_t at, auto v) { std::memcpy(&h[at], &v, sizeof v); };
+  put(0, std::int32_t(348));
+  const std::int16_t dim[8] = {3, 4, 3, 2, 1, 1, 1, 1};
+  std::memcpy(&h[40], dim, sizeof dim);
+  put(70, std::int16_t(4));   // datatype int16
+  put(72, std::int16_t(16));  // bitpix
+  const float pixdim[8] = {1, 0.5f, 0.75f, 3, 1, 1, 1, 1};
+  std::memcpy(&h[76], pixdim, sizeof pixdim);
+  put(108, 352.0f);           // vox_offset
+  put(112, 2.0f);             // scl_slope
+  put(116, -5.0f);            // scl_inter
+  put(254, std::int16_t(1));  // sform_code: scanner
+  const float srow[12] = {0.5f, 0, 0, -10, 0, 0.75f, 0, 20, 0, 0, 3, 30};
+  std::memcpy(&h[280], srow, sizeof srow);
+  std::memcpy(&h[344], "n+1", 4);
+  std::vector<std::int16_t> data(24);
+  for (int s = 0; s < 24; ++s) data[static_cast<size_t>(s)] = static_cast<std::int16_t>(s - 10);
+  write_text(dir + "/s.nii", std::string(h.begin(), h.end()), data.data(), 48);
+  const Volume r = read_volume(dir + "/s.nii");
+  EXPECT_EQ(r.pixel_type, "int16");
+  for (int s = 0; s < 24; ++s) ASSERT_EQ(r.values[static_cast<size_t>(s)], 2.0f * (s - 10) - 5);
+  EXPECT_EQ(r.geometry.spacing, Vec3(0.5, 0.75, 3));
+  EXPECT_EQ(r.geometry.origin, Vec3(10, -20, 30));  // RAS (-10, 20, 30) in LPS
+  Mat3 lps = Mat3::Identity();
+  lps(0, 0) = lps(1, 1) = -1;
+  EXPECT_EQ(r.geometry.direction, lps);
+  // Cut short by one sample.
+  write_text(dir + "/cut.nii", std::string(h.begin(), h.end()), data.data(), 46);
+  EXPECT_EQ(error_of(dir + "/cut.nii"),
+            "'" + dir +
+                "/cut.nii': cannot read the NIfTI image (truncated or corrupt?): the "
+                "header announces 48 data bytes, the file holds 46");
+}
+
 // ---- DICOM ------------------------------------------------------------------------------------
 
 TEST(VolumesIo, DicomSeriesRoundTrip) {

@@ -144,8 +144,11 @@ class Torus final : public ImplicitFunction {
     const double rho = std::hypot(p.x(), p.y());
     const double q0 = rho - major_;
     const double n = std::hypot(q0, p.z());
-    if (n == 0.0 || rho == 0.0) return Vec3::Zero();
-    return -Vec3(q0 * p.x() / rho, q0 * p.y() / rho, p.z()) / n;
+    if (n == 0.0) return Vec3::Zero();  // on the core circle
+    // On the z axis f has a kink in x and y (it depends on rho = |(x, y)|): zero is the symmetric
+    // choice there, while z keeps its exact derivative.
+    const double ux = rho > 0.0 ? p.x() / rho : 0.0, uy = rho > 0.0 ? p.y() / rho : 0.0;
+    return -Vec3(q0 * ux, q0 * uy, p.z()) / n;
   }
   double exact_volume() const override { return 2.0 * kPi * kPi * major_ * minor_ * minor_; }
   std::pair<Vec3, Vec3> bounds() const override {

@@ -31,7 +31,7 @@ using ImplicitPtr = std::shared_ptr<const ImplicitFunction>;
 /// Sphere, box, cylinder, torus and shell are exact signed distances (|grad f| = 1 wherever f is
 /// differentiable; the box's and cylinder's edges and corners are exact too). gradient() is exact;
 /// at a point where f has no gradient and no preferred direction (a sphere's centre, a torus'
-/// core circle's axis) it returns zero; on a ridge it returns the gradient of one active side.
+/// core circle) it returns zero; on a ridge it returns the gradient of one active side.
 /// Every factory throws InputError on a size that is not positive and finite (and: torus r >= R,
 /// shell ri >= ro, gyroid |t| >= 1.5).
 ImplicitPtr make_sphere(const Vec3& centre, double radius);

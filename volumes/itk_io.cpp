@@ -227,6 +227,7 @@ void write_file(const typename Image3<Pixel>::Pointer& image, const std::string&
 
 struct NiftiPayload {
   bool checked = false;                  // false: not a NIfTI-1 header this pass understands
+  std::string stored_type;               // the header's datatype ("int16", ...), when known
   std::uint64_t expected = 0;            // data bytes the header announces
   std::uint64_t available = 0;           // data bytes the file holds (up to expected)
   std::vector<std::int64_t> non_finite;  // flat indices of NaN / infinite float samples
@@ -282,6 +283,34 @@ std::optional<StoredLength> stored_length(const std::string& path) {
                                 std::uint64_t(t[2]) << 16 | std::uint64_t(t[3]) << 24};
 }
 
+// NIfTI-1 datatype codes of scalar types (nifti1.h), "" for the others.
+std::string nifti_type_name(std::int16_t datatype) {
+  switch (datatype) {
+    case 2:
+      return "uint8";
+    case 4:
+      return "int16";
+    case 8:
+      return "int32";
+    case 16:
+      return "float32";
+    case 64:
+      return "float64";
+    case 256:
+      return "int8";
+    case 512:
+      return "uint16";
+    case 768:
+      return "uint32";
+    case 1024:
+      return "int64";
+    case 1280:
+      return "uint64";
+    default:
+      return "";
+  }
+}
+
 NiftiPayload scan_nifti(const std::string& path) {
   NiftiPayload p;
   gzFile f = gzopen(path.c_str(), "rb");
@@ -313,6 +342,7 @@ NiftiPayload scan_nifti(const std::string& path) {
   const auto width = static_cast<std::uint64_t>(bitpix / 8);
   p.checked = true;
   p.expected = samples * width;
+  p.stored_type = nifti_type_name(datatype);
   const bool is_float32 = datatype == 16, is_float64 = datatype == 64;
   // Integer samples cannot be NaN: the length alone matters, and a gzip trailer that records
   // exactly the announced length (mod 2^32) spares a second inflation of the file.
@@ -471,6 +501,8 @@ Volume read_itk(const std::string& path, const VolumeReadOptions& options) {
   Volume v = options.labels ? read_file_as<double>(io, path, type, options)
                             : read_file_as<float>(io, path, type, options);
   apply_non_finite(payload.non_finite, v, options, path);
+  // ITK reports the type after scl_slope / scl_inter scaling (float32); name the stored one.
+  if (!payload.stored_type.empty()) v.pixel_type = payload.stored_type;
   return v;
 }
 

@@ -23,7 +23,8 @@ struct VolumeReadOptions {
 /// box, background elsewhere) through OpenVDB. Any scalar pixel type is read as float, or as int32
 /// labels when options.labels (non-integer values are then an error). Spacing, origin and
 /// direction (oblique too) are honoured: ITK's LPS frame, mm. Volume::pixel_type names the stored
-/// type ("uint8", "int16", "float32", ...).
+/// type ("uint8", "int16", "float32", ...). NIfTI's scl_slope / scl_inter are applied (values are
+/// slope * stored + inter) while pixel_type still names the stored type.
 /// A DICOM folder holding several series is read as its first series (in GDCM's order).
 /// A 4-D file with one volume (NIfTI dim[4] = 1) is read as 3-D.
 /// Throws InputError: missing or unreadable file; truncated or corrupt image; unsupported pixel
