@@ -41,4 +41,26 @@ inline constexpr double kVdbBackgroundTolerance = 0.0;
 /// vertices of different cells never coincide and the surface closes this far outside the image.
 inline constexpr double kDcCellMargin = 1e-3;
 
+/// quality/adapt: two metric edge-end lengths within this relative difference are treated as equal
+/// by the geometric-variation length formula (its limit, the mean, is used instead; dimensionless).
+inline constexpr double kMetricLengthEqual = 1e-6;
+/// quality/adapt gradation: sweeps stop when no metric changed by more than this (relative,
+/// Frobenius norm).
+inline constexpr double kMetricGradationChange = 1e-3;
+/// quality/adapt: a new boundary triangle may turn its normal by at most this much from the boundary
+/// triangle it replaces (cosine of the angle, about 8 degrees): flat faces stay flat, a curved
+/// surface may be followed at a coarser sampling, a fold is refused.
+inline constexpr double kAdaptSurfaceNormalCos = 0.99;
+/// quality/adapt: input boundary edges whose two faces' normals make more than this angle are
+/// ridges (degrees), kept as features.
+inline constexpr double kAdaptRidgeAngleDeg = 30.0;
+
+/// Dual contouring: rounds of moving the vertices of folded quads back to their mass points.
+inline constexpr int kDcFoldRounds = 8;
+
+/// Dual contouring: a QEF minimiser is used only where |f(x) - iso| / |grad f(x)| (a first-order
+/// distance to the isosurface, voxels) is below this; farther, the planes disagree (noise) and the
+/// mass point is used. Exact sharp features give 0; 0.05 lets noisy volumes self-intersect.
+inline constexpr double kDcQefOffSurface = 0.02;
+
 }  // namespace octomesh::tol

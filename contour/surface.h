@@ -14,14 +14,17 @@ namespace octomesh {
 /// the adaptive contourer reports, the rest 0).
 struct SurfaceStats {
   bool adaptive = false;
-  std::int64_t blocks = 0;             // blocks of 8^3 cells over the grid and its outer layer
-  std::int64_t active_blocks = 0;      // blocks whose samples straddle iso
-  std::int64_t surface_cells = 0;      // cells with corners on both sides of iso
-  std::int64_t multi_sheet_cells = 0;  // surface cells holding more than one sheet component
-  std::int64_t ambiguous_faces = 0;    // faces decided by the asymptotic decider (counted once)
-  std::int64_t flipped_faces = 0;      // of those, faces whose decision was reversed to keep the
-                                       // surface manifold (counted once)
-  std::int64_t crossings = 0;          // sign-change edges = quads
+  std::int64_t blocks = 0;               // blocks of 8^3 cells over the grid and its outer layer
+  std::int64_t active_blocks = 0;        // blocks whose samples straddle iso
+  std::int64_t surface_cells = 0;        // cells with corners on both sides of iso
+  std::int64_t multi_sheet_cells = 0;    // surface cells holding more than one sheet component
+  std::int64_t ambiguous_faces = 0;      // faces decided by the asymptotic decider (counted once)
+  std::int64_t flipped_faces = 0;        // of those, faces whose decision was reversed to keep the
+                                         // surface manifold (counted once)
+  std::int64_t mass_point_vertices = 0;  // single-sheet vertices whose QEF minimiser was off
+                                         // the surface (the mass point is used instead)
+  std::int64_t reverted_vertices = 0;    // QEF vertices moved back to their mass point (folds)
+  std::int64_t crossings = 0;            // sign-change edges = quads
   std::int64_t vertices = 0;
   std::int64_t triangles = 0;
   std::int64_t quads = 0;
@@ -41,7 +44,9 @@ struct SurfaceStats {
 /// nothing is padded or copied.
 /// Uniform: one vertex per sheet component of each cell crossed by the surface (components from
 /// the cell's sign configuration, ambiguous faces by the asymptotic decider), positioned by the
-/// cell's QEF and kept inside the cell; one quad per sign-change edge. The result is a closed,
+/// cell's QEF and kept inside the cell (the mass point instead in cells holding several sheets,
+/// where the minimiser is off the surface by more than tol::kDcQefOffSurface voxels, and at the
+/// vertices of quads that would fold); one quad per sign-change edge. The result is a closed,
 /// consistently oriented 2-manifold; the mesh does not depend on the number of threads.
 /// Stored fields (field.dense()) are read in place; computed fields are sampled block by block
 /// (8^3 cells), so memory grows with the surface, not with the grid (time still visits every

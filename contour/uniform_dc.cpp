@@ -172,15 +172,22 @@ struct Grid {
   float nan = std::numeric_limits<float>::quiet_NaN();
 };
 
-// What phase 1 keeps of an active block for phase 2.
-struct BlockVertices {
+// What the phases keep of an active block (inactive blocks keep nothing).
+struct BlockData {
   bool active = false;
-  std::vector<Vec3> points;                // index coordinates
+  std::vector<float> samples;              // a computed field's block samples (kL^3 layout)
+  std::vector<std::uint8_t> config;        // per cell: sign configuration
+  std::vector<std::uint8_t> ambiguous;     // per cell: ambiguous faces
+  std::vector<std::uint8_t> decisions;     // per cell: face decisions (asymptotic, corrected)
+  std::vector<std::uint32_t> faces;        // ambiguous upper faces: 4 * cell + axis
   std::vector<std::int32_t> first_vertex;  // per cell: first local vertex, -1 when none
   std::vector<std::uint32_t> components;   // per cell: edge -> component bits
-  std::vector<std::uint8_t> config;        // per cell: sign configuration
+  std::vector<Vec3> points;                // QEF vertices, index coordinates
+  std::vector<Vec3> mass;                  // the same vertices' mass points
   std::int64_t offset = 0;                 // global id of the first vertex
-  std::int64_t surface_cells = 0, multi_sheet_cells = 0, ambiguous_faces = 0, flipped_faces = 0;
+  std::vector<std::array<std::int32_t, 4>> quads;
+  std::vector<std::uint8_t> quad_dir;  // 2 * axis + (outward normal along -axis)
+  std::int64_t surface_cells = 0, multi_sheet_cells = 0, qef_rejected = 0;
 };
 
 // Scratch reused by one thread across blocks.
@@ -262,35 +269,6 @@ void face_decisions(const float* corner0, int config, double iso, int* decisions
   }
 }
 
-// Decisions of the cell whose corner 0 is at `corner0`, with the manifold correction: an
-// ambiguous face whose two segments would be joined into one sheet on both of its sides is
-// decided the other way (then neither side joins them; see the header of this file's caller).
-int final_decisions(const float* corner0, int config, double iso, int* ambiguous_out,
-                    int* flipped_out) {
-  const TopologyTable& topo = topology();
-  int decisions = 0, ambiguous = 0;
-  face_decisions(corner0, config, iso, &decisions, &ambiguous);
-  *ambiguous_out = ambiguous;
-  *flipped_out = 0;
-  if (ambiguous == 0) return decisions;
-  const std::uint8_t joined = topo.get(config, decisions).joined_faces;
-  int result = decisions;
-  for (int f = 0; f < 6; ++f) {
-    if (!((ambiguous >> f) & 1) || !((joined >> f) & 1)) continue;
-    const int a = f / 2, side = f % 2;
-    const float* other = corner0 + (side ? kAxisStride[a] : -kAxisStride[a]);
-    const int other_config = cell_config(other, iso);
-    int other_decisions = 0, other_ambiguous = 0;
-    face_decisions(other, other_config, iso, &other_decisions, &other_ambiguous);
-    const int other_face = 2 * a + (1 - side);
-    if ((topo.get(other_config, other_decisions).joined_faces >> other_face) & 1) {
-      result ^= 1 << f;
-      *flipped_out |= 1 << f;
-    }
-  }
-  return result;
-}
-
 // Hermite sample of the edge of local axis `a` from local sample (i, j, k) of the block.
 HermiteSample compute_crossing(const Grid& g, const std::int64_t origin[3], const float* samples,
                                int i, int j, int k, int a) {
@@ -324,10 +302,17 @@ HermiteSample compute_crossing(const Grid& g, const std::int64_t origin[3], cons
   return h;
 }
 
-void block_vertices(const Grid& g, std::int64_t bx, std::int64_t by, std::int64_t bz, Scratch& s,
-                    BlockVertices& out) {
-  const std::int64_t origin[3] = {bx * kB, by * kB, bz * kB};
-  // Phase 1a: the block's own corner samples decide whether it is active.
+void block_origin(const Grid& g, std::int64_t b, std::int64_t origin[3]) {
+  origin[0] = (b % g.blocks[0]) * kB;
+  origin[1] = ((b / g.blocks[0]) % g.blocks[1]) * kB;
+  origin[2] = (b / (g.blocks[0] * g.blocks[1])) * kB;
+}
+
+// Phase 1: whether the block straddles iso; its cells' sign configurations and asymptotic face
+// decisions.
+void classify_block(const Grid& g, std::int64_t b, Scratch& s, BlockData& out) {
+  std::int64_t origin[3];
+  block_origin(g, b, origin);
   load_samples(g, origin, 0, kB, s);
   bool any_in = false, any_out = false;
   for (int k = 0; k <= kB && !(any_in && any_out); ++k)
@@ -343,12 +328,10 @@ void block_vertices(const Grid& g, std::int64_t bx, std::int64_t by, std::int64_
     }
   if (!(any_in && any_out)) return;
   out.active = true;
-  load_samples(g, origin, -1, kB + 1, s);
-  ++s.block_stamp;
-  out.first_vertex.assign(kCells, -1);
-  out.components.assign(kCells, 0);
+  if (g.dense == nullptr) out.samples = s.samples;
   out.config.assign(kCells, 0);
-  const TopologyTable& topo = topology();
+  out.ambiguous.assign(kCells, 0);
+  out.decisions.assign(kCells, 0);
   const float* samples = s.samples.data();
   for (int k = 0; k < kB; ++k)
     for (int j = 0; j < kB; ++j)
@@ -356,18 +339,139 @@ void block_vertices(const Grid& g, std::int64_t bx, std::int64_t by, std::int64_
         const float* c0 = samples + buf_index(i, j, k);
         const int config = cell_config(c0, g.iso);
         if (config == 0 || config == 255) continue;
-        int ambiguous = 0, flipped = 0;
-        const int decisions = final_decisions(c0, config, g.iso, &ambiguous, &flipped);
-        // A face is shared by two cells: count it from its lower cell only.
-        for (int f = 0; f < 6; f += 2) {
-          out.ambiguous_faces += (ambiguous >> (f + 1)) & 1;
-          out.flipped_faces += (flipped >> (f + 1)) & 1;
-        }
-        const CellTopology& t = topo.get(config, decisions);
         const int cell = i + kB * (j + kB * k);
+        int decisions = 0, ambiguous = 0;
+        face_decisions(c0, config, g.iso, &decisions, &ambiguous);
+        out.config[static_cast<size_t>(cell)] = static_cast<std::uint8_t>(config);
+        out.ambiguous[static_cast<size_t>(cell)] = static_cast<std::uint8_t>(ambiguous);
+        out.decisions[static_cast<size_t>(cell)] = static_cast<std::uint8_t>(decisions);
+        for (int a = 0; a < 3; ++a)
+          if ((ambiguous >> (2 * a + 1)) & 1) out.faces.push_back(4u * cell + a);
+      }
+}
+
+// Phase 2: the manifold correction of the face decisions. A cell holds one vertex per sheet
+// (cycle of face segments); when an ambiguous face's two segments belong to one sheet on both of
+// its sides, the two cells' vertices would share an edge of four quads. Deciding that face the
+// other way separates the segments on both sides (on each side, the corners that were connected
+// around the face can then not be: the cube's other five faces form a disc). A flip changes only
+// the two cells of the face, so the faces of those cells are checked again, until none is bad.
+class FaceFixer {
+ public:
+  FaceFixer(const Grid& g, std::vector<BlockData>& blocks) : g_(g), blocks_(blocks) {}
+
+  struct Result {
+    std::int64_t ambiguous = 0, flipped = 0, unresolved = 0;
+  };
+
+  Result run() {
+    std::vector<Face> work;
+    for (std::int64_t b = 0; b < static_cast<std::int64_t>(blocks_.size()); ++b)
+      for (std::uint32_t f : blocks_[static_cast<size_t>(b)].faces)
+        work.push_back({b, static_cast<int>(f / 4), static_cast<int>(f % 4)});
+    Result r;
+    r.ambiguous = static_cast<std::int64_t>(work.size());
+    std::vector<int> initial;
+    initial.reserve(work.size());
+    for (const Face& f : work) initial.push_back(decision(f));
+    const std::vector<Face> all = work;
+    const size_t cap = 16 * work.size() + 64;
+    for (size_t next = 0; next < work.size() && next < cap; ++next) {
+      const Face f = work[next];
+      if (!bad(f)) continue;
+      flip(f);
+      push_faces_of(lower(f), work);
+      push_faces_of(upper(f), work);
+    }
+    for (size_t i = 0; i < all.size(); ++i) {
+      r.flipped += decision(all[i]) != initial[i];
+      r.unresolved += bad(all[i]);
+    }
+    return r;
+  }
+
+ private:
+  struct Face {
+    std::int64_t block;
+    int cell;  // the lower cell, local index in its block
+    int axis;
+  };
+  struct Cell {
+    std::int64_t block;
+    int cell;
+  };
+
+  Cell neighbour(const Cell& c, int axis, int delta) const {
+    std::int64_t origin[3];
+    block_origin(g_, c.block, origin);
+    std::int64_t x[3] = {origin[0] + c.cell % kB, origin[1] + (c.cell / kB) % kB,
+                         origin[2] + c.cell / (kB * kB)};
+    x[axis] += delta;
+    const std::int64_t b = x[0] / kB + g_.blocks[0] * (x[1] / kB + g_.blocks[1] * (x[2] / kB));
+    return {b, static_cast<int>(x[0] % kB + kB * ((x[1] % kB) + kB * (x[2] % kB)))};
+  }
+  Cell lower(const Face& f) const { return {f.block, f.cell}; }
+  Cell upper(const Face& f) const { return neighbour(lower(f), f.axis, 1); }
+  BlockData& data(const Cell& c) const { return blocks_[static_cast<size_t>(c.block)]; }
+  bool joins(const Cell& c, int face) const {
+    const BlockData& d = data(c);
+    const size_t i = static_cast<size_t>(c.cell);
+    const int decisions = d.decisions[i] & d.ambiguous[i];
+    return (topology().get(d.config[i], decisions).joined_faces >> face) & 1;
+  }
+  bool bad(const Face& f) const {
+    return joins(lower(f), 2 * f.axis + 1) && joins(upper(f), 2 * f.axis);
+  }
+  int decision(const Face& f) const {
+    const Cell c = lower(f);
+    return (data(c).decisions[static_cast<size_t>(c.cell)] >> (2 * f.axis + 1)) & 1;
+  }
+  void flip(const Face& f) {
+    const Cell lo = lower(f), up = upper(f);
+    data(lo).decisions[static_cast<size_t>(lo.cell)] ^=
+        static_cast<std::uint8_t>(1 << (2 * f.axis + 1));
+    data(up).decisions[static_cast<size_t>(up.cell)] ^=
+        static_cast<std::uint8_t>(1 << (2 * f.axis));
+  }
+  void push_faces_of(const Cell& c, std::vector<Face>& work) const {
+    const int ambiguous = data(c).ambiguous[static_cast<size_t>(c.cell)];
+    for (int face = 0; face < 6; ++face) {
+      if (!((ambiguous >> face) & 1)) continue;
+      const int axis = face / 2;
+      const Cell lo = face % 2 ? c : neighbour(c, axis, -1);
+      work.push_back({lo.block, lo.cell, axis});
+    }
+  }
+
+  const Grid& g_;
+  std::vector<BlockData>& blocks_;
+};
+
+// Phase 3: Hermite data and one QEF vertex per sheet of every surface cell.
+void block_vertices(const Grid& g, std::int64_t b, Scratch& s, BlockData& out) {
+  std::int64_t origin[3];
+  block_origin(g, b, origin);
+  if (g.dense != nullptr) {
+    load_samples(g, origin, 0, kB, s);
+  } else {
+    s.samples = out.samples;
+  }
+  ++s.block_stamp;
+  out.first_vertex.assign(kCells, -1);
+  out.components.assign(kCells, 0);
+  const TopologyTable& topo = topology();
+  const float* samples = s.samples.data();
+  for (int k = 0; k < kB; ++k)
+    for (int j = 0; j < kB; ++j)
+      for (int i = 0; i < kB; ++i) {
+        const int cell = i + kB * (j + kB * k);
+        const int config = out.config[static_cast<size_t>(cell)];
+        if (config == 0) continue;  // (255 is never stored)
+        const int decisions =
+            out.decisions[static_cast<size_t>(cell)] & out.ambiguous[static_cast<size_t>(cell)];
+        const CellTopology& t = topo.get(config, decisions);
         out.first_vertex[static_cast<size_t>(cell)] = static_cast<std::int32_t>(out.points.size());
         out.components[static_cast<size_t>(cell)] = t.edge_component;
-        out.config[static_cast<size_t>(cell)] = static_cast<std::uint8_t>(config);
         ++out.surface_cells;
         out.multi_sheet_cells += t.components > 1;
         Qef qef[4];
@@ -390,49 +494,49 @@ void block_vertices(const Grid& g, std::int64_t bx, std::int64_t by, std::int64_
                       static_cast<double>(origin[2] + k - 1) + tol::kDcCellMargin);
         const Vec3 hi = lo + Vec3::Constant(1.0 - 2.0 * tol::kDcCellMargin);
         for (int c = 0; c < t.components; ++c) {
+          // The QEF minimiser is kept where the field confirms it lies on the surface (within
+          // tol::kDcQefOffSurface voxels, to first order) and the cell holds one sheet; else the
+          // mass point. Minimisers of inconsistent normals (noise), and those of two sheets
+          // sharing a cell, are what makes dual contouring fold and self-intersect.
+          const Vec3 m = qef[c].mass_point().cwiseMax(lo).cwiseMin(hi);
           const Qef::Solution sol = qef[c].solve(lo, hi);
-          out.points.push_back(sol.x);
+          bool use_mass = t.components > 1;
+          if (!use_mass && (sol.x - m).squaredNorm() > 0.0) {
+            const double off = std::fabs(g.field->value(sol.x) - g.iso);
+            use_mass = !(off <= tol::kDcQefOffSurface * g.field->gradient(sol.x).norm());
+          }
+          out.qef_rejected += use_mass && t.components == 1;
+          out.points.push_back(use_mass ? m : sol.x);
+          out.mass.push_back(qef[c].mass_point().cwiseMax(lo).cwiseMin(hi));
         }
       }
 }
 
-// ---- polygons ----------------------------------------------------------------------------------
+// Global vertex of extended cell x for its edge `edge`.
+std::int32_t cell_vertex(const Grid& g, const std::vector<BlockData>& blocks,
+                         const std::int64_t x[3], int edge) {
+  const std::int64_t b = x[0] / kB + g.blocks[0] * (x[1] / kB + g.blocks[1] * (x[2] / kB));
+  const BlockData& d = blocks[static_cast<size_t>(b)];
+  const size_t cell = static_cast<size_t>((x[0] % kB) + kB * ((x[1] % kB) + kB * (x[2] % kB)));
+  return static_cast<std::int32_t>(d.offset + d.first_vertex[cell] +
+                                   edge_component(d.components[cell], edge));
+}
 
-struct BlockFaces {
-  std::vector<std::array<std::int32_t, 4>> quads;
-};
-
-struct Blocks {
-  const Grid* grid = nullptr;
-  std::vector<BlockVertices>* vertices = nullptr;
-  std::int64_t index(std::int64_t bx, std::int64_t by, std::int64_t bz) const {
-    return bx + grid->blocks[0] * (by + grid->blocks[1] * bz);
-  }
-  // Global vertex of extended cell (x, y, z) for its edge `edge`.
-  std::int32_t vertex(std::int64_t x, std::int64_t y, std::int64_t z, int edge) const {
-    const BlockVertices& b = (*vertices)[static_cast<size_t>(index(x / kB, y / kB, z / kB))];
-    const int cell = static_cast<int>((x % kB) + kB * ((y % kB) + kB * (z % kB)));
-    const std::int32_t first = b.first_vertex[static_cast<size_t>(cell)];
-    return static_cast<std::int32_t>(b.offset + first +
-                                     edge_component(b.components[static_cast<size_t>(cell)], edge));
-  }
-};
-
-void block_faces(const Blocks& blocks, std::int64_t bx, std::int64_t by, std::int64_t bz,
-                 BlockFaces& out) {
-  const BlockVertices& bv = (*blocks.vertices)[static_cast<size_t>(blocks.index(bx, by, bz))];
-  if (!bv.active) return;
-  const std::int64_t origin[3] = {bx * kB, by * kB, bz * kB};
+// Phase 4: one quad per sign-change edge, from the edges at the cells' corner 0.
+void block_quads(const Grid& g, std::vector<BlockData>& blocks, std::int64_t b) {
+  BlockData& out = blocks[static_cast<size_t>(b)];
+  std::int64_t origin[3];
+  block_origin(g, b, origin);
   for (int k = 0; k < kB; ++k)
     for (int j = 0; j < kB; ++j)
       for (int i = 0; i < kB; ++i) {
         const int cell = i + kB * (j + kB * k);
-        if (bv.first_vertex[static_cast<size_t>(cell)] < 0) continue;
+        const int config = out.config[static_cast<size_t>(cell)];
+        if (config == 0) continue;
         const std::int64_t c[3] = {origin[0] + i, origin[1] + j, origin[2] + k};
-        const int config = bv.config[static_cast<size_t>(cell)];
         for (int a = 0; a < 3; ++a) {
-          // The edge from this cell's corner 0 along a, with the three cells below it in p and q
-          // (they exist: an edge with a sign change never lies in the virtual layer).
+          // The cells below this one in p and q exist: an edge in the virtual layer has no sign
+          // change.
           const bool in0 = config & 1, in1 = (config >> (1 << a)) & 1;
           if (in0 == in1) continue;
           const int p = (a + 1) % 3, q = (a + 2) % 3;
@@ -442,7 +546,7 @@ void block_faces(const Blocks& blocks, std::int64_t bx, std::int64_t by, std::in
             std::int64_t x[3] = {c[0], c[1], c[2]};
             x[p] -= du[r];
             x[q] -= dv[r];
-            ids[r] = blocks.vertex(x[0], x[1], x[2], 4 * a + du[r] + 2 * dv[r]);
+            ids[r] = cell_vertex(g, blocks, x, 4 * a + du[r] + 2 * dv[r]);
           }
           // Counter-clockwise around +a; the outward normal is +a when corner 0 is inside.
           if (in0) {
@@ -450,8 +554,26 @@ void block_faces(const Blocks& blocks, std::int64_t bx, std::int64_t by, std::in
           } else {
             out.quads.push_back({ids[3], ids[2], ids[1], ids[0]});
           }
+          out.quad_dir.push_back(static_cast<std::uint8_t>(2 * a + (in0 ? 0 : 1)));
         }
       }
+}
+
+// Which diagonals of quad q split it into two triangles facing the quad's outward direction
+// (index space): bit 0 for a-c, bit 1 for b-d.
+int facing_diagonals(const std::vector<Vec3>& pos, const std::array<std::int32_t, 4>& q,
+                     std::uint8_t dir) {
+  Vec3 d = Vec3::Zero();
+  d[dir / 2] = (dir & 1) ? -1.0 : 1.0;
+  const Vec3& a = pos[static_cast<size_t>(q[0])];
+  const Vec3& b = pos[static_cast<size_t>(q[1])];
+  const Vec3& c = pos[static_cast<size_t>(q[2])];
+  const Vec3& e = pos[static_cast<size_t>(q[3])];
+  auto facing = [&](const Vec3& x, const Vec3& y, const Vec3& z) {
+    return (y - x).cross(z - x).dot(d) > 0.0;
+  };
+  return (facing(a, b, c) && facing(a, c, e) ? 1 : 0) |
+         (facing(a, b, e) && facing(b, c, e) ? 2 : 0);
 }
 
 }  // namespace
@@ -514,30 +636,35 @@ Mesh uniform_dual_contour(const GridField& field, const SurfaceOptions& options,
     g.blocks[a] = (g.n[a] + 1 + kB - 1) / kB;  // extended cells 0 .. n
   }
   const std::int64_t nblocks = g.blocks[0] * g.blocks[1] * g.blocks[2];
-  std::vector<BlockVertices> verts(static_cast<size_t>(nblocks));
-
+  std::vector<BlockData> blocks(static_cast<size_t>(nblocks));
+  auto for_blocks = [&](auto&& body) {
+    tbb::parallel_for(tbb::blocked_range<std::int64_t>(0, nblocks, 1),
+                      [&](const tbb::blocked_range<std::int64_t>& r) {
+                        for (std::int64_t b = r.begin(); b != r.end(); ++b) body(b);
+                      });
+  };
   tbb::enumerable_thread_specific<Scratch> scratch;
-  tbb::parallel_for(tbb::blocked_range<std::int64_t>(0, nblocks, 1),
-                    [&](const tbb::blocked_range<std::int64_t>& r) {
-                      Scratch& s = scratch.local();
-                      for (std::int64_t b = r.begin(); b != r.end(); ++b) {
-                        const std::int64_t bx = b % g.blocks[0];
-                        const std::int64_t by = (b / g.blocks[0]) % g.blocks[1];
-                        const std::int64_t bz = b / (g.blocks[0] * g.blocks[1]);
-                        block_vertices(g, bx, by, bz, s, verts[static_cast<size_t>(b)]);
-                      }
-                    });
-  std::int64_t total_vertices = 0;
+  for_blocks([&](std::int64_t b) {
+    classify_block(g, b, scratch.local(), blocks[static_cast<size_t>(b)]);
+  });
+  FaceFixer fixer(g, blocks);
+  const FaceFixer::Result faces = fixer.run();
+  for_blocks([&](std::int64_t b) {
+    BlockData& d = blocks[static_cast<size_t>(b)];
+    if (d.active) block_vertices(g, b, scratch.local(), d);
+  });
   SurfaceStats st;
   st.blocks = nblocks;
-  for (BlockVertices& b : verts) {
-    b.offset = total_vertices;
-    total_vertices += static_cast<std::int64_t>(b.points.size());
-    st.active_blocks += b.active;
-    st.surface_cells += b.surface_cells;
-    st.multi_sheet_cells += b.multi_sheet_cells;
-    st.ambiguous_faces += b.ambiguous_faces;
-    st.flipped_faces += b.flipped_faces;
+  st.ambiguous_faces = faces.ambiguous;
+  st.flipped_faces = faces.flipped;
+  std::int64_t total_vertices = 0;
+  for (BlockData& d : blocks) {
+    d.offset = total_vertices;
+    total_vertices += static_cast<std::int64_t>(d.points.size());
+    st.active_blocks += d.active;
+    st.surface_cells += d.surface_cells;
+    st.multi_sheet_cells += d.multi_sheet_cells;
+    st.mass_point_vertices += d.qef_rejected;
   }
   if (total_vertices == 0) {
     std::ostringstream msg;
@@ -545,72 +672,108 @@ Mesh uniform_dual_contour(const GridField& field, const SurfaceOptions& options,
         << " is above every sample: nothing is inside";
     throw MeshingError(msg.str());
   }
+  if (faces.unresolved > 0) {
+    std::ostringstream msg;
+    msg << "surface extraction: " << faces.unresolved
+        << " ambiguous faces could not be decided manifold (iso " << options.iso << ")";
+    throw MeshingError(msg.str());
+  }
   if (total_vertices > std::numeric_limits<std::int32_t>::max()) {
     throw MeshingError("surface extraction: more than 2^31 vertices; use --adaptive");
   }
   const auto t1 = Clock::now();
 
-  Blocks blocks{&g, &verts};
-  std::vector<BlockFaces> faces(static_cast<size_t>(nblocks));
-  tbb::parallel_for(tbb::blocked_range<std::int64_t>(0, nblocks, 1),
-                    [&](const tbb::blocked_range<std::int64_t>& r) {
-                      for (std::int64_t b = r.begin(); b != r.end(); ++b) {
-                        const std::int64_t bx = b % g.blocks[0];
-                        const std::int64_t by = (b / g.blocks[0]) % g.blocks[1];
-                        const std::int64_t bz = b / (g.blocks[0] * g.blocks[1]);
-                        block_faces(blocks, bx, by, bz, faces[static_cast<size_t>(b)]);
-                      }
-                    });
+  for_blocks([&](std::int64_t b) {
+    if (blocks[static_cast<size_t>(b)].active) block_quads(g, blocks, b);
+  });
+  // Vertex positions in one array, index coordinates; the mass points beside them.
+  std::vector<Vec3> pos(static_cast<size_t>(total_vertices)), mass(pos.size());
+  for_blocks([&](std::int64_t b) {
+    const BlockData& d = blocks[static_cast<size_t>(b)];
+    std::copy(d.points.begin(), d.points.end(), pos.begin() + d.offset);
+    std::copy(d.mass.begin(), d.mass.end(), mass.begin() + d.offset);
+  });
+  // A quad that no diagonal splits into two triangles facing its edge's outward direction is a
+  // fold (QEF minimisers of noisy normals pulled apart): its vertices go back to their mass
+  // points, and the check is repeated while anything changed.
+  for (int round = 0; round < tol::kDcFoldRounds; ++round) {
+    std::vector<std::vector<std::int32_t>> revert(static_cast<size_t>(nblocks));
+    for_blocks([&](std::int64_t b) {
+      const BlockData& d = blocks[static_cast<size_t>(b)];
+      for (size_t i = 0; i < d.quads.size(); ++i) {
+        if (facing_diagonals(pos, d.quads[i], d.quad_dir[i]) != 0) continue;
+        for (std::int32_t v : d.quads[i])
+          if (pos[static_cast<size_t>(v)] != mass[static_cast<size_t>(v)])
+            revert[static_cast<size_t>(b)].push_back(v);
+      }
+    });
+    std::int64_t changed = 0;
+    for (const auto& list : revert)
+      for (std::int32_t v : list) {
+        if (pos[static_cast<size_t>(v)] == mass[static_cast<size_t>(v)]) continue;
+        pos[static_cast<size_t>(v)] = mass[static_cast<size_t>(v)];
+        ++changed;
+      }
+    st.reverted_vertices += changed;
+    if (changed == 0) break;
+  }
   const auto t2 = Clock::now();
 
   Mesh mesh;
-  mesh.points.resize(static_cast<size_t>(total_vertices));
+  mesh.points.resize(pos.size());
+  tbb::parallel_for(tbb::blocked_range<size_t>(0, pos.size(), 4096),
+                    [&](const tbb::blocked_range<size_t>& r) {
+                      for (size_t v = r.begin(); v != r.end(); ++v)
+                        mesh.points[v] = geo.to_physical(pos[v]);
+                    });
   std::vector<std::int64_t> quad_offset(static_cast<size_t>(nblocks) + 1, 0);
   for (std::int64_t b = 0; b < nblocks; ++b)
     quad_offset[static_cast<size_t>(b) + 1] =
         quad_offset[static_cast<size_t>(b)] +
-        static_cast<std::int64_t>(faces[static_cast<size_t>(b)].quads.size());
+        static_cast<std::int64_t>(blocks[static_cast<size_t>(b)].quads.size());
   const std::int64_t nquads = quad_offset.back();
+  // A direction matrix with negative determinant mirrors index space: reverse every face.
+  const bool mirror = geo.direction.determinant() < 0.0;
   if (options.quads) {
     mesh.quads.cells.resize(static_cast<size_t>(nquads));
   } else {
     mesh.tris.cells.resize(static_cast<size_t>(2 * nquads));
   }
-  tbb::parallel_for(tbb::blocked_range<std::int64_t>(0, nblocks, 1),
-                    [&](const tbb::blocked_range<std::int64_t>& r) {
-                      for (std::int64_t b = r.begin(); b != r.end(); ++b) {
-                        const BlockVertices& bv = verts[static_cast<size_t>(b)];
-                        for (size_t v = 0; v < bv.points.size(); ++v)
-                          mesh.points[static_cast<size_t>(bv.offset) + v] =
-                              geo.to_physical(bv.points[v]);
-                      }
-                    });
-  tbb::parallel_for(tbb::blocked_range<std::int64_t>(0, nblocks, 1),
-                    [&](const tbb::blocked_range<std::int64_t>& r) {
-                      for (std::int64_t b = r.begin(); b != r.end(); ++b) {
-                        const auto& quads = faces[static_cast<size_t>(b)].quads;
-                        std::int64_t out = quad_offset[static_cast<size_t>(b)];
-                        for (const auto& q : quads) {
-                          if (options.quads) {
-                            mesh.quads.cells[static_cast<size_t>(out)] = q;
-                          } else {
-                            const Vec3& pa = mesh.points[static_cast<size_t>(q[0])];
-                            const Vec3& pb = mesh.points[static_cast<size_t>(q[1])];
-                            const Vec3& pc = mesh.points[static_cast<size_t>(q[2])];
-                            const Vec3& pd = mesh.points[static_cast<size_t>(q[3])];
-                            auto& t = mesh.tris.cells;
-                            if (better_diagonal(pa, pb, pc, pd) == 0) {
-                              t[static_cast<size_t>(2 * out)] = {q[0], q[1], q[2]};
-                              t[static_cast<size_t>(2 * out + 1)] = {q[0], q[2], q[3]};
-                            } else {
-                              t[static_cast<size_t>(2 * out)] = {q[0], q[1], q[3]};
-                              t[static_cast<size_t>(2 * out + 1)] = {q[1], q[2], q[3]};
-                            }
-                          }
-                          ++out;
-                        }
-                      }
-                    });
+  for_blocks([&](std::int64_t b) {
+    const BlockData& d = blocks[static_cast<size_t>(b)];
+    std::int64_t out = quad_offset[static_cast<size_t>(b)];
+    for (size_t i = 0; i < d.quads.size(); ++i, ++out) {
+      const auto& q = d.quads[i];
+      if (options.quads) {
+        mesh.quads.cells[static_cast<size_t>(out)] =
+            mirror ? std::array<std::int32_t, 4>{q[3], q[2], q[1], q[0]} : q;
+        continue;
+      }
+      const int facing = facing_diagonals(pos, q, d.quad_dir[i]);
+      int diagonal = 0;
+      if (facing == 1 || facing == 2) {
+        diagonal = facing - 1;
+      } else {
+        diagonal = better_diagonal(
+            mesh.points[static_cast<size_t>(q[0])], mesh.points[static_cast<size_t>(q[1])],
+            mesh.points[static_cast<size_t>(q[2])], mesh.points[static_cast<size_t>(q[3])]);
+      }
+      std::array<std::int32_t, 3> ta, tb;
+      if (diagonal == 0) {
+        ta = {q[0], q[1], q[2]};
+        tb = {q[0], q[2], q[3]};
+      } else {
+        ta = {q[0], q[1], q[3]};
+        tb = {q[1], q[2], q[3]};
+      }
+      if (mirror) {
+        std::swap(ta[1], ta[2]);
+        std::swap(tb[1], tb[2]);
+      }
+      mesh.tris.cells[static_cast<size_t>(2 * out)] = ta;
+      mesh.tris.cells[static_cast<size_t>(2 * out + 1)] = tb;
+    }
+  });
   const auto t3 = Clock::now();
   if (stats != nullptr) {
     st.crossings = nquads;
