@@ -177,9 +177,11 @@ TEST(VolumesIo, NrrdHandWrittenObliqueGeometry) {
 
 std::string mha_header(const std::string& ndims, const std::string& dim_size,
                        const std::string& element_type, int channels) {
+  std::string spacing;
+  for (int a = 0; a < std::stoi(ndims); ++a) spacing += a ? " 1" : "1";
   std::string h = "ObjectType = Image\nNDims = " + ndims + "\nBinaryData = True\n" +
-                  "BinaryDataByteOrderMSB = False\nElementSpacing = 1 1 1\nDimSize = " + dim_size +
-                  "\n";
+                  "BinaryDataByteOrderMSB = False\nElementSpacing = " + spacing +
+                  "\nDimSize = " + dim_size + "\n";
   if (channels > 1) h += "ElementNumberOfChannels = " + std::to_string(channels) + "\n";
   return h + "ElementType = " + element_type + "\nElementDataFile = LOCAL\n";
 }
@@ -246,6 +248,47 @@ TEST(VolumesIo, NiftiHandWrittenScaledInt16) {
             "'" + dir +
                 "/cut.nii': cannot read the NIfTI image (truncated or corrupt?): the "
                 "header announces 48 data bytes, the file holds 46");
+}
+
+// Detached headers: MetaImage .mhd + .raw and NRRD .nhdr + .raw, and a 4-D file.
+TEST(VolumesIo, DetachedHeadersAndFourDimensions) {
+  const std::string dir = scratch("detached");
+  std::vector<float> px(3 * 4 * 5);
+  for (size_t s = 0; s < px.size(); ++s) px[s] = float(s) * 0.5f;
+  write_text(dir + "/data.raw", "", px.data(), px.size() * 4);
+  const std::string mhd =
+      "ObjectType = Image\nNDims = 3\nBinaryData = True\n"
+      "BinaryDataByteOrderMSB = False\nElementSpacing = 1 2 3\n"
+      "DimSize = 3 4 5\nElementType = MET_FLOAT\nElementDataFile = data.raw\n";
+  write_text(dir + "/a.mhd", mhd, nullptr, 0);
+  const std::string nhdr =
+      "NRRD0004\ntype: float\ndimension: 3\nsizes: 3 4 5\n"
+      "spacings: 1 2 3\nendian: little\nencoding: raw\n"
+      "data file: data.raw\n";
+  write_text(dir + "/a.nhdr", nhdr, nullptr, 0);
+  for (const std::string name : {"/a.mhd", "/a.nhdr"}) {
+    SCOPED_TRACE(name);
+    const Volume r = read_volume(dir + name);
+    EXPECT_EQ(r.values, px);
+    EXPECT_EQ(r.geometry.spacing, Vec3(1, 2, 3));
+  }
+  write_text(dir + "/short.raw", "", px.data(), px.size() * 4 - 8);
+  write_text(dir + "/short.mhd",
+             mhd.substr(0, mhd.find("ElementDataFile")) + "ElementDataFile = short.raw\n", nullptr,
+             0);
+  EXPECT_EQ(error_of(dir + "/short.mhd"),
+            "'" + dir +
+                "/short.mhd': cannot read the MetaImage image (truncated or corrupt?): it "
+                "needs 240 data bytes, the file holds 232");
+
+  std::vector<float> two(3 * 4 * 5 * 2, 1.0f);
+  write_text(dir + "/one.mha", mha_header("4", "3 4 5 1", "MET_FLOAT", 1), px.data(), 240);
+  EXPECT_EQ(read_volume(dir + "/one.mha").values, px);
+  write_text(dir + "/two.mha", mha_header("4", "3 4 5 2", "MET_FLOAT", 1), two.data(), 480);
+  EXPECT_EQ(error_of(dir + "/two.mha"),
+            "'" + dir +
+                "/two.mha' is a 4-D image (3 x 4 x 5 x 2); octomesh needs a 3-D volume "
+                "(a 4-D file must hold a single volume)");
 }
 
 // ---- DICOM ------------------------------------------------------------------------------------
