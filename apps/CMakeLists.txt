@@ -1,7 +1,7 @@
 # The off-screen renderer: the only part of apps/ that sees VTK.
 add_library(octomesh_render STATIC render_vtk.cpp)
 target_link_libraries(octomesh_render
-  PUBLIC octomesh_mesh
+  PUBLIC octomesh_mesh_io
   PRIVATE octomesh_warnings VTK::CommonCore VTK::CommonDataModel VTK::RenderingCore
           VTK::RenderingOpenGL2 VTK::FiltersCore VTK::FiltersGeometry VTK::FiltersExtraction
           VTK::IOImage)

@@ -1,15 +1,11 @@
 #include <vtkActor.h>
 #include <vtkCamera.h>
-#include <vtkCellArray.h>
-#include <vtkCellData.h>
 #include <vtkDataSetSurfaceFilter.h>
 #include <vtkExtractGeometry.h>
-#include <vtkIntArray.h>
 #include <vtkLookupTable.h>
 #include <vtkNew.h>
 #include <vtkPNGWriter.h>
 #include <vtkPlane.h>
-#include <vtkPoints.h>
 #include <vtkPolyData.h>
 #include <vtkPolyDataMapper.h>
 #include <vtkPolyDataNormals.h>
@@ -25,42 +21,24 @@
 #include "apps/render.h"
 #include "common/atomic_file.h"
 #include "common/errors.h"
+#include "mesh/vtk_convert.h"
 
 namespace octomesh {
 
 namespace {
 
-template <int N>
-void insert_cells(vtkUnstructuredGrid* grid, vtkIntArray* material, const CellBlock<N>& block,
-                  int vtk_type) {
-  vtkIdType ids[N];
-  for (size_t c = 0; c < block.size(); ++c) {
-    for (int k = 0; k < N; ++k) ids[k] = block.cells[c][static_cast<size_t>(k)];
-    grid->InsertNextCell(vtk_type, N, ids);
-    material->InsertNextValue(block.material_of(c));
-  }
-}
-
-vtkSmartPointer<vtkUnstructuredGrid> cells_of(const Mesh& mesh, bool volume_cells) {
-  auto grid = vtkSmartPointer<vtkUnstructuredGrid>::New();
-  vtkNew<vtkPoints> points;
-  points->SetDataTypeToDouble();
-  points->SetNumberOfPoints(static_cast<vtkIdType>(mesh.points.size()));
-  for (size_t i = 0; i < mesh.points.size(); ++i) {
-    points->SetPoint(static_cast<vtkIdType>(i), mesh.points[i].data());
-  }
-  grid->SetPoints(points);
-  vtkNew<vtkIntArray> material;
-  material->SetName("material");
-  if (volume_cells) {
-    insert_cells(grid, material, mesh.tets, 10);   // VTK_TETRA
-    insert_cells(grid, material, mesh.hexes, 12);  // VTK_HEXAHEDRON
+// The cells drawn: the volume cells of a volume mesh (cut open below), else its surface cells.
+Mesh cells_to_draw(const Mesh& mesh) {
+  Mesh cells;
+  cells.points = mesh.points;
+  if (mesh.has_volume_cells()) {
+    cells.tets = mesh.tets;
+    cells.hexes = mesh.hexes;
   } else {
-    insert_cells(grid, material, mesh.tris, 5);    // VTK_TRIANGLE
-    insert_cells(grid, material, mesh.quads, 9);   // VTK_QUAD
+    cells.tris = mesh.tris;
+    cells.quads = mesh.quads;
   }
-  grid->GetCellData()->SetScalars(material);
-  return grid;
+  return cells;
 }
 
 }  // namespace
@@ -69,7 +47,7 @@ void render_mesh_png(const Mesh& mesh, const std::string& png_path, const Render
   if (mesh.cell_count() == 0) throw InputError("nothing to render: the mesh has no cells");
   AtomicOutput out(png_path);
   const bool volume = mesh.has_volume_cells();
-  vtkSmartPointer<vtkUnstructuredGrid> grid = cells_of(mesh, volume);
+  vtkSmartPointer<vtkUnstructuredGrid> grid = to_vtk_unstructured_grid(cells_to_draw(mesh));
 
   vtkNew<vtkDataSetSurfaceFilter> surface;
   vtkNew<vtkExtractGeometry> clip;
@@ -111,7 +89,8 @@ void render_mesh_png(const Mesh& mesh, const std::string& png_path, const Render
     lut->Build();
     mapper->SetLookupTable(lut);
     mapper->SetScalarRange(*materials.begin(), *materials.rbegin());
-    mapper->SetScalarModeToUseCellData();
+    mapper->SetScalarModeToUseCellFieldData();
+    mapper->SelectColorArray("material");
     mapper->ScalarVisibilityOn();
   } else {
     mapper->ScalarVisibilityOff();

@@ -26,6 +26,7 @@
 #include "common/errors.h"
 #include "mesh/format_util.h"
 #include "mesh/mesh_utils.h"
+#include "mesh/vtk_convert.h"
 #include "mesh/vtk_errors.h"
 
 namespace octomesh {
@@ -194,8 +195,8 @@ constexpr int kVoxelToHex[8] = {0, 1, 3, 2, 4, 5, 7, 6};
 
 }  // namespace
 
-void write_vtu(const Mesh& mesh, const std::string& path) {
-  check_mesh(mesh, "'" + path + "'");
+vtkSmartPointer<vtkUnstructuredGrid> to_vtk_unstructured_grid(const Mesh& mesh) {
+  check_mesh(mesh, "the mesh");
   auto grid = Ptr<vtkUnstructuredGrid>::New();
   grid->SetPoints(make_points(mesh));
   auto cells = Ptr<vtkCellArray>::New();
@@ -210,8 +211,13 @@ void write_vtu(const Mesh& mesh, const std::string& path) {
   add_cells(mesh.hexes, VTK_HEXAHEDRON, cells, types);
   grid->SetCells(types, cells);
   add_arrays(mesh, true, grid);
+  return grid;
+}
+
+void write_vtu(const Mesh& mesh, const std::string& path) {
+  check_mesh(mesh, "'" + path + "'");
   auto writer = Ptr<vtkXMLUnstructuredGridWriter>::New();
-  run_writer(writer.Get(), grid, path);
+  run_writer(writer.Get(), to_vtk_unstructured_grid(mesh), path);
 }
 
 void write_vtp(const Mesh& mesh, const std::string& path) {

@@ -53,7 +53,8 @@ TEST(CliBadInput, TruncatedImage) {
 TEST(CliBadInput, VectorPixelsAreUnsupported) {
   const std::string dir = scratch("rgb");
   write_nrrd<std::uint8_t>(dir + "/rgb.nrrd", "uint8", {3, 4, 4, 4},
-                           std::vector<std::uint8_t>(3 * 64, 7));
+                           std::vector<std::uint8_t>(3 * 64, 7),
+                           "kinds: RGB-color domain domain domain\n");
   const RunResult r = run_octomesh("info " + dir + "/rgb.nrrd", dir);
   expect_one_line_error(r);
   EXPECT_TRUE(contains(r.err, "rgb.nrrd")) << r.err;
@@ -154,7 +155,8 @@ TEST(CliBadInput, EmptySurfaceIsAMeshingFailure) {
   const RunResult r =
       run_octomesh("surface --implicit sphere --resolution 16 --iso 1000 -o " + dir + "/s.vtp", dir);
   EXPECT_EQ(r.code, 1) << r.err;
-  EXPECT_TRUE(contains(r.err, "empty")) << r.err;
+  EXPECT_TRUE(contains(r.err, "meshing failed")) << r.err;
+  EXPECT_TRUE(contains(r.err, "1000")) << r.err;
   EXPECT_FALSE(exists(dir + "/s.vtp"));
 }
 

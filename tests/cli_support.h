@@ -52,11 +52,11 @@ inline RunResult run_octomesh(const std::string& args, const std::string& dir) {
 /// image); `type` is a NRRD type name ("float", "uint8", ...).
 template <typename T>
 void write_nrrd(const std::string& path, const std::string& type, const std::vector<int>& sizes,
-                const std::vector<T>& data) {
+                const std::vector<T>& data, const std::string& extra_header = "") {
   std::ofstream f(path, std::ios::binary);
   f << "NRRD0004\ntype: " << type << "\ndimension: " << sizes.size() << "\nsizes:";
   for (int s : sizes) f << " " << s;
-  f << "\nencoding: raw\nendian: little\n\n";
+  f << "\n" << extra_header << "encoding: raw\nendian: little\n\n";
   f.write(reinterpret_cast<const char*>(data.data()),
           static_cast<std::streamsize>(data.size() * sizeof(T)));
 }
