@@ -90,6 +90,12 @@ double seconds_since(Clock::time_point t0) {
   return std::chrono::duration<double>(Clock::now() - t0).count();
 }
 
+std::string fmt(const char* f, double x) {
+  char buf[64];
+  std::snprintf(buf, sizeof(buf), f, x);
+  return buf;
+}
+
 // ---- inputs ---------------------------------------------------------------------------------
 
 struct Input {
@@ -341,7 +347,10 @@ void measure(const Volume& v, double iso, Output& out, Result& r, bool breakdown
   r.nonmanifold_edges = check.nonmanifold_edges;
 #endif
 #if BENCH_HAS_SELF_INTERSECTION
+  const Clock::time_point t_si = Clock::now();
   const SelfIntersection si = find_self_intersections(m, breakdown ? 100000000 : 0);
+  std::cerr << "  self-intersection test: " << m.tris.size() + 2 * m.quads.size() << " faces in "
+            << fmt("%.2f", seconds_since(t_si)) << " s\n";
   r.self_pairs = static_cast<std::int64_t>(si.pairs);
   r.self_pairs_alt = static_cast<std::int64_t>(si.pairs_without_degenerate + si.degenerate_faces);
   if (breakdown) print_breakdown(m, si);
@@ -451,12 +460,6 @@ struct Row {
   Result r;
   const Result* quality = nullptr;  // where the quality columns come from
 };
-
-std::string fmt(const char* f, double x) {
-  char buf[64];
-  std::snprintf(buf, sizeof(buf), f, x);
-  return buf;
-}
 
 std::string count_or_dash(std::int64_t x) { return x < 0 ? "-" : std::to_string(x); }
 
