@@ -421,6 +421,20 @@ TEST(VolumesIo, MissingFileAndUnknownExtension) {
                 "header)");
   EXPECT_THROW(write_volume(test_volume(false), dir + "/out.png"), InputError);
   EXPECT_FALSE(fs::exists(dir + "/out.png"));
+  Volume big;
+  big.geometry.dims = {2, 2, 2};
+  big.labels = {1, 2, 3, 4, 5, 6, (1 << 24) + 1, 8};
+  try {
+    write_volume(big, dir + "/big.vdb");
+    ADD_FAILURE() << "no InputError";
+  } catch (const InputError& e) {
+    EXPECT_THAT(e.what(), StartsWith("cannot write '" + dir + "/big.vdb"));
+    EXPECT_THAT(e.what(), HasSubstr("label 16777217 at voxel (0, 1, 1) is not exact"));
+  }
+  EXPECT_FALSE(fs::exists(dir + "/big.vdb"));
+  Volume mismatched = test_volume(false);
+  mismatched.values.pop_back();
+  EXPECT_THROW(write_volume(mismatched, dir + "/m.nii"), InputError);
 }
 
 TEST(VolumesIo, TruncatedNiftiGz) {

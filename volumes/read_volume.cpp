@@ -204,12 +204,22 @@ void write_volume(const Volume& volume, const std::string& path) {
   detail::check_writable(volume, path);
   check_output_path(path);
   AtomicOutput out(path);
-  if (ext == ".vti") {
-    detail::write_vti(volume, out.path());
-  } else if (ext == ".vdb") {
-    detail::write_vdb(volume, out.path());
-  } else {
-    detail::write_itk(volume, out.path());
+  try {
+    if (ext == ".vti") {
+      detail::write_vti(volume, out.path());
+    } else if (ext == ".vdb") {
+      detail::write_vdb(volume, out.path());
+    } else {
+      detail::write_itk(volume, out.path());
+    }
+  } catch (const InputError& e) {
+    // The adapters (and the libraries' messages) name the temporary file: name the target.
+    std::string message = e.what();
+    for (size_t at = 0; (at = message.find(out.path(), at)) != std::string::npos;) {
+      message.replace(at, out.path().size(), path);
+      at += path.size();
+    }
+    throw InputError(message);
   }
   out.commit();
 }

@@ -39,8 +39,9 @@ Volume read_volume(const std::string& path, const VolumeReadOptions& options = {
 /// grid's dense box is stored as metadata so read_volume restores the full dims). Float values are
 /// written as float32, labels as int32 (labels to .vdb as float, exact up to 2^24). Atomic: a
 /// failure leaves no file (common/atomic_file.h).
-/// Throws InputError: unknown extension (the known ones are listed), unwritable folder, or an
-/// empty volume.
+/// Throws InputError: unknown extension (the known ones are listed), unwritable folder, an empty
+/// volume or one whose sample count does not match its dims, a label beyond 2^24 in magnitude
+/// written to .vdb.
 void write_volume(const Volume& volume, const std::string& path);
 
 /// Writes `volume` as a DICOM series into `folder` (created if missing): one file per k slice,

@@ -137,7 +137,18 @@ void write_vdb(const Volume& volume, const std::string& path) {
                           static_cast<int>(g.dims[2] - 1));
   const openvdb::CoordBBox box(openvdb::Coord(0, 0, 0), hi);
   std::vector<float> samples;
-  if (volume.is_labels()) samples.assign(volume.labels.begin(), volume.labels.end());
+  if (volume.is_labels()) {
+    constexpr std::int32_t kExactInFloat = 1 << 24;
+    for (std::size_t s = 0; s < volume.labels.size(); ++s) {
+      if (std::abs(volume.labels[s]) > kExactInFloat) {
+        throw InputError("cannot write '" + path + "': label " + std::to_string(volume.labels[s]) +
+                         " at voxel " + voxel_name(g, static_cast<std::int64_t>(s)) +
+                         " is not exact in a float grid; labels up to 2^24 = 16777216 in "
+                         "magnitude are (write .nii.gz, .mha, .nrrd or .vti for larger ones)");
+      }
+    }
+    samples.assign(volume.labels.begin(), volume.labels.end());
+  }
   // copyFromDense only reads the dense samples; the const_cast saves a copy of the volume.
   float* data = volume.is_labels() ? samples.data() : const_cast<float*>(volume.values.data());
   openvdb::tools::Dense<float, openvdb::tools::LayoutXYZ> dense(box, data);
