@@ -74,20 +74,27 @@ void expect_geometry(const GridGeometry& got, const GridGeometry& want, double t
 
 // ---- round trips ------------------------------------------------------------------------------
 
-// NIfTI stores the geometry in float32 (pixdim, quaternion, sform rows): the oblique rotation
-// comes back to float precision, 1e-6; the other formats keep it to 1e-9 or better.
+// NIfTI stores the geometry in float32 (pixdim, quaternion, offsets): spacing and origin, exact in
+// float here, come back exactly, the oblique rotation to float precision (measured 2e-8). The
+// others keep doubles: MetaImage and VTK exactly, NRRD and OpenVDB to a few double ulps.
 TEST(VolumesIo, RoundTripEveryFormatObliqueAnisotropic) {
   const std::string dir = scratch("roundtrip");
   const Volume v = test_volume(true);
-  const std::map<std::string, double> formats = {{".nii", 1e-6}, {".nii.gz", 1e-6},
-                                                 {".mha", 1e-9}, {".nrrd", 1e-9},
-                                                 {".vti", 1e-9}, {".vdb", 1e-9}};
+  struct Tolerance {
+    double direction, placement;  // direction entries; spacing and origin (mm)
+  };
+  const std::map<std::string, Tolerance> formats = {
+      {".nii", {1e-7, 0.0}},   {".nii.gz", {1e-7, 0.0}}, {".mha", {0.0, 0.0}},
+      {".nrrd", {1e-15, 0.0}}, {".vti", {0.0, 0.0}},     {".vdb", {1e-14, 1e-14}}};
   for (const auto& [ext, tol] : formats) {
     SCOPED_TRACE(ext);
     const std::string path = dir + "/v" + ext;
     write_volume(v, path);
     const Volume r = read_volume(path);
-    expect_geometry(r.geometry, v.geometry, tol);
+    EXPECT_EQ(r.geometry.dims, v.geometry.dims);
+    EXPECT_LE((r.geometry.spacing - v.geometry.spacing).cwiseAbs().maxCoeff(), tol.placement);
+    EXPECT_LE((r.geometry.origin - v.geometry.origin).cwiseAbs().maxCoeff(), tol.placement);
+    EXPECT_LE((r.geometry.direction - v.geometry.direction).cwiseAbs().maxCoeff(), tol.direction);
     EXPECT_EQ(r.values, v.values);
     EXPECT_TRUE(r.labels.empty());
     EXPECT_EQ(r.pixel_type, "float32");
@@ -173,6 +180,34 @@ TEST(VolumesIo, NrrdHandWrittenObliqueGeometry) {
   // The same voxel at its physical position: sample (2, 3, 4).
   const Vec3 x = r.geometry.to_physical(Vec3(2, 3, 4));
   EXPECT_NEAR((x - Vec3(10 + 1.2 - 4.8, -20 + 1.6 + 3.6, 30.5 + 10)).norm(), 0.0, 1e-12);
+}
+
+// VTK XML image data written by hand: Direction is row-major, and an extent that does not start
+// at 0 moves the first sample to origin + D S (2, 1, 0).
+TEST(VolumesIo, VtiHandWrittenDirectionAndExtent) {
+  const std::string dir = scratch("vti");
+  std::string values;
+  for (int s = 0; s < 3 * 4 * 2; ++s) values += std::to_string(s * 3) + " ";
+  const std::string xml =
+      "<?xml version=\"1.0\"?>\n<VTKFile type=\"ImageData\" version=\"1.0\" "
+      "byte_order=\"LittleEndian\" header_type=\"UInt64\">\n"
+      "<ImageData WholeExtent=\"2 4 1 4 0 1\" Origin=\"1 2 3\" Spacing=\"1 2 0.5\" "
+      "Direction=\"0 -1 0 1 0 0 0 0 1\">\n<Piece Extent=\"2 4 1 4 0 1\">\n"
+      "<PointData Scalars=\"v\"><DataArray type=\"Int16\" Name=\"v\" format=\"ascii\">" +
+      values +
+      "</DataArray></PointData>\n<CellData></CellData>\n</Piece>\n</ImageData>\n"
+      "</VTKFile>\n";
+  write_text(dir + "/h.vti", xml, nullptr, 0);
+  const Volume r = read_volume(dir + "/h.vti");
+  EXPECT_EQ(r.pixel_type, "int16");
+  EXPECT_EQ(r.geometry.dims, (Index3{3, 4, 2}));
+  EXPECT_EQ(r.geometry.spacing, Vec3(1, 2, 0.5));
+  Mat3 d;
+  d << 0, -1, 0, 1, 0, 0, 0, 0, 1;
+  EXPECT_EQ(r.geometry.direction, d);
+  // origin + D (2 * 1, 1 * 2, 0) = (1, 2, 3) + (-2, 2, 0).
+  EXPECT_EQ(r.geometry.origin, Vec3(-1, 4, 3));
+  for (size_t s = 0; s < 24; ++s) ASSERT_EQ(r.values[s], float(3 * s));
 }
 
 std::string mha_header(const std::string& ndims, const std::string& dim_size,
