@@ -43,11 +43,16 @@ struct SurfaceStats {
 /// just outside the image boundary (tol::kDcCellMargin voxels beyond the outermost samples);
 /// nothing is padded or copied.
 /// Uniform: one vertex per sheet component of each cell crossed by the surface (components from
-/// the cell's sign configuration, ambiguous faces by the asymptotic decider), positioned by the
-/// cell's QEF and kept inside the cell (the mass point instead in cells holding several sheets,
-/// where the minimiser is off the surface by more than tol::kDcQefOffSurface voxels, and at the
-/// vertices of quads that would fold); one quad per sign-change edge. The result is a closed,
-/// consistently oriented 2-manifold; the mesh does not depend on the number of threads.
+/// the cell's sign configuration, ambiguous faces by the asymptotic decider, reversed where that
+/// is needed for a manifold result; see stats.flipped_faces); one quad per sign-change edge.
+/// Vertex positions, kept inside their cell: for computed fields (exact values and normals) the
+/// cell's QEF minimiser, which reproduces sharp edges and corners, except in cells holding
+/// several sheets, where the minimiser is off the surface by more than tol::kDcQefOffSurface
+/// voxels, and at quads that would fold: there the mass point of the sheet's crossings. For
+/// stored fields (images) the mass point: QEF minimisers of trilinear normals made the brain
+/// surface self-intersect in our tests, and images carry no sharper features than a voxel.
+/// The result is a closed, consistently oriented 2-manifold; the mesh does not depend on the
+/// number of threads.
 /// Stored fields (field.dense()) are read in place; computed fields are sampled block by block
 /// (8^3 cells), so memory grows with the surface, not with the grid (time still visits every
 /// block once).

@@ -269,6 +269,21 @@ void face_decisions(const float* corner0, int config, double iso, int* decisions
   }
 }
 
+// Crossing point (index coordinates) of the edge of local axis `a` from local sample (i, j, k)
+// of stored data, with end values f0, f1: the root of the linear interpolant; at the inside end
+// for an edge to a sample outside the image (or a NaN sample).
+inline Vec3 crossing_point(const Grid& g, const std::int64_t origin[3], double f0, double f1, int i,
+                           int j, int k, int a) {
+  Vec3 p(static_cast<double>(origin[0] + i - 1), static_cast<double>(origin[1] + j - 1),
+         static_cast<double>(origin[2] + k - 1));
+  if (std::isnan(f0) || std::isnan(f1)) {
+    if (!is_inside(f0, g.iso)) p[a] += 1.0;
+  } else {
+    p[a] += linear_crossing(f0, f1, g.iso);
+  }
+  return p;
+}
+
 // Hermite sample of the edge of local axis `a` from local sample (i, j, k) of the block.
 HermiteSample compute_crossing(const Grid& g, const std::int64_t origin[3], const float* samples,
                                int i, int j, int k, int a) {
@@ -474,30 +489,49 @@ void block_vertices(const Grid& g, std::int64_t b, Scratch& s, BlockData& out) {
         out.components[static_cast<size_t>(cell)] = t.edge_component;
         ++out.surface_cells;
         out.multi_sheet_cells += t.components > 1;
+        // Stored fields: the mass point of the sheet's crossings. Computed fields: the QEF of
+        // the exact normals (sharp features), where it is trustworthy (below).
+        const bool use_qef = g.dense == nullptr;
         Qef qef[4];
+        Vec3 sum[4] = {Vec3::Zero(), Vec3::Zero(), Vec3::Zero(), Vec3::Zero()};
+        int count[4] = {0, 0, 0, 0};
         for (int e = 0; e < 12; ++e) {
           const int a = e / 4, lc = edge_lower_corner(e);
           const int c1 = lc | (1 << a);
           if (((config >> lc) & 1) == ((config >> c1) & 1)) continue;
           const int si = i + corner_bit(lc, 0), sj = j + corner_bit(lc, 1),
                     sk = k + corner_bit(lc, 2);
+          const int comp = edge_component(t.edge_component, e);
+          if (!use_qef) {
+            const int idx = buf_index(si, sj, sk);
+            sum[comp] += crossing_point(g, origin, samples[idx], samples[idx + kAxisStride[a]], si,
+                                        sj, sk, a);
+            ++count[comp];
+            continue;
+          }
           const size_t slot = static_cast<size_t>(a * kL * kL * kL + buf_index(si, sj, sk));
           if (s.stamp[slot] != s.block_stamp) {
             s.crossing[slot] = compute_crossing(g, origin, samples, si, sj, sk, a);
             s.stamp[slot] = s.block_stamp;
           }
           const HermiteSample& h = s.crossing[slot];
-          qef[edge_component(t.edge_component, e)].add(h.point, h.normal);
+          qef[comp].add(h.point, h.normal);
         }
         const Vec3 lo(static_cast<double>(origin[0] + i - 1) + tol::kDcCellMargin,
                       static_cast<double>(origin[1] + j - 1) + tol::kDcCellMargin,
                       static_cast<double>(origin[2] + k - 1) + tol::kDcCellMargin);
         const Vec3 hi = lo + Vec3::Constant(1.0 - 2.0 * tol::kDcCellMargin);
         for (int c = 0; c < t.components; ++c) {
+          if (!use_qef) {
+            const Vec3 m = (sum[c] / static_cast<double>(count[c])).cwiseMax(lo).cwiseMin(hi);
+            out.points.push_back(m);
+            out.mass.push_back(m);
+            continue;
+          }
           // The QEF minimiser is kept where the field confirms it lies on the surface (within
           // tol::kDcQefOffSurface voxels, to first order) and the cell holds one sheet; else the
-          // mass point. Minimisers of inconsistent normals (noise), and those of two sheets
-          // sharing a cell, are what makes dual contouring fold and self-intersect.
+          // mass point. Minimisers of inconsistent normals, and those of two sheets sharing a
+          // cell, are what makes dual contouring fold and self-intersect.
           const Vec3 m = qef[c].mass_point().cwiseMax(lo).cwiseMin(hi);
           const Qef::Solution sol = qef[c].solve(lo, hi);
           bool use_mass = t.components > 1;
@@ -507,7 +541,7 @@ void block_vertices(const Grid& g, std::int64_t b, Scratch& s, BlockData& out) {
           }
           out.qef_rejected += use_mass && t.components == 1;
           out.points.push_back(use_mass ? m : sol.x);
-          out.mass.push_back(qef[c].mass_point().cwiseMax(lo).cwiseMin(hi));
+          out.mass.push_back(m);
         }
       }
 }

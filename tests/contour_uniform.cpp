@@ -8,6 +8,7 @@
 #include <algorithm>
 #include <cmath>
 #include <cstdint>
+#include <iostream>
 #include <random>
 #include <vector>
 
@@ -19,6 +20,7 @@
 #include "quality/validate.h"
 #include "volumes/grid_field.h"
 #include "volumes/implicit.h"
+#include "volumes/read_volume.h"
 
 namespace octomesh {
 namespace {
@@ -301,6 +303,29 @@ TEST(UniformDc, BetterDiagonalAvoidsSliversAndFolds) {
   const Vec3 p(0, 0, 0), q(1, 0, 0), r(0.1, 0.1, 0), s(0, 1, 0);
   EXPECT_EQ(better_diagonal(p, q, r, s), 0);
   EXPECT_EQ(better_diagonal(q, r, s, p), 1);
+}
+
+TEST(UniformDc, BrainAtIso60IsAClosedManifoldWithoutDegenerateOrIntersectingTriangles) {
+  // Colin27 brain-extracted T1 (181 x 217 x 181, 1 mm) at iso 60: Flying Edges gives 16,186
+  // zero-area triangles and 103,805 intersecting pairs here (ANCHORS.md); DC must give none.
+  const Volume v = read_volume(std::string(OCTOMESH_MRICRON_DIR) + "/ch2bet.nii.gz");
+  VolumeField field(v);
+  SurfaceOptions opt;
+  opt.iso = 60.0;
+  SurfaceStats stats;
+  const Mesh mesh = extract_surface(field, opt, &stats);
+  std::cout << "ch2bet: " << mesh.tris.size() << " triangles, " << mesh.points.size()
+            << " vertices, " << stats.seconds_total << " s; multi-sheet cells "
+            << stats.multi_sheet_cells << ", ambiguous faces " << stats.ambiguous_faces
+            << " (flipped " << stats.flipped_faces << "), mass-point vertices "
+            << stats.mass_point_vertices << ", reverted " << stats.reverted_vertices << "; s "
+            << stats.seconds_vertices << " " << stats.seconds_faces << " " << stats.seconds_assembly
+            << "\n";
+  const SurfaceCheck c = expect_valid_surface(field, opt.iso, mesh, stats);
+  EXPECT_EQ(c.euler_characteristic, 2 * c.components - 2 * c.genus);
+  // The brain is one large component (plus possibly a few specks of bright voxels).
+  EXPECT_GT(c.enclosed_volume, 1.0e6);  // mm^3: an adult brain is about 1.2 litres
+  EXPECT_LT(c.enclosed_volume, 1.8e6);
 }
 
 }  // namespace
