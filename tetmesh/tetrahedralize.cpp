@@ -1,0 +1,888 @@
+#include "tetmesh/tetrahedralize.h"
+
+#include <tbb/parallel_for.h>
+
+#include <Eigen/LU>
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <cstring>
+#include <sstream>
+#include <unordered_map>
+#include <unordered_set>
+#include <vector>
+
+#include "common/errors.h"
+#include "contour/surface.h"
+#include "octree/octree.h"
+#include "quality/predicates.h"
+#include "quality/validate.h"
+
+namespace octomesh {
+
+namespace {
+
+using Tet = std::array<std::int32_t, 4>;
+using Tri = std::array<std::int32_t, 3>;
+
+// Local index (in the leaf) of the minimal edge for the leaf at ring position q (octree.h): the
+// leaf at (-u, -v) holds the edge at its (+u, +v) side, and so on.
+constexpr int kRingLocalEdge[4] = {3, 2, 0, 1};
+
+// Interior-point candidates of a fan, as fractions of the way from the apex (or the edge's middle)
+// to the centroid of the ring.
+constexpr double kSteinerFractions[] = {0.5, 0.3, 0.7, 0.15, 0.85, 0.05, 0.95};
+
+// Moving an interior vertex whose tets are not all positive: rounds, and the positions tried (as
+// fractions of the way to the centroid of its neighbours).
+constexpr int kRelocationRounds = 6;
+constexpr double kRelocationFractions[] = {0.25, 0.5, 0.75, 1.0, 0.1, 0.4, 0.6, 0.9};
+
+double seconds_since(std::chrono::steady_clock::time_point t) {
+  return std::chrono::duration<double>(std::chrono::steady_clock::now() - t).count();
+}
+
+// Collects points and tets; every tet is checked with the exact orientation predicate. Tets are
+// given in index-space orientation and flipped when the grid's index -> physical map reverses
+// orientation.
+class TetBuilder {
+ public:
+  TetBuilder(std::vector<Vec3> points, bool flip, TetStats* stats)
+      : points_(std::move(points)), flip_(flip), stats_(stats) {}
+
+  std::int32_t add_point(const Vec3& p) {
+    points_.push_back(p);
+    return static_cast<std::int32_t>(points_.size() - 1);
+  }
+  const Vec3& point(std::int32_t i) const { return points_[static_cast<size_t>(i)]; }
+
+  // The pyramid of a sign-change edge: `ring` (n = 3 or 4 distinct ids, counter-clockwise seen
+  // from the +axis end), `diagonal` 0 (r0-r2) or 1 (r1-r3) for n = 4, apex at the start (lower)
+  // or the end of the edge.
+  void pyramid(std::int32_t apex, bool apex_is_start, const std::int32_t* ring, int n,
+               int diagonal) {
+    std::vector<Tri> faces;  // outward, index-space orientation
+    std::vector<Tri> base;
+    if (n == 3) {
+      base.push_back({ring[0], ring[1], ring[2]});
+    } else if (diagonal == 0) {
+      base.push_back({ring[0], ring[1], ring[2]});
+      base.push_back({ring[0], ring[2], ring[3]});
+    } else {
+      base.push_back({ring[1], ring[2], ring[3]});
+      base.push_back({ring[1], ring[3], ring[0]});
+    }
+    for (Tri& t : base) {
+      if (!apex_is_start) std::swap(t[1], t[2]);
+      faces.push_back(t);
+    }
+    std::vector<Tet> plain;
+    for (const Tri& t : base) plain.push_back({t[0], t[2], t[1], apex});
+    if (commit_if_positive(plain)) return;
+    for (int i = 0; i < n; ++i) {
+      const std::int32_t a = ring[i], b = ring[(i + 1) % n];
+      faces.push_back(apex_is_start ? Tri{apex, b, a} : Tri{apex, a, b});
+    }
+    Vec3 centroid = Vec3::Zero();
+    for (int i = 0; i < n; ++i) centroid += point(ring[i]);
+    centroid /= n;
+    if (fan(faces, point(apex), centroid)) return;
+    commit(plain);
+    ++stats_->unresolved;
+    ++stats_->unresolved_pyramids;
+  }
+
+  // The diamond of an interior edge from `s` to `e` with `ring` (n = 3 or 4 distinct ids,
+  // counter-clockwise seen from e).
+  void diamond(std::int32_t s, std::int32_t e, const std::int32_t* ring, int n) {
+    std::vector<Tet> around;
+    for (int i = 0; i < n; ++i) around.push_back({s, e, ring[i], ring[(i + 1) % n]});
+    if (commit_if_positive(around)) return;
+    const std::int32_t* r = ring;
+    std::vector<std::vector<Tet>> across;
+    if (n == 3) {
+      across.push_back({{r[0], r[1], r[2], e}, {r[0], r[2], r[1], s}});
+    } else {
+      across.push_back({{r[0], r[1], r[2], e},
+                        {r[0], r[2], r[3], e},
+                        {r[0], r[2], r[1], s},
+                        {r[0], r[3], r[2], s}});
+      across.push_back({{r[1], r[2], r[3], e},
+                        {r[1], r[3], r[0], e},
+                        {r[1], r[3], r[2], s},
+                        {r[1], r[0], r[3], s}});
+    }
+    for (const auto& split : across)
+      if (commit_if_positive(split)) {
+        ++stats_->split_across;
+        return;
+      }
+    std::vector<Tri> faces;
+    for (int i = 0; i < n; ++i) {
+      faces.push_back({e, ring[i], ring[(i + 1) % n]});
+      faces.push_back({s, ring[(i + 1) % n], ring[i]});
+    }
+    Vec3 centroid = Vec3::Zero();
+    for (int i = 0; i < n; ++i) centroid += point(ring[i]);
+    centroid /= n;
+    if (fan(faces, 0.5 * (point(s) + point(e)), centroid)) return;
+    commit(around);
+    ++stats_->unresolved;
+  }
+
+  std::vector<Vec3>& points() { return points_; }
+  std::vector<Tet>& tets() { return tets_; }
+  // Tets already in physical orientation: appended when every one is positive.
+  bool add_if_positive(const std::vector<Tet>& split) {
+    for (const Tet& t : split)
+      if (!positive(t)) return false;
+    tets_.insert(tets_.end(), split.begin(), split.end());
+    return true;
+  }
+  bool positive(const Tet& t) const {
+    return orient3d(point(t[0]), point(t[1]), point(t[2]), point(t[3])) > 0;
+  }
+
+ private:
+  Tet oriented(const Tet& t) const { return flip_ ? Tet{t[1], t[0], t[2], t[3]} : t; }
+  bool commit_if_positive(const std::vector<Tet>& split) {
+    for (const Tet& t : split)
+      if (!positive(oriented(t))) return false;
+    commit(split);
+    return true;
+  }
+  void commit(const std::vector<Tet>& split) {
+    for (const Tet& t : split) tets_.push_back(oriented(t));
+  }
+  // Fans the closed polyhedron bounded by `faces` (outward) from an added interior point on the
+  // segment from `from` to `to`; false (nothing added) when no candidate sees every face.
+  bool fan(const std::vector<Tri>& faces, const Vec3 from, const Vec3 to) {
+    const std::int32_t x = add_point(Vec3::Zero());
+    for (double t : kSteinerFractions) {
+      points_.back() = from + t * (to - from);
+      std::vector<Tet> split;
+      for (const Tri& f : faces) split.push_back({f[0], f[2], f[1], x});
+      if (commit_if_positive(split)) {
+        ++stats_->steiner_points;
+        return true;
+      }
+    }
+    points_.pop_back();
+    return false;
+  }
+
+  std::vector<Vec3> points_;
+  std::vector<Tet> tets_;
+  bool flip_;
+  TetStats* stats_;
+};
+
+// Per cell crossed by the surface: the surface vertex that each inside corner's pyramids and
+// diamonds use (corner c = bx + 2 by + 4 bz), -1 for outside corners.
+using CornerVertices = std::array<std::int32_t, 8>;
+
+// Spreads the vertices recorded at some inside corners (from the sign-change edges) to every
+// inside corner of the same edge-connected component. Returns false when one component has
+// recorded two different vertices (then the first one wins).
+bool spread_over_components(const std::array<bool, 8>& inside, CornerVertices& v) {
+  int parent[8];
+  for (int c = 0; c < 8; ++c) parent[c] = c;
+  auto find = [&](int c) {
+    while (parent[c] != c) c = parent[c] = parent[parent[c]];
+    return c;
+  };
+  for (int c = 0; c < 8; ++c)
+    for (int bit = 1; bit < 8; bit <<= 1) {
+      const int d = c | bit;
+      if (d == c || !inside[c] || !inside[d]) continue;
+      parent[find(c)] = find(d);
+    }
+  std::int32_t of_root[8];
+  for (int c = 0; c < 8; ++c) of_root[c] = -1;
+  bool consistent = true;
+  for (int c = 0; c < 8; ++c) {
+    if (!inside[c] || v[c] < 0) continue;
+    std::int32_t& r = of_root[find(c)];
+    if (r < 0) {
+      r = v[c];
+    } else if (r != v[c]) {
+      consistent = false;
+    }
+  }
+  for (int c = 0; c < 8; ++c) v[c] = inside[c] ? of_root[find(c)] : -1;
+  return consistent;
+}
+
+bool grid_flips_orientation(const GridGeometry& g) {
+  const Mat3 m = g.direction * g.spacing.asDiagonal();
+  return m.determinant() < 0.0;
+}
+
+SurfaceOptions surface_options(const TetOptions& options) {
+  SurfaceOptions s;
+  s.iso = options.iso;
+  s.quads = false;
+  s.adaptive = options.adaptive;
+  s.octree = options.octree;
+  return s;
+}
+
+// Sorted vertex triple of a triangle, as a key.
+struct TriKey {
+  std::int32_t a, b, c;
+  bool operator<(const TriKey& o) const {
+    return a != o.a ? a < o.a : b != o.b ? b < o.b : c < o.c;
+  }
+  bool operator==(const TriKey& o) const { return a == o.a && b == o.b && c == o.c; }
+};
+TriKey tri_key(std::int32_t a, std::int32_t b, std::int32_t c) {
+  if (a > b) std::swap(a, b);
+  if (b > c) std::swap(b, c);
+  if (a > b) std::swap(a, b);
+  return {a, b, c};
+}
+
+// ---- uniform: the voxel grid ---------------------------------------------------------------
+
+class UniformGrid {
+ public:
+  UniformGrid(const GridField& field, double iso) : g_(field.geometry()) {
+    n_ = g_.dims;
+    inside_.resize(static_cast<size_t>(g_.sample_count()));
+    const float* dense = field.dense();
+    std::vector<float> slice;
+    if (dense == nullptr) slice.resize(static_cast<size_t>(n_[0] * n_[1]));
+    for (std::int64_t k = 0; k < n_[2]; ++k) {
+      const float* s = dense != nullptr ? dense + k * n_[0] * n_[1] : slice.data();
+      if (dense == nullptr) field.sample_block({0, 0, k}, {n_[0], n_[1], 1}, slice.data());
+      for (std::int64_t t = 0; t < n_[0] * n_[1]; ++t)
+        inside_[static_cast<size_t>(k * n_[0] * n_[1] + t)] = s[t] >= iso ? 1 : 0;
+    }
+    cell_slot_.assign(static_cast<size_t>((n_[0] + 1) * (n_[1] + 1) * (n_[2] + 1)), -1);
+  }
+
+  bool inside(const Index3& p) const {
+    for (int a = 0; a < 3; ++a)
+      if (p[a] < 0 || p[a] >= n_[a]) return false;
+    return inside_[static_cast<size_t>(g_.flat_index(p[0], p[1], p[2]))] != 0;
+  }
+  // Cells have minimum corners in [-1, n - 1] per axis (the outer layer included).
+  std::int64_t cell_id(const Index3& c) const {
+    return (c[0] + 1) + (n_[0] + 1) * ((c[1] + 1) + (n_[1] + 1) * (c[2] + 1));
+  }
+  bool valid_cell(const Index3& c) const {
+    for (int a = 0; a < 3; ++a)
+      if (c[a] < -1 || c[a] > n_[a] - 1) return false;
+    return true;
+  }
+  std::int64_t edge_key(int axis, const Index3& v) const {
+    const std::int64_t packed = (v[0] + 1) + (n_[0] + 2) * ((v[1] + 1) + (n_[1] + 2) * (v[2] + 1));
+    return packed * 3 + axis;
+  }
+  const Index3& dims() const { return n_; }
+  const GridGeometry& geometry() const { return g_; }
+  std::vector<std::int32_t>& cell_slot() { return cell_slot_; }
+
+ private:
+  const GridGeometry& g_;
+  Index3 n_;
+  std::vector<std::uint8_t> inside_;
+  std::vector<std::int32_t> cell_slot_;  // per cell: index into the crossed cells, or -1
+};
+
+Index3 floor_index(const Vec3& p) {
+  return {static_cast<std::int64_t>(std::floor(p[0])), static_cast<std::int64_t>(std::floor(p[1])),
+          static_cast<std::int64_t>(std::floor(p[2]))};
+}
+
+int corner_of(const Index3& p, const Index3& cell) {
+  return static_cast<int>((p[0] - cell[0]) + 2 * (p[1] - cell[1]) + 4 * (p[2] - cell[2]));
+}
+
+[[noreturn]] void surface_mismatch(const std::string& what) {
+  throw MeshingError("tetrahedralize: the dual-contouring surface does not match the grid (" +
+                     what + ")");
+}
+
+void tetrahedralize_uniform(const GridField& field, const TetOptions& options, const Mesh& surface,
+                            TetBuilder& out, TetStats& stats, std::vector<std::int32_t>& marked) {
+  UniformGrid grid(field, options.iso);
+  const GridGeometry& g = grid.geometry();
+  const Index3 n = grid.dims();
+  const size_t ns = surface.points.size();
+
+  std::vector<Index3> vertex_cell(ns);
+  for (size_t v = 0; v < ns; ++v) vertex_cell[v] = floor_index(g.to_index(surface.points[v]));
+
+  // Each surface triangle lies in three of the four cells around its sign-change edge.
+  std::vector<std::pair<std::int64_t, std::int32_t>> by_edge(surface.tris.size());
+  std::vector<int> tri_axis(surface.tris.size());
+  std::vector<Index3> tri_edge(surface.tris.size());
+  tbb::parallel_for(size_t{0}, surface.tris.size(), [&](size_t t) {
+    const auto& tri = surface.tris.cells[t];
+    const Index3& c0 = vertex_cell[static_cast<size_t>(tri[0])];
+    const Index3& c1 = vertex_cell[static_cast<size_t>(tri[1])];
+    const Index3& c2 = vertex_cell[static_cast<size_t>(tri[2])];
+    int axis = -1;
+    for (int a = 0; a < 3; ++a)
+      if (c0[a] == c1[a] && c1[a] == c2[a]) axis = a;
+    Index3 start{0, 0, 0};
+    if (axis >= 0) {
+      start[axis] = c0[axis];
+      for (int d = 1; d <= 2; ++d) {
+        const int u = (axis + d) % 3;
+        start[u] = std::max({c0[u], c1[u], c2[u]});
+      }
+    }
+    tri_axis[t] = axis;
+    tri_edge[t] = start;
+    by_edge[t] = {axis < 0 ? -1 : grid.edge_key(axis, start), static_cast<std::int32_t>(t)};
+  });
+  std::sort(by_edge.begin(), by_edge.end());
+
+  std::vector<std::int32_t>& slot = grid.cell_slot();
+  std::vector<CornerVertices> corners;
+  std::vector<Index3> slot_cell;
+  std::vector<std::int32_t> vertex_id(static_cast<size_t>(g.sample_count()), -1);
+  auto grid_vertex = [&](const Index3& p) {
+    std::int32_t& id = vertex_id[static_cast<size_t>(g.flat_index(p[0], p[1], p[2]))];
+    if (id < 0) {
+      id = out.add_point(g.to_physical(
+          Vec3(static_cast<double>(p[0]), static_cast<double>(p[1]), static_cast<double>(p[2]))));
+    }
+    return id;
+  };
+
+  for (size_t b = 0; b < by_edge.size();) {
+    size_t e = b;
+    while (e < by_edge.size() && by_edge[e].first == by_edge[b].first) ++e;
+    if (by_edge[b].first < 0 || e - b != 2) surface_mismatch("a sign-change edge without a quad");
+    const size_t t0 = static_cast<size_t>(by_edge[b].second);
+    const size_t t1 = static_cast<size_t>(by_edge[b + 1].second);
+    const int axis = tri_axis[t0];
+    const Index3 start = tri_edge[t0];
+    Index3 end = start;
+    ++end[axis];
+    const int u = (axis + 1) % 3, w = (axis + 2) % 3;
+    std::int32_t ring[4] = {-1, -1, -1, -1};
+    Index3 ring_cell[4];
+    for (size_t t : {t0, t1})
+      for (std::int32_t v : surface.tris.cells[t]) {
+        const Index3& c = vertex_cell[static_cast<size_t>(v)];
+        const int qu = c[u] < start[u] ? 0 : 1, qw = c[w] < start[w] ? 0 : 1;
+        const int q = qw == 0 ? qu : 3 - qu;
+        if (ring[q] >= 0 && ring[q] != v) surface_mismatch("two vertices in one ring cell");
+        ring[q] = v;
+        ring_cell[q] = c;
+      }
+    for (int q = 0; q < 4; ++q)
+      if (ring[q] < 0) surface_mismatch("a quad with fewer than four cells");
+    const auto& a = surface.tris.cells[t0];
+    const auto& c = surface.tris.cells[t1];
+    const bool has0 =
+        std::count(a.begin(), a.end(), ring[0]) && std::count(c.begin(), c.end(), ring[0]);
+    const bool has2 =
+        std::count(a.begin(), a.end(), ring[2]) && std::count(c.begin(), c.end(), ring[2]);
+    const int diagonal = has0 && has2 ? 0 : 1;
+    const bool start_in = grid.inside(start), end_in = grid.inside(end);
+    if (start_in == end_in) surface_mismatch("a quad around an edge without a sign change");
+    const Index3& apex = start_in ? start : end;
+    out.pyramid(grid_vertex(apex), start_in, ring, 4, diagonal);
+    ++stats.pyramids;
+    for (int q = 0; q < 4; ++q) {
+      const Index3& cell = ring_cell[q];
+      std::int32_t& s = slot[static_cast<size_t>(grid.cell_id(cell))];
+      if (s < 0) {
+        s = static_cast<std::int32_t>(corners.size());
+        corners.push_back({-1, -1, -1, -1, -1, -1, -1, -1});
+        slot_cell.push_back(cell);
+      }
+      std::int32_t& cv = corners[static_cast<size_t>(s)][corner_of(apex, cell)];
+      if (cv >= 0 && cv != ring[q]) {
+        ++stats.sheet_conflicts;
+        marked.push_back(cv);
+        marked.push_back(ring[q]);
+      }
+      if (cv < 0) cv = ring[q];
+    }
+    b = e;
+  }
+
+  for (size_t s = 0; s < corners.size(); ++s) {
+    std::array<bool, 8> in{};
+    for (int c = 0; c < 8; ++c) {
+      const Index3& o = slot_cell[s];
+      in[c] = grid.inside({o[0] + (c & 1), o[1] + (c >> 1 & 1), o[2] + (c >> 2 & 1)});
+    }
+    const CornerVertices recorded = corners[s];
+    if (!spread_over_components(in, corners[s])) {
+      ++stats.sheet_conflicts;
+      for (std::int32_t v : recorded)
+        if (v >= 0) marked.push_back(v);
+    }
+  }
+
+  std::vector<std::int32_t> centre_id(slot.size(), -1);
+  auto ring_point = [&](const Index3& cell, const Index3& at) {
+    const size_t id = static_cast<size_t>(grid.cell_id(cell));
+    const std::int32_t s = slot[id];
+    if (s >= 0) {
+      const std::int32_t v = corners[static_cast<size_t>(s)][corner_of(at, cell)];
+      if (v < 0) surface_mismatch("an inside corner of a crossed cell without a sheet");
+      return v;
+    }
+    if (centre_id[id] < 0) {
+      centre_id[id] = out.add_point(
+          g.to_physical(Vec3(static_cast<double>(cell[0]) + 0.5, static_cast<double>(cell[1]) + 0.5,
+                             static_cast<double>(cell[2]) + 0.5)));
+    }
+    return centre_id[id];
+  };
+
+  for (std::int64_t k = 0; k < n[2]; ++k)
+    for (std::int64_t j = 0; j < n[1]; ++j)
+      for (std::int64_t i = 0; i < n[0]; ++i) {
+        const Index3 p{i, j, k};
+        if (!grid.inside(p)) continue;
+        for (int axis = 0; axis < 3; ++axis) {
+          Index3 q = p;
+          ++q[axis];
+          if (!grid.inside(q)) continue;
+          const int u = (axis + 1) % 3, w = (axis + 2) % 3;
+          std::int32_t ring[4];
+          for (int pos = 0; pos < 4; ++pos) {
+            Index3 cell = p;
+            const int qu = pos == 1 || pos == 2 ? 1 : 0, qw = pos >= 2 ? 1 : 0;
+            cell[u] -= 1 - qu;
+            cell[w] -= 1 - qw;
+            ring[pos] = ring_point(cell, p);
+          }
+          out.diamond(grid_vertex(p), grid_vertex(q), ring, 4);
+          ++stats.diamonds;
+          stats.diamond_ring_points += 4;
+        }
+      }
+}
+
+// ---- adaptive: the octree of adaptive_dual_contour ------------------------------------------
+
+struct PointKeyHash {
+  size_t operator()(const std::array<std::uint64_t, 3>& k) const {
+    std::uint64_t h = k[0] * 0x9E3779B97F4A7C15ull;
+    h ^= (k[1] + 0x632BE59BD9B4E019ull + (h << 6) + (h >> 2));
+    h ^= (k[2] + 0x85EBCA77C2B2AE63ull + (h << 6) + (h >> 2));
+    return static_cast<size_t>(h);
+  }
+};
+using PointMap = std::unordered_map<std::array<std::uint64_t, 3>, std::int32_t, PointKeyHash>;
+
+std::array<std::uint64_t, 3> bits_of(const Vec3& p) {
+  std::array<std::uint64_t, 3> k{};
+  for (int a = 0; a < 3; ++a) {
+    const double x = p[a] == 0.0 ? 0.0 : p[a];  // -0 and +0 are one point
+    std::memcpy(&k[static_cast<size_t>(a)], &x, sizeof(double));
+  }
+  return k;
+}
+
+void tetrahedralize_adaptive(const GridField& field, const TetOptions& options, const Mesh& surface,
+                             TetBuilder& out, TetStats& stats, std::vector<std::int32_t>& marked) {
+  const GridGeometry& g = field.geometry();
+  PointMap surface_id;
+  surface_id.reserve(surface.points.size());
+  for (size_t v = 0; v < surface.points.size(); ++v)
+    surface_id.emplace(bits_of(surface.points[v]), static_cast<std::int32_t>(v));
+  auto find_surface_vertex = [&](const Vec3& index_point) -> std::int32_t {
+    const auto it = surface_id.find(bits_of(g.to_physical(index_point)));
+    return it == surface_id.end() ? -1 : it->second;
+  };
+
+  // Refine a fresh octree until its surface leaves give exactly the surface's vertices, which is
+  // where adaptive_dual_contour's manifold repair left its octree.
+  Octree tree(field, options.iso, options.octree);
+  for (int round = 0;; ++round) {
+    const std::vector<MinimalEdge> edges = tree.minimal_edges(true);
+    std::vector<char> used(tree.leaf_count(), 0);
+    for (const MinimalEdge& e : edges)
+      for (std::int32_t l : e.ring) used[static_cast<size_t>(l)] = 1;
+    std::vector<size_t> leaves;
+    for (size_t l = 0; l < used.size(); ++l)
+      if (used[l]) leaves.push_back(l);
+    std::vector<char> missing(leaves.size(), 0);
+    tbb::parallel_for(size_t{0}, leaves.size(), [&](size_t s) {
+      const LeafSurface ls = tree.leaf_surface(leaves[s]);
+      for (const Vec3& v : ls.vertices)
+        if (find_surface_vertex(v) < 0) missing[s] = 1;
+    });
+    std::vector<size_t> split;
+    for (size_t s = 0; s < leaves.size(); ++s)
+      if (missing[s]) split.push_back(leaves[s]);
+    if (split.empty()) break;
+    if (round > kOctreeMaxLevel + 2) surface_mismatch("the octree's surface leaves");
+    tree.refine(split);
+    stats.surface_match_rounds = round + 1;
+  }
+  stats.leaves = static_cast<std::int64_t>(tree.leaf_count());
+
+  const std::vector<MinimalEdge> edges = tree.minimal_edges(false);
+  std::vector<char> hetero(tree.leaf_count(), 0);
+  for (const MinimalEdge& e : edges) {
+    if (!e.start_inside && !e.end_inside) continue;
+    for (std::int32_t l : e.ring)
+      if (tree.heterogeneous(static_cast<size_t>(l))) hetero[static_cast<size_t>(l)] = 1;
+  }
+  std::vector<size_t> crossed;
+  std::vector<std::int32_t> slot(tree.leaf_count(), -1);
+  for (size_t l = 0; l < hetero.size(); ++l)
+    if (hetero[l]) {
+      slot[l] = static_cast<std::int32_t>(crossed.size());
+      crossed.push_back(l);
+    }
+  // Per crossed leaf: the surface id of each vertex, the vertex of each edge, and (voxel-level
+  // leaves with several sheets) the vertex of each inside corner.
+  struct Crossed {
+    std::vector<std::int32_t> ids;
+    std::array<std::int8_t, 12> edge_vertex{};
+    CornerVertices corner{};
+    bool conflict = false;
+    bool unknown = false;
+  };
+  std::vector<Crossed> info(crossed.size());
+  tbb::parallel_for(size_t{0}, crossed.size(), [&](size_t s) {
+    const size_t l = crossed[s];
+    const LeafSurface ls = tree.leaf_surface(l);
+    Crossed& c = info[s];
+    for (const Vec3& v : ls.vertices) {
+      c.ids.push_back(find_surface_vertex(v));
+      if (c.ids.back() < 0) c.unknown = true;
+    }
+    c.edge_vertex = ls.edge_vertex;
+    if (ls.vertices.size() <= 1) return;
+    const Index3 o = tree.leaf_origin(l);
+    const std::int64_t h = tree.leaf_size(l);
+    std::array<bool, 8> in{};
+    for (int k = 0; k < 8; ++k)
+      in[k] = tree.inside({o[0] + h * (k & 1), o[1] + h * (k >> 1 & 1), o[2] + h * (k >> 2 & 1)});
+    c.corner.fill(-1);
+    for (int e = 0; e < 12; ++e) {
+      const int axis = e / 4, u = (axis + 1) % 3, w = (axis + 2) % 3;
+      int p[3] = {0, 0, 0};
+      p[u] = e & 1;
+      p[w] = e >> 1 & 1;
+      const int lo = p[0] + 2 * p[1] + 4 * p[2], hi = lo + (1 << axis);
+      if (in[lo] == in[hi]) continue;
+      const int corner = in[lo] ? lo : hi;
+      const std::int32_t v = c.ids[static_cast<size_t>(ls.edge_vertex[e])];
+      if (c.corner[corner] >= 0 && c.corner[corner] != v) c.conflict = true;
+      if (c.corner[corner] < 0) c.corner[corner] = v;
+    }
+    if (!spread_over_components(in, c.corner)) c.conflict = true;
+  });
+  for (const Crossed& c : info) {
+    if (c.unknown) surface_mismatch("a crossed leaf whose vertex is not on the surface");
+    if (c.conflict) {
+      ++stats.sheet_conflicts;
+      marked.insert(marked.end(), c.ids.begin(), c.ids.end());
+    }
+  }
+
+  std::vector<TriKey> surface_tris;
+  surface_tris.reserve(surface.tris.size());
+  for (const auto& t : surface.tris.cells) surface_tris.push_back(tri_key(t[0], t[1], t[2]));
+  std::sort(surface_tris.begin(), surface_tris.end());
+  auto has_tri = [&](std::int32_t a, std::int32_t b, std::int32_t c) {
+    return std::binary_search(surface_tris.begin(), surface_tris.end(), tri_key(a, b, c));
+  };
+
+  std::unordered_map<std::uint64_t, std::int32_t> lattice_id;
+  auto lattice_vertex = [&](const Index3& p) {
+    const std::uint64_t key = static_cast<std::uint64_t>(p[0]) |
+                              static_cast<std::uint64_t>(p[1]) << 21 |
+                              static_cast<std::uint64_t>(p[2]) << 42;
+    const auto it = lattice_id.find(key);
+    if (it != lattice_id.end()) return it->second;
+    const Vec3 x(static_cast<double>(p[0]), static_cast<double>(p[1]), static_cast<double>(p[2]));
+    const std::int32_t id = out.add_point(g.to_physical(Octree::to_index(x)));
+    lattice_id.emplace(key, id);
+    return id;
+  };
+  std::vector<std::int32_t> centre_id(tree.leaf_count(), -1);
+  auto leaf_centre = [&](size_t l) {
+    if (centre_id[l] < 0) {
+      const Index3 o = tree.leaf_origin(l);
+      const double h = 0.5 * static_cast<double>(tree.leaf_size(l));
+      const Vec3 c(static_cast<double>(o[0]) + h, static_cast<double>(o[1]) + h,
+                   static_cast<double>(o[2]) + h);
+      centre_id[l] = out.add_point(g.to_physical(Octree::to_index(c)));
+    }
+    return centre_id[l];
+  };
+
+  for (const MinimalEdge& e : edges) {
+    if (!e.start_inside && !e.end_inside) continue;
+    std::int32_t ring[4];
+    for (int q = 0; q < 4; ++q) {
+      const size_t l = static_cast<size_t>(e.ring[q]);
+      const std::int32_t s = slot[l];
+      if (s < 0) {
+        ring[q] = leaf_centre(l);
+        continue;
+      }
+      const Crossed& c = info[static_cast<size_t>(s)];
+      if (c.ids.size() == 1) {
+        ring[q] = c.ids[0];
+      } else if (e.sign_change()) {
+        ring[q] = c.ids[static_cast<size_t>(c.edge_vertex[4 * e.axis + kRingLocalEdge[q]])];
+      } else {
+        const Index3 o = tree.leaf_origin(l);
+        ring[q] = c.corner[corner_of(e.start, o)];
+      }
+    }
+    std::int32_t poly[4];
+    int m = 0;
+    for (int q = 0; q < 4; ++q)
+      if (ring[q] != ring[(q + 3) % 4]) poly[m++] = ring[q];
+    if (m < 3) surface_mismatch("a minimal edge with fewer than three ring points");
+    Index3 end = e.start;
+    end[e.axis] += std::int64_t{1} << (tree.voxel_level() - e.level);
+    if (e.sign_change()) {
+      int diagonal = 0;
+      if (m == 4) {
+        if (has_tri(poly[0], poly[1], poly[2]) && has_tri(poly[0], poly[2], poly[3])) {
+          diagonal = 0;
+        } else if (has_tri(poly[1], poly[2], poly[3]) && has_tri(poly[1], poly[3], poly[0])) {
+          diagonal = 1;
+        } else {
+          surface_mismatch("a sign-change edge whose quad is not in the surface");
+        }
+      } else if (!has_tri(poly[0], poly[1], poly[2])) {
+        surface_mismatch("a sign-change edge whose triangle is not in the surface");
+      }
+      out.pyramid(lattice_vertex(e.start_inside ? e.start : end), e.start_inside, poly, m,
+                  diagonal);
+      ++stats.pyramids;
+    } else {
+      out.diamond(lattice_vertex(e.start), lattice_vertex(end), poly, m);
+      ++stats.diamonds;
+      stats.diamond_ring_points += m;
+    }
+  }
+}
+
+// ---- repairs that keep the boundary -----------------------------------------------------------
+
+// Where one inside corner of a cell touches two surface sheets (the inside is connected across an
+// ambiguous face), the pyramids on either sheet leave a closed gap between them. Its faces are
+// the faces in one tet that are not surface triangles; each gap is filled by a fan from one of its
+// vertices or from an added interior point, whichever makes every tet positive.
+void close_cavities(TetBuilder& out, const Mesh& surface, std::vector<std::int32_t> marked,
+                    TetStats& stats) {
+  if (marked.empty()) return;
+  std::vector<char> is_marked(out.points().size(), 0);
+  for (std::int32_t v : marked) is_marked[static_cast<size_t>(v)] = 1;
+  const std::vector<Tet>& tets = out.tets();
+  std::vector<std::pair<TriKey, Tri>> faces;
+  for (const Tet& t : tets) {
+    if (!is_marked[t[0]] && !is_marked[t[1]] && !is_marked[t[2]] && !is_marked[t[3]]) continue;
+    for (const auto& f : kTetFaces) {
+      const Tri tri{t[f[0]], t[f[1]], t[f[2]]};
+      if (!is_marked[tri[0]] && !is_marked[tri[1]] && !is_marked[tri[2]]) continue;
+      faces.push_back({tri_key(tri[0], tri[1], tri[2]), tri});
+    }
+  }
+  std::sort(faces.begin(), faces.end(),
+            [](const auto& a, const auto& b) { return a.first < b.first; });
+  std::vector<TriKey> surface_keys;
+  for (const auto& t : surface.tris.cells) surface_keys.push_back(tri_key(t[0], t[1], t[2]));
+  std::sort(surface_keys.begin(), surface_keys.end());
+  std::vector<Tri> gap;
+  for (size_t i = 0; i < faces.size();) {
+    size_t j = i;
+    while (j < faces.size() && faces[j].first == faces[i].first) ++j;
+    if (j - i == 1 && !std::binary_search(surface_keys.begin(), surface_keys.end(), faces[i].first))
+      gap.push_back(faces[i].second);
+    i = j;
+  }
+  if (gap.empty()) return;
+  // Components of the gap faces through shared edges.
+  std::vector<size_t> parent(gap.size());
+  for (size_t f = 0; f < gap.size(); ++f) parent[f] = f;
+  auto find = [&](size_t f) {
+    while (parent[f] != f) f = parent[f] = parent[parent[f]];
+    return f;
+  };
+  std::vector<std::pair<std::uint64_t, size_t>> edges;
+  for (size_t f = 0; f < gap.size(); ++f)
+    for (int k = 0; k < 3; ++k) {
+      const auto a = static_cast<std::uint64_t>(std::min(gap[f][k], gap[f][(k + 1) % 3]));
+      const auto b = static_cast<std::uint64_t>(std::max(gap[f][k], gap[f][(k + 1) % 3]));
+      edges.push_back({a << 32 | b, f});
+    }
+  std::sort(edges.begin(), edges.end());
+  for (size_t i = 1; i < edges.size(); ++i)
+    if (edges[i].first == edges[i - 1].first)
+      parent[find(edges[i].second)] = find(edges[i - 1].second);
+  std::vector<std::pair<size_t, size_t>> by_component;
+  for (size_t f = 0; f < gap.size(); ++f) by_component.push_back({find(f), f});
+  std::sort(by_component.begin(), by_component.end());
+  for (size_t i = 0; i < by_component.size();) {
+    size_t j = i;
+    while (j < by_component.size() && by_component[j].first == by_component[i].first) ++j;
+    std::vector<Tri> cavity;
+    std::vector<std::int32_t> corners;
+    for (size_t k = i; k < j; ++k) {
+      cavity.push_back(gap[by_component[k].second]);
+      for (std::int32_t v : cavity.back()) corners.push_back(v);
+    }
+    std::sort(corners.begin(), corners.end());
+    corners.erase(std::unique(corners.begin(), corners.end()), corners.end());
+    ++stats.cavities;
+    bool done = false;
+    for (std::int32_t v : corners) {
+      std::vector<Tet> split;
+      for (const Tri& f : cavity)
+        if (f[0] != v && f[1] != v && f[2] != v) split.push_back({f[0], f[1], f[2], v});
+      if (out.add_if_positive(split)) {
+        done = true;
+        break;
+      }
+    }
+    if (!done) {
+      Vec3 c = Vec3::Zero();
+      for (std::int32_t v : corners) c += out.point(v);
+      c /= static_cast<double>(corners.size());
+      std::vector<Vec3> candidates{c};
+      for (std::int32_t v : corners) candidates.push_back(0.5 * (c + out.point(v)));
+      const std::int32_t x = out.add_point(c);
+      std::vector<Tet> split;
+      for (const Tri& f : cavity) split.push_back({f[0], f[1], f[2], x});
+      for (const Vec3& at : candidates) {
+        out.points().back() = at;
+        if (out.add_if_positive(split)) {
+          done = true;
+          break;
+        }
+      }
+      if (done) {
+        ++stats.steiner_points;
+      } else {
+        out.points().pop_back();
+        ++stats.unresolved_cavities;
+      }
+    }
+    i = j;
+  }
+}
+
+// An interior vertex (a grid / octree vertex, a cell centre or an added point: its position is
+// free) whose tets are not all positive is moved towards the centroid of its neighbours, to the
+// first of a few positions where all its tets are positive. Surface vertices never move.
+void relocate_interior_vertices(TetBuilder& out, std::int32_t first_interior, TetStats& stats) {
+  std::vector<Tet>& tets = out.tets();
+  for (int round = 0; round < kRelocationRounds; ++round) {
+    std::vector<char> bad(tets.size(), 0);
+    tbb::parallel_for(size_t{0}, tets.size(), [&](size_t t) { bad[t] = !out.positive(tets[t]); });
+    std::vector<char> moving(out.points().size(), 0);
+    bool any = false;
+    for (size_t t = 0; t < tets.size(); ++t)
+      if (bad[t])
+        for (std::int32_t v : tets[t])
+          if (v >= first_interior) moving[static_cast<size_t>(v)] = any = true;
+    if (!any) return;
+    std::vector<std::pair<std::int32_t, std::int32_t>> incident;
+    for (size_t t = 0; t < tets.size(); ++t)
+      for (std::int32_t v : tets[t])
+        if (moving[static_cast<size_t>(v)]) incident.push_back({v, static_cast<std::int32_t>(t)});
+    std::sort(incident.begin(), incident.end());
+    std::int64_t moved = 0;
+    for (size_t i = 0; i < incident.size();) {
+      size_t j = i;
+      while (j < incident.size() && incident[j].first == incident[i].first) ++j;
+      const std::int32_t v = incident[i].first;
+      // Targets: the centroid of all neighbours, and of the interior ones only (away from the
+      // surface).
+      Vec3 c = Vec3::Zero(), ci = Vec3::Zero();
+      int n = 0, ni = 0;
+      for (size_t k = i; k < j; ++k)
+        for (std::int32_t w : tets[static_cast<size_t>(incident[k].second)])
+          if (w != v) {
+            c += out.point(w);
+            ++n;
+            if (w >= first_interior) {
+              ci += out.point(w);
+              ++ni;
+            }
+          }
+      c /= n;
+      if (ni > 0) ci /= ni;
+      const Vec3 old = out.point(v);
+      bool ok = false;
+      for (const Vec3& target : {c, ci}) {
+        for (double f : kRelocationFractions) {
+          out.points()[static_cast<size_t>(v)] = old + f * (target - old);
+          ok = true;
+          for (size_t k = i; k < j && ok; ++k)
+            ok = out.positive(tets[static_cast<size_t>(incident[k].second)]);
+          if (ok) break;
+        }
+        if (ok || ni == 0) break;
+      }
+      if (ok) {
+        ++moved;
+      } else {
+        out.points()[static_cast<size_t>(v)] = old;
+      }
+      i = j;
+    }
+    stats.relocated_vertices += moved;
+    if (moved == 0) break;
+  }
+  std::int64_t left = 0;
+  for (const Tet& t : tets) left += out.positive(t) ? 0 : 1;
+  stats.non_positive_tets = left;
+}
+
+}  // namespace
+
+Mesh tetrahedralize(const GridField& field, const TetOptions& options, TetStats* stats) {
+  if (!std::isfinite(options.iso)) {
+    std::ostringstream msg;
+    msg << "--iso: " << options.iso << " is not a finite number";
+    throw InputError(msg.str());
+  }
+  const auto start = std::chrono::steady_clock::now();
+  TetStats local;
+  Mesh surface = extract_surface(field, surface_options(options));
+  local.seconds_surface = seconds_since(start);
+  const auto tets_start = std::chrono::steady_clock::now();
+  if (surface.tris.empty()) {
+    std::ostringstream msg;
+    msg << "tetrahedralize: the isosurface at iso " << options.iso << " is empty";
+    throw MeshingError(msg.str());
+  }
+  local.boundary_points = static_cast<std::int64_t>(surface.points.size());
+  local.boundary_triangles = static_cast<std::int64_t>(surface.tris.size());
+  TetBuilder builder(surface.points, grid_flips_orientation(field.geometry()), &local);
+  std::vector<std::int32_t> marked;
+  if (options.adaptive) {
+    tetrahedralize_adaptive(field, options, surface, builder, local, marked);
+  } else {
+    tetrahedralize_uniform(field, options, surface, builder, local, marked);
+  }
+  const auto first_interior = static_cast<std::int32_t>(surface.points.size());
+  relocate_interior_vertices(builder, first_interior, local);
+  close_cavities(builder, surface, marked, local);
+  relocate_interior_vertices(builder, first_interior, local);
+  Mesh mesh;
+  mesh.points = std::move(builder.points());
+  mesh.tets.cells = std::move(builder.tets());
+  mesh.point_tags.assign(mesh.points.size(), 0);
+  for (size_t v = 0; v < surface.points.size(); ++v) mesh.point_tags[v] = kTagBoundary;
+  local.points = static_cast<std::int64_t>(mesh.points.size());
+  local.tets = static_cast<std::int64_t>(mesh.tets.size());
+  local.seconds_tets = seconds_since(tets_start);
+  if (stats != nullptr) *stats = local;
+  return mesh;
+}
+
+}  // namespace octomesh

@@ -1,0 +1,75 @@
+// Tetrahedral meshes of the region inside an isosurface, built from the dual-contouring surface by
+// the edge-based method (seeds/003, "Another Way for Tetrahedral Mesh Generation"; Zhang, Bajaj,
+// Sohn 2005).
+//
+// Every grid edge (uniform) or minimal octree edge (adaptive) with at least one inside endpoint
+// (value >= iso) is surrounded by a ring of 3 or 4 cells. Each ring cell gives one ring point: its
+// dual-contouring vertex when the cell is crossed by the surface, its centre when the cell is all
+// inside. A sign-change edge gives a pyramid (apex: the inside endpoint; base: the surface polygon
+// of that edge, split along the diagonal the surface uses); an interior edge gives a diamond (two
+// apexes: the endpoints) split into tets around the edge. Neighbouring pyramids and diamonds share
+// their side faces by construction, so the mesh is conforming and its boundary is exactly the
+// surface that contour/surface.h extracts with the same options.
+#pragma once
+
+#include <cstdint>
+
+#include "mesh/mesh.h"
+#include "octree/octree_options.h"
+#include "volumes/grid_field.h"
+
+namespace octomesh {
+
+struct TetOptions {
+  double iso = 0.0;       // the region meshed is value >= iso
+  bool adaptive = false;  // adaptive octree (options below); otherwise the voxel grid
+  OctreeOptions octree;   // adaptive only: error_tol, min/max level, regions, balance
+};
+
+/// Counts and timings of one tetrahedralization.
+struct TetStats {
+  std::int64_t points = 0;
+  std::int64_t boundary_points = 0;  // = the surface's vertices (ids 0 .. boundary_points - 1)
+  std::int64_t tets = 0;
+  std::int64_t boundary_triangles = 0;   // = the surface's triangles
+  std::int64_t pyramids = 0;             // sign-change edges
+  std::int64_t diamonds = 0;             // edges with both endpoints inside
+  std::int64_t diamond_ring_points = 0;  // sum of the diamonds' ring sizes (3 or 4 each): the
+                                         // tets around their edges
+  std::int64_t split_across = 0;         // diamonds split through the ring (method 1) because the
+                                         // split around the edge would have inverted a tet
+  std::int64_t steiner_points = 0;       // pyramids / diamonds fanned from an added interior point
+                                         // because no split without one was positive
+  std::int64_t unresolved = 0;           // pyramids / diamonds left with a non-positive tet
+  std::int64_t unresolved_pyramids = 0;  // of those, pyramids
+  std::int64_t cavities = 0;             // gaps closed next to cells with two sheets at a corner
+  std::int64_t unresolved_cavities = 0;  // gaps that no fan could fill
+  std::int64_t relocated_vertices = 0;   // interior vertices moved to make their tets positive
+  std::int64_t non_positive_tets = 0;    // left at the end (0 on every input tested)
+  std::int64_t sheet_conflicts = 0;      // cells where one inside corner component touches two
+                                         // surface sheets (the ring point is then ambiguous)
+  std::int64_t leaves = 0;               // adaptive: leaves of the final octree
+  int surface_match_rounds = 0;  // adaptive: refinement rounds to reach the surface's octree
+  double seconds_surface = 0.0;  // dual contouring
+  double seconds_tets = 0.0;     // everything else
+};
+
+/// The tetrahedra of {value >= options.iso} of `field`, in physical coordinates (mm), every tet
+/// positive in the Mesh convention (decided by the exact orient3d of quality/predicates.h).
+/// Points: first the surface vertices of extract_surface(field, {iso, tris, adaptive, octree})
+/// in the same order and with the same coordinates (tagged kTagBoundary), then the inside grid /
+/// octree vertices, the centres of inside cells and any added interior points. The boundary
+/// faces of the tets are exactly that surface's triangles, with the same orientation (outward).
+/// The mesh has tets only (no tris); material 0.
+/// Uniform (options.adaptive false): the voxel grid, 12 tets per inside voxel away from the
+/// surface. Adaptive: the balanced octree, refined like adaptive_dual_contour refines it.
+/// Where the plain split of a diamond or a pyramid would give a non-positive tet, the split
+/// through the ring is tried, then a fan from an interior point of that polyhedron (same faces,
+/// so the mesh stays conforming); `stats->unresolved` counts what none of these fixed (0 on
+/// every input tested).
+/// Throws InputError for a non-finite iso or bad octree options; MeshingError when no sample is
+/// inside (nothing to mesh) or when the octree of the adaptive surface cannot be reproduced.
+/// `stats` may be null.
+Mesh tetrahedralize(const GridField& field, const TetOptions& options, TetStats* stats = nullptr);
+
+}  // namespace octomesh
