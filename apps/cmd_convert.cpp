@@ -22,8 +22,14 @@ Command add_convert_command(CLI::App& app) {
       ->required();
   cmd->add_option("output", cli->output, "output mesh file (format from the extension)")->required();
   return {cmd, [cli] {
-            const Mesh mesh = read_mesh(cli->input);
-            write_mesh(mesh, cli->output);
+            const Mesh mesh = [&] {
+              Progress p("read");
+              return read_mesh(cli->input);
+            }();
+            {
+              Progress p("write");
+              write_mesh(mesh, cli->output);
+            }
             if (!progress_quiet()) {
               std::fprintf(stderr,
                            "octomesh convert: %zu points, %zu tris, %zu quads, %zu tets, %zu "

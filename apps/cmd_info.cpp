@@ -89,8 +89,14 @@ Command add_info_command(CLI::App& app) {
   return {cmd, [cli] {
             if (!cli->report.empty()) check_output_path(cli->report);
             Report report("info");
-            const LoadedInput input = load_input(cli->input);
-            const VolumeInfo info = compute_volume_info(input.volume);
+            const LoadedInput input = [&] {
+              PhaseTimer t(report, "read");
+              return load_input(cli->input);
+            }();
+            const VolumeInfo info = [&] {
+              PhaseTimer t(report, "statistics");
+              return compute_volume_info(input.volume);
+            }();
             std::fputs(text(info, input.description).c_str(), stdout);
             report.json()["input"] = input.description;
             report.json()["image"] = json(info);

@@ -26,8 +26,16 @@ Command add_quality_command(CLI::App& app) {
   return {cmd, [cli] {
             if (!cli->report.empty()) check_output_path(cli->report);
             Report report("quality");
-            const Mesh mesh = read_mesh(cli->input);
-            const QualityReport q = compute_quality_report(mesh);
+            Mesh mesh;
+            {
+              PhaseTimer t(report, "read");
+              mesh = read_mesh(cli->input);
+            }
+            QualityReport q;
+            {
+              PhaseTimer t(report, "quality");
+              q = compute_quality_report(mesh);
+            }
             std::fputs(to_text(q).c_str(), stdout);
             report.json()["input"] = cli->input;
             report.json()["quality"] = to_json(q);

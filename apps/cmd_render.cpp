@@ -7,6 +7,7 @@
 #include "apps/virtual_display.h"
 #include "common/atomic_file.h"
 #include "common/errors.h"
+#include "common/progress.h"
 #include "mesh/mesh_io.h"
 
 namespace octomesh {
@@ -38,7 +39,11 @@ Command add_render_command(CLI::App& app) {
               throw InputError("render: output '" + cli->output + "' must end in .png");
             }
             check_output_path(cli->output);
-            const Mesh mesh = read_mesh(cli->input);
+            const Mesh mesh = [&] {
+              Progress p("read");
+              return read_mesh(cli->input);
+            }();
+            Progress p("render");
             cli->options.height = cli->options.width * 3 / 4;
             cli->options.edges = !cli->no_edges;
             VirtualDisplay display;

@@ -31,9 +31,15 @@ void Report::write(const std::string& path) const {
 }
 
 PhaseTimer::PhaseTimer(Report& report, std::string phase)
-    : report_(report), phase_(std::move(phase)), start_(std::chrono::steady_clock::now()) {}
+    : report_(report),
+      phase_(std::move(phase)),
+      start_(std::chrono::steady_clock::now()),
+      progress_(phase_) {}
 
-PhaseTimer::~PhaseTimer() { report_.add_timing(phase_, seconds()); }
+PhaseTimer::~PhaseTimer() {
+  progress_.finish();
+  report_.add_timing(phase_, seconds());
+}
 
 double PhaseTimer::seconds() const {
   return std::chrono::duration<double>(std::chrono::steady_clock::now() - start_).count();

@@ -6,6 +6,8 @@
 #include <nlohmann/json.hpp>
 #include <string>
 
+#include "common/progress.h"
+
 namespace octomesh {
 
 class Report {
@@ -21,7 +23,8 @@ class Report {
   nlohmann::json json_;
 };
 
-/// Measures one phase: records its wall time into the report when it goes out of scope.
+/// One phase of a run: shows its progress on stderr (common/progress.h; the algorithms report
+/// their units into it) and records its wall time into the report when it goes out of scope.
 class PhaseTimer {
  public:
   PhaseTimer(Report& report, std::string phase);
@@ -32,6 +35,7 @@ class PhaseTimer {
   Report& report_;
   std::string phase_;
   std::chrono::steady_clock::time_point start_;
+  Progress progress_;
 };
 
 }  // namespace octomesh
