@@ -330,6 +330,15 @@ void print_breakdown(const Mesh& m, const SelfIntersection& si) {
     }
     ++table[shared][int(flat(fa)) + int(flat(fb))];
   }
+  for (std::size_t e = 0; e < std::min<std::size_t>(3, si.examples.size()); ++e) {
+    std::cerr << "  pair " << si.examples[e].first << " " << si.examples[e].second << ":";
+    for (const int f : {si.examples[e].first, si.examples[e].second}) {
+      std::cerr << " [";
+      for (const std::int32_t v : face(f)) std::cerr << " (" << m.points[v].transpose() << ")";
+      std::cerr << " ]";
+    }
+    std::cerr << "\n";
+  }
   std::cerr << "  self-intersecting pairs by shared indices (rows) and zero-area faces in the "
                "pair (0 / 1 / 2):\n";
   for (int s = 0; s < 4; ++s)
