@@ -63,4 +63,9 @@ inline constexpr int kDcFoldRounds = 8;
 /// mass point is used. Exact sharp features give 0; 0.05 lets noisy volumes self-intersect.
 inline constexpr double kDcQefOffSurface = 0.02;
 
+/// quality/adapt: a surface vertex may be moved only to a point within this distance of the input
+/// boundary triangles of its patch (relative to 1 + the largest coordinate magnitude; absorbs the
+/// rounding of the projection).
+inline constexpr double kAdaptOnSurface = 1e-9;
+
 }  // namespace octomesh::tol

@@ -1,1 +1,5 @@
-# quality/adapt/: metric-based anisotropic tet adaptation (see the tracker). Targets land here.
+# quality/adapt/: metric-based anisotropic tet adaptation (metric fields, the cavity operator, the
+# unit-mesh loop, Medit .sol files). Depends on mesh/ and quality/ only: it adapts any tet mesh.
+file(GLOB OCTOMESH_ADAPT_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/*.cpp)
+add_library(octomesh_adapt STATIC ${OCTOMESH_ADAPT_SOURCES})
+target_link_libraries(octomesh_adapt PUBLIC octomesh_quality octomesh_mesh)
