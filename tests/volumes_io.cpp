@@ -481,6 +481,13 @@ TEST(VolumesIo, TruncatedNiftiGz) {
   write_text(cut, "", bytes.data(), bytes.size() / 2);
   EXPECT_THAT(error_of(cut),
               StartsWith("'" + cut + "': cannot read the NIfTI image (truncated or corrupt?): "));
+  // Whole length, damaged in the middle: zlib's data or CRC check fails.
+  for (size_t b = bytes.size() / 2; b < bytes.size() / 2 + 64; ++b) bytes[b] = char(~bytes[b]);
+  const std::string bad = dir + "/bad.nii.gz";
+  write_text(bad, "", bytes.data(), bytes.size());
+  EXPECT_THAT(error_of(bad), StartsWith("'" + bad +
+                                        "': cannot read the NIfTI image (truncated or "
+                                        "corrupt?): the compressed data is damaged ("));
 }
 
 TEST(VolumesIo, TwoDimensionalImages) {

@@ -5,8 +5,9 @@ target_link_libraries(octomesh_volumes PUBLIC octomesh_common)
 
 # Adapter: image files through ITK (NIfTI, MetaImage, NRRD, DICOM), VTK (.vti) and OpenVDB
 # (.vdb). Their headers appear only in this target's .cpp files and stay private to it.
-find_package(ZLIB REQUIRED)  # the NIfTI payload check (itk_io.cpp)
-add_library(octomesh_volume_io STATIC read_volume.cpp itk_io.cpp vtk_image_io.cpp vdb_io.cpp)
+find_package(ZLIB REQUIRED)  # the NIfTI payload check (payload_checks.cpp)
+add_library(octomesh_volume_io STATIC read_volume.cpp payload_checks.cpp itk_io.cpp vtk_image_io.cpp
+                                      vdb_io.cpp)
 target_link_libraries(octomesh_volume_io PUBLIC octomesh_volumes
                       PRIVATE ${ITK_LIBRARIES} VTK::CommonCore VTK::CommonDataModel VTK::IOXML
                               VTK::IOImage OpenVDB::openvdb ZLIB::ZLIB)

@@ -5,6 +5,7 @@
 #include <cstddef>
 #include <cstdint>
 #include <string>
+#include <vector>
 
 #include "volumes/read_volume.h"
 #include "volumes/volume.h"
@@ -55,5 +56,32 @@ std::string voxel_name(const GridGeometry& g, std::int64_t flat);
 
 /// Throws InputError unless the volume has samples of one kind matching its dims.
 void check_writable(const Volume& volume, const std::string& path);
+
+// ---- payload checks the libraries skip (payload_checks.cpp) ----------------------------------
+
+/// What a pass over a NIfTI-1 file's data found: its length and its non-finite float samples.
+struct NiftiPayload {
+  bool checked = false;                  // false: not a NIfTI-1 header this pass understands
+  std::string stored_type;               // the header's datatype ("int16", ...), when known
+  std::uint64_t expected = 0;            // data bytes the header announces
+  std::uint64_t available = 0;           // data bytes the file holds (up to expected)
+  std::vector<std::int64_t> non_finite;  // flat indices of NaN / infinite float samples
+  bool corrupt = false;                  // the compressed stream is damaged
+  std::string zlib_message;
+};
+
+/// Reads the NIfTI-1 header of `path` (.nii or .nii.gz) and streams the whole file through zlib
+/// (which checks the gzip CRC), collecting the data length and the non-finite float samples.
+/// Thread-safe; never throws: what it finds is in the result.
+NiftiPayload scan_nifti(const std::string& path);
+/// Throws InputError (naming `path`) when the scan found a damaged stream or too few data bytes.
+void check_nifti_payload(const NiftiPayload& p, const std::string& path);
+/// Rejects the non-finite samples found by scan_nifti (count and first voxel), or sets them to
+/// options.nan_as (labels: it must be an integer), in volume v as read by ITK.
+void apply_non_finite(const std::vector<std::int64_t>& where, Volume& v,
+                      const VolumeReadOptions& options, const std::string& path);
+/// Throws InputError when a MetaImage file (.mha, or .mhd and its data file) holds fewer data
+/// bytes than `expected` (or than CompressedDataSize when compressed).
+void check_metaimage_payload(const std::string& path, std::uint64_t expected);
 
 }  // namespace octomesh::detail
