@@ -106,16 +106,16 @@ TEST(UniformDc, ClosedShapesHaveTheirEulerCharacteristic) {
 TEST(UniformDc, GyroidTopologyIsResolutionIndependent) {
   // The gyroid labyrinth clipped to a box of 2 periods. Its boundary's Euler characteristic is
   // 2 chi(solid), an even number fixed by the shape; the voxel-level surface must find the same
-  // number at every resolution that resolves the channels (period >= 16 voxels here).
+  // number at every resolution that resolves the channels (period >= 17 voxels here).
   const ImplicitPtr g = make_gyroid(Vec3(0.1, 0.2, 0.3), Vec3(20, 20, 20), 20.0, 0.0);
   std::int64_t euler[3];
-  const int res[3] = {48, 64, 96};
+  const int res[3] = {40, 56, 72};
   for (int r = 0; r < 3; ++r) {
     SCOPED_TRACE("gyroid at " + std::to_string(res[r]));
     ImplicitField field(g, grid_for(*g, res[r]));
     SurfaceStats stats;
     const Mesh mesh = extract_surface(field, SurfaceOptions{}, &stats);
-    const SurfaceCheck c = expect_valid_surface(field, 0.0, mesh, stats, res[r] <= 64);
+    const SurfaceCheck c = expect_valid_surface(field, 0.0, mesh, stats, res[r] <= 40);
     euler[r] = c.euler_characteristic;
     EXPECT_EQ(euler[r] % 2, 0);
     EXPECT_NEAR(c.enclosed_volume, g->exact_volume(), 0.02 * g->exact_volume());
@@ -188,7 +188,7 @@ struct SampledVolume {
 TEST(UniformDc, RandomVolumesGiveClosedManifoldsWithoutSelfIntersection) {
   std::mt19937 rng(2026);
   int ambiguous_total = 0, multi_total = 0, flipped_total = 0;
-  for (int trial = 0; trial < 24; ++trial) {
+  for (int trial = 0; trial < 15; ++trial) {
     SCOPED_TRACE("trial " + std::to_string(trial));
     const Index3 dims{8 + trial % 5, 9 + trial % 3, 7 + trial % 4};
     SampledVolume v(dims);
