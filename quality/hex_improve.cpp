@@ -1,0 +1,555 @@
+// Geometric-flow smoothing and condition-number optimisation of hexahedral meshes.
+#include "quality/hex_improve.h"
+
+#include <Eigen/Dense>
+#include <algorithm>
+#include <cmath>
+#include <limits>
+#include <string>
+#include <vector>
+
+#include "common/errors.h"
+#include "common/tolerances.h"
+#include "quality/metrics.h"
+#include "quality/predicates.h"
+#include "quality/validate.h"
+
+namespace octomesh {
+
+namespace {
+
+using Hex = std::array<std::int32_t, 8>;
+using Quad = std::array<std::int32_t, 4>;
+
+// Column-length-scaled determinant; 0 when a column is (numerically) empty.
+double scaled_det(const Vec3& c1, const Vec3& c2, const Vec3& c3) {
+  const double l = c1.norm() * c2.norm() * c3.norm();
+  if (l <= tol::kMetricDegenerate) return 0.0;
+  return c1.dot(c2.cross(c3)) / l;
+}
+
+std::array<Vec3, 3> principal_axes(const std::array<Vec3, 8>& p) {
+  return {(p[1] - p[0]) + (p[2] - p[3]) + (p[5] - p[4]) + (p[6] - p[7]),
+          (p[3] - p[0]) + (p[2] - p[1]) + (p[7] - p[4]) + (p[6] - p[5]),
+          (p[4] - p[0]) + (p[5] - p[1]) + (p[6] - p[2]) + (p[7] - p[3])};
+}
+
+// Sum of squared corner condition numbers (the optimisation objective of one hex); +infinity
+// when a corner is not positive.
+double hex_condition_energy(const std::array<Vec3, 8>& p) {
+  double e = 0.0;
+  for (const auto& t : kHexCornerTets) {
+    const Vec3 c1 = p[t[1]] - p[t[0]], c2 = p[t[2]] - p[t[0]], c3 = p[t[3]] - p[t[0]];
+    const double det = c1.dot(c2.cross(c3));
+    if (det <= tol::kMetricDegenerate) return std::numeric_limits<double>::infinity();
+    const double f2 = c1.squaredNorm() + c2.squaredNorm() + c3.squaredNorm();
+    const double g2 =
+        c2.cross(c3).squaredNorm() + c3.cross(c1).squaredNorm() + c1.cross(c2).squaredNorm();
+    e += f2 * g2 / (9.0 * det * det);
+  }
+  return e;
+}
+
+// Compressed adjacency: the items of key i are items[offset[i] .. offset[i + 1]).
+struct Csr {
+  std::vector<std::int64_t> offset;
+  std::vector<std::int32_t> items;
+  template <class F>
+  void for_each(std::size_t i, F&& f) const {
+    for (std::int64_t k = offset[i]; k < offset[i + 1]; ++k) f(items[static_cast<size_t>(k)]);
+  }
+};
+
+template <size_t N>
+Csr vertex_to_cells(const std::vector<std::array<std::int32_t, N>>& cells, std::size_t n_points) {
+  Csr csr;
+  csr.offset.assign(n_points + 1, 0);
+  for (const auto& c : cells)
+    for (std::int32_t v : c) ++csr.offset[static_cast<size_t>(v) + 1];
+  for (size_t i = 0; i < n_points; ++i) csr.offset[i + 1] += csr.offset[i];
+  csr.items.resize(static_cast<size_t>(csr.offset[n_points]));
+  std::vector<std::int64_t> fill(csr.offset.begin(), csr.offset.end() - 1);
+  for (size_t c = 0; c < cells.size(); ++c)
+    for (std::int32_t v : cells[c])
+      csr.items[static_cast<size_t>(fill[static_cast<size_t>(v)]++)] = static_cast<std::int32_t>(c);
+  return csr;
+}
+
+// The 4-point Gauss rule on [0, 1]^2 (seeds/003 "Quad Area Calculation").
+constexpr double kGaussLo = 0.5 - 0.28867513459481287;  // 1/2 - sqrt(3)/6
+constexpr double kGaussHi = 0.5 + 0.28867513459481287;
+
+// Area of the bilinear quad and the gradient of that area with respect to its corner a, written
+// as c[0] (b - a) + c[1] (d - a) + c[2] (c - a) for the quad (a, b, c, d) in cyclic order.
+// Bilinear map S(u, v) = (1-u)(1-v) a + u(1-v) b + (1-u) v d + u v c.
+struct QuadAreaGradient {
+  double area = 0.0;
+  std::array<double, 3> coef{0, 0, 0};
+};
+
+QuadAreaGradient quad_area_gradient(const Vec3& a, const Vec3& b, const Vec3& c, const Vec3& d) {
+  QuadAreaGradient out;
+  const Vec3 e2 = b - a, e3 = d - a, e4 = c - a;
+  for (double u : {kGaussLo, kGaussHi}) {
+    for (double v : {kGaussLo, kGaussHi}) {
+      const Vec3 su = (1 - v) * e2 + v * (e4 - e3);
+      const Vec3 sv = (1 - u) * e3 + u * (e4 - e2);
+      const double uu = su.squaredNorm(), vv = sv.squaredNorm(), g = su.dot(sv);
+      const double n = std::sqrt(std::max(uu * vv - g * g, 0.0));
+      out.area += 0.25 * n;
+      if (n <= tol::kMetricDegenerate) continue;
+      // d|S_u x S_v| / da = alpha S_u + beta S_v (the shape function of a is (1-u)(1-v)).
+      const double alpha = (-(1 - v) * vv + (1 - u) * g) / n;
+      const double beta = ((1 - v) * g - (1 - u) * uu) / n;
+      out.coef[0] += 0.25 * (alpha * (1 - v) - beta * u);
+      out.coef[1] += 0.25 * (-alpha * v + beta * (1 - u));
+      out.coef[2] += 0.25 * (alpha * v + beta * u);
+    }
+  }
+  return out;
+}
+
+class HexImprover {
+ public:
+  HexImprover(Mesh& mesh, const HexImproveOptions& options, const SurfaceProjector& project)
+      : mesh_(mesh), opt_(options), project_(project), pts_(mesh.points) {
+    build_topology();
+  }
+
+  void smooth(HexImproveStats& stats) {
+    for (int it = 0; it < opt_.smoothing_iterations; ++it) {
+      compute_curvatures();
+      for (size_t v = 0; v < pts_.size(); ++v) {
+        if (!used_[v] || fixed_[v]) continue;
+        const Vec3 target = boundary_[v] ? boundary_target(v) : interior_target(v);
+        try_move(v, target, stats);
+      }
+    }
+  }
+
+  void optimise(HexImproveStats& stats) {
+    for (int round = 0; round < opt_.optimisation_rounds; ++round) {
+      compute_curvatures();
+      std::vector<char> worst(pts_.size(), 0);
+      std::int64_t count = 0;
+      for (const Hex& h : mesh_.hexes.cells) {
+        if (hex_scaled_jacobian9(corners(h)) >= opt_.optimise_below) continue;
+        for (std::int32_t v : h) {
+          if (!worst[static_cast<size_t>(v)] && !fixed_[static_cast<size_t>(v)]) {
+            worst[static_cast<size_t>(v)] = 1;
+            ++count;
+          }
+        }
+      }
+      if (count == 0) break;
+      for (size_t v = 0; v < pts_.size(); ++v) {
+        if (!worst[v]) continue;
+        optimise_vertex(v, stats);
+        ++stats.optimised_vertices;
+      }
+    }
+  }
+
+  double max_surface_distance() const {
+    if (!project_) return 0.0;
+    double d = 0.0;
+    for (size_t v = 0; v < pts_.size(); ++v)
+      if (boundary_[v] && used_[v] && !fixed_[v])
+        d = std::max(d, (project_(pts_[v]) - pts_[v]).norm());
+    return d;
+  }
+
+  std::int64_t boundary_count() const { return std::count(boundary_.begin(), boundary_.end(), 1); }
+  std::int64_t fixed_count() const { return std::count(fixed_.begin(), fixed_.end(), 1); }
+
+ private:
+  std::array<Vec3, 8> corners(const Hex& h) const {
+    std::array<Vec3, 8> p;
+    for (int i = 0; i < 8; ++i) p[i] = pts_[static_cast<size_t>(h[i])];
+    return p;
+  }
+
+  void build_topology() {
+    const size_t n = pts_.size();
+    const auto& hexes = mesh_.hexes.cells;
+    hex_of_vertex_ = vertex_to_cells(hexes, n);
+    used_.assign(n, 0);
+    for (const Hex& h : hexes)
+      for (std::int32_t v : h) used_[static_cast<size_t>(v)] = 1;
+    // Boundary quads: the faces used by one hex (outward, from quality/validate's face table).
+    struct FaceRef {
+      std::array<std::int32_t, 4> key;
+      std::int64_t hex;
+      int face;
+    };
+    std::vector<FaceRef> faces;
+    faces.reserve(hexes.size() * 6);
+    for (size_t c = 0; c < hexes.size(); ++c) {
+      for (int f = 0; f < 6; ++f) {
+        FaceRef r{{}, static_cast<std::int64_t>(c), f};
+        for (int k = 0; k < 4; ++k) r.key[k] = hexes[c][kHexFaces[f][k]];
+        std::sort(r.key.begin(), r.key.end());
+        faces.push_back(r);
+      }
+    }
+    std::sort(faces.begin(), faces.end(),
+              [](const FaceRef& a, const FaceRef& b) { return a.key < b.key; });
+    for (size_t i = 0; i < faces.size();) {
+      size_t j = i + 1;
+      while (j < faces.size() && faces[j].key == faces[i].key) ++j;
+      if (j - i == 1) {
+        Quad q;
+        for (int k = 0; k < 4; ++k)
+          q[k] = hexes[static_cast<size_t>(faces[i].hex)][kHexFaces[faces[i].face][k]];
+        quads_.push_back(q);
+      }
+      i = j;
+    }
+    quad_of_vertex_ = vertex_to_cells(quads_, n);
+    boundary_.assign(n, 0);
+    for (const Quad& q : quads_)
+      for (std::int32_t v : q) boundary_[static_cast<size_t>(v)] = 1;
+    fixed_.assign(n, 0);
+    if (mesh_.point_tags.size() == n) {
+      for (size_t v = 0; v < n; ++v)
+        if (mesh_.point_tags[v] & kTagInterface) fixed_[v] = 1;
+    }
+    // Vertices of non-manifold boundary edges (more than two boundary quads) stay where they are.
+    std::vector<std::pair<std::int32_t, std::int32_t>> edges;
+    edges.reserve(quads_.size() * 4);
+    for (const Quad& q : quads_) {
+      for (int k = 0; k < 4; ++k) {
+        const std::int32_t a = q[k], b = q[(k + 1) % 4];
+        edges.emplace_back(std::min(a, b), std::max(a, b));
+      }
+    }
+    std::sort(edges.begin(), edges.end());
+    for (size_t i = 0; i < edges.size();) {
+      size_t j = i + 1;
+      while (j < edges.size() && edges[j] == edges[i]) ++j;
+      if (j - i != 2) {
+        fixed_[static_cast<size_t>(edges[i].first)] = 1;
+        fixed_[static_cast<size_t>(edges[i].second)] = 1;
+      }
+      i = j;
+    }
+    curvature_.assign(n, 0.0);
+    normal_.assign(n, Vec3::Zero());
+    // Features: a boundary quad normal far from the vertex's mean normal.
+    compute_curvatures();
+    const double cos_feature = std::cos(opt_.feature_angle_deg * M_PI / 180.0);
+    for (size_t v = 0; v < n; ++v) {
+      if (!boundary_[v]) continue;
+      quad_of_vertex_.for_each(v, [&](std::int32_t qi) {
+        const Quad& q = quads_[static_cast<size_t>(qi)];
+        const Vec3 nq =
+            (pts_[static_cast<size_t>(q[2])] - pts_[static_cast<size_t>(q[0])])
+                .cross(pts_[static_cast<size_t>(q[3])] - pts_[static_cast<size_t>(q[1])]);
+        const double len = nq.norm();
+        if (len <= tol::kMetricDegenerate || normal_[v].dot(nq) < cos_feature * len) fixed_[v] = 1;
+      });
+    }
+  }
+
+  // Mean curvature H = n . (2 grad A / A) and the unit normal of every boundary vertex.
+  void compute_curvatures() {
+    for (size_t v = 0; v < pts_.size(); ++v) {
+      if (!boundary_[v]) continue;
+      Vec3 grad = Vec3::Zero(), nsum = Vec3::Zero();
+      double area = 0.0;
+      quad_of_vertex_.for_each(v, [&](std::int32_t qi) {
+        const Quad& q = quads_[static_cast<size_t>(qi)];
+        const int r = local_index(q, static_cast<std::int32_t>(v));
+        const Vec3& a = pts_[static_cast<size_t>(q[r])];
+        const Vec3& b = pts_[static_cast<size_t>(q[(r + 1) % 4])];
+        const Vec3& c = pts_[static_cast<size_t>(q[(r + 2) % 4])];
+        const Vec3& d = pts_[static_cast<size_t>(q[(r + 3) % 4])];
+        const QuadAreaGradient g = quad_area_gradient(a, b, c, d);
+        area += g.area;
+        grad += g.coef[0] * (b - a) + g.coef[1] * (d - a) + g.coef[2] * (c - a);
+        nsum += (c - a).cross(d - b);
+      });
+      const double nn = nsum.norm();
+      normal_[v] = nn > tol::kMetricDegenerate ? Vec3(nsum / nn) : Vec3::Zero();
+      curvature_[v] = area > tol::kMetricDegenerate ? normal_[v].dot(2.0 * grad / area) : 0.0;
+    }
+  }
+
+  static int local_index(const Quad& q, std::int32_t v) {
+    for (int k = 0; k < 4; ++k)
+      if (q[k] == v) return k;
+    return 0;
+  }
+
+  // Boundary: surface diffusion (Delta H along the normal) plus tangential motion to the
+  // area-weighted mass centre of the quads around v (seeds/003 "Tangent Movement").
+  Vec3 boundary_target(size_t v) const {
+    const Vec3& x = pts_[v];
+    double area = 0.0, length = 0.0;
+    int edges = 0;
+    Vec3 centre = Vec3::Zero();
+    double lap = 0.0;
+    quad_of_vertex_.for_each(v, [&](std::int32_t qi) {
+      const Quad& q = quads_[static_cast<size_t>(qi)];
+      const int r = local_index(q, static_cast<std::int32_t>(v));
+      const std::array<std::int32_t, 3> ids = {q[(r + 1) % 4], q[(r + 3) % 4], q[(r + 2) % 4]};
+      const Vec3& a = x;
+      const Vec3& b = pts_[static_cast<size_t>(ids[0])];
+      const Vec3& d = pts_[static_cast<size_t>(ids[1])];
+      const Vec3& c = pts_[static_cast<size_t>(ids[2])];
+      const QuadAreaGradient g = quad_area_gradient(a, b, c, d);
+      area += g.area;
+      centre += g.area * 0.25 * (a + b + c + d);
+      length += (b - a).norm() + (d - a).norm();
+      edges += 2;
+      // Laplace-Beltrami weights: Delta f = (4 / A) sum_k (-coef_k) (f_k - f_v).
+      for (int k = 0; k < 3; ++k) {
+        lap += -g.coef[k] * (curvature_[static_cast<size_t>(ids[k])] - curvature_[v]);
+      }
+    });
+    if (area <= tol::kMetricDegenerate || edges == 0) return x;
+    const Vec3& n = normal_[v];
+    const double mean_length = length / edges;
+    const Vec3 m = centre / area;
+    Vec3 move = opt_.relaxation * (m - x);
+    move -= n * n.dot(move);  // tangential part only
+    const double delta_h = 4.0 * lap / area;
+    const double dt = opt_.flow_time_step * std::pow(mean_length, 4);
+    double normal_step = dt * delta_h;
+    const double cap = tol::kHexFlowMaxNormalStep * mean_length;
+    normal_step = std::clamp(normal_step, -cap, cap);
+    return x + move + normal_step * n;
+  }
+
+  // Interior: the centroids of the hexes around v weighted by their trilinear volumes.
+  Vec3 interior_target(size_t v) const {
+    Vec3 m = Vec3::Zero();
+    double vol = 0.0;
+    hex_of_vertex_.for_each(v, [&](std::int32_t hi) {
+      const std::array<Vec3, 8> p = corners(mesh_.hexes.cells[static_cast<size_t>(hi)]);
+      const double w = std::max(hex_volume(p), 0.0);
+      Vec3 c = Vec3::Zero();
+      for (const Vec3& q : p) c += q;
+      m += w * c / 8.0;
+      vol += w;
+    });
+    if (vol <= tol::kMetricDegenerate) return pts_[v];
+    return pts_[v] + opt_.relaxation * (m / vol - pts_[v]);
+  }
+
+  double local_min_sj(size_t v) const {
+    double s = 1.0;
+    hex_of_vertex_.for_each(v, [&](std::int32_t hi) {
+      s = std::min(s, hex_scaled_jacobian9(corners(mesh_.hexes.cells[static_cast<size_t>(hi)])));
+    });
+    return s;
+  }
+
+  double local_energy(size_t v) const {
+    double e = 0.0;
+    hex_of_vertex_.for_each(v, [&](std::int32_t hi) {
+      e += hex_condition_energy(corners(mesh_.hexes.cells[static_cast<size_t>(hi)]));
+    });
+    return e;
+  }
+
+  double surface_distance(const Vec3& x) const { return project_ ? (project_(x) - x).norm() : 0.0; }
+
+  // Where a boundary vertex lands when asked to go to `x`.
+  Vec3 place(size_t v, const Vec3& x) const {
+    if (!boundary_[v]) return x;
+    if (project_) return project_(x);
+    const Vec3& n = normal_[v];
+    return x - n * n.dot(x - pts_[v]);
+  }
+
+  // Commits pts_[v] = candidate when the checks of the header pass.
+  bool accept(size_t v, const Vec3& candidate, double old_min, double old_dist) {
+    if (!candidate.allFinite()) return false;
+    if (boundary_[v] && project_) {
+      const double d = surface_distance(candidate);
+      if (d > std::max(opt_.surface_tolerance, old_dist)) return false;
+    }
+    const Vec3 old = pts_[v];
+    pts_[v] = candidate;
+    const double s = local_min_sj(v);
+    if (s > tol::kHexValidScaledJacobian && (s >= old_min || s >= opt_.accept_floor)) return true;
+    pts_[v] = old;
+    return false;
+  }
+
+  void try_move(size_t v, const Vec3& target, HexImproveStats& stats) {
+    const double old_min = local_min_sj(v);
+    if (old_min <= tol::kHexValidScaledJacobian) return;  // leave invalid neighbourhoods alone
+    const double old_dist = boundary_[v] ? surface_distance(pts_[v]) : 0.0;
+    const Vec3 x = pts_[v];
+    double s = 1.0;
+    for (int attempt = 0; attempt < 3; ++attempt, s *= 0.5) {
+      if (accept(v, place(v, x + s * (target - x)), old_min, old_dist)) {
+        ++stats.moves_accepted;
+        return;
+      }
+    }
+    ++stats.moves_rejected;
+  }
+
+  // Nonlinear conjugate gradients (Polak-Ribiere) on the sum of squared corner condition numbers
+  // of the hexes around v, with a finite-difference gradient; boundary vertices move in their
+  // tangent plane and are projected.
+  void optimise_vertex(size_t v, HexImproveStats& stats) {
+    double old_min = local_min_sj(v);
+    if (old_min <= tol::kHexValidScaledJacobian) return;
+    double length = 0.0;
+    int count = 0;
+    hex_of_vertex_.for_each(v, [&](std::int32_t hi) {
+      const Hex& h = mesh_.hexes.cells[static_cast<size_t>(hi)];
+      for (std::int32_t u : h) {
+        if (static_cast<size_t>(u) == v) continue;
+        length += (pts_[static_cast<size_t>(u)] - pts_[v]).norm();
+        ++count;
+      }
+    });
+    if (count == 0) return;
+    length /= count;
+    Eigen::Matrix3d basis = Eigen::Matrix3d::Identity();
+    int dim = 3;
+    if (boundary_[v]) {
+      const Vec3& n = normal_[v];
+      if (n.squaredNorm() < 0.5) return;
+      const Vec3 t1 = (std::abs(n.x()) < 0.9 ? Vec3::UnitX() : Vec3::UnitY()).cross(n).normalized();
+      basis.col(0) = t1;
+      basis.col(1) = n.cross(t1);
+      dim = 2;
+    }
+    const double fd = tol::kHexGradientStep * length;
+    auto energy_at = [&](const Vec3& x) {
+      const Vec3 old = pts_[v];
+      pts_[v] = x;
+      const double e = local_energy(v);
+      pts_[v] = old;
+      return e;
+    };
+    Vec3 dir_prev = Vec3::Zero(), grad_prev = Vec3::Zero();
+    for (int it = 0; it < opt_.cg_iterations; ++it) {
+      const Vec3 x = pts_[v];
+      const double e0 = local_energy(v);
+      if (!std::isfinite(e0)) return;
+      Vec3 grad = Vec3::Zero();
+      for (int k = 0; k < dim; ++k) {
+        const Vec3 step = fd * basis.col(k);
+        const double ep = energy_at(place(v, x + step)), em = energy_at(place(v, x - step));
+        if (!std::isfinite(ep) || !std::isfinite(em)) return;
+        grad += basis.col(k) * (ep - em) / (2 * fd);
+      }
+      if (grad.norm() <= std::numeric_limits<double>::epsilon() * e0) return;
+      Vec3 dir = -grad;
+      if (it > 0 && grad_prev.squaredNorm() > 0) {
+        const double beta = std::max(0.0, grad.dot(grad - grad_prev) / grad_prev.squaredNorm());
+        dir += beta * dir_prev;
+        if (dir.dot(grad) >= 0) dir = -grad;
+      }
+      double alpha = 0.2 * length / dir.norm();
+      const double old_dist = boundary_[v] ? surface_distance(x) : 0.0;
+      bool moved = false;
+      for (int ls = 0; ls < 8 && !moved; ++ls, alpha *= 0.5) {
+        const Vec3 cand = place(v, x + alpha * dir);
+        if (energy_at(cand) >= e0) continue;
+        if (accept(v, cand, old_min, old_dist)) moved = true;
+      }
+      if (!moved) {
+        ++stats.moves_rejected;
+        return;
+      }
+      ++stats.moves_accepted;
+      old_min = local_min_sj(v);
+      grad_prev = grad;
+      dir_prev = dir;
+    }
+  }
+
+  Mesh& mesh_;
+  const HexImproveOptions& opt_;
+  const SurfaceProjector& project_;
+  std::vector<Vec3>& pts_;
+  Csr hex_of_vertex_, quad_of_vertex_;
+  std::vector<Quad> quads_;
+  std::vector<char> used_, boundary_, fixed_;
+  std::vector<double> curvature_;
+  std::vector<Vec3> normal_;
+};
+
+void sj_summary(const Mesh& mesh, double* min_out, double* mean_out) {
+  double mn = 1.0, sum = 0.0;
+  for (const Hex& h : mesh.hexes.cells) {
+    std::array<Vec3, 8> p;
+    for (int i = 0; i < 8; ++i) p[i] = mesh.points[static_cast<size_t>(h[i])];
+    const double s = hex_scaled_jacobian9(p);
+    mn = std::min(mn, s);
+    sum += s;
+  }
+  *min_out = mesh.hexes.empty() ? 0.0 : mn;
+  *mean_out = mesh.hexes.empty() ? 0.0 : sum / static_cast<double>(mesh.hexes.size());
+}
+
+void check_options(const HexImproveOptions& o) {
+  auto bad = [](const std::string& name, double value, const std::string& accepted) {
+    throw InputError("hex improvement option " + name + " = " + std::to_string(value) +
+                     ": accepted " + accepted);
+  };
+  if (o.smoothing_iterations < 0) bad("smoothing_iterations", o.smoothing_iterations, ">= 0");
+  if (!(o.relaxation > 0 && o.relaxation <= 1)) bad("relaxation", o.relaxation, "(0, 1]");
+  if (!(o.flow_time_step >= 0) || !std::isfinite(o.flow_time_step))
+    bad("flow_time_step", o.flow_time_step, "a finite number >= 0");
+  if (o.optimisation_rounds < 0) bad("optimisation_rounds", o.optimisation_rounds, ">= 0");
+  if (o.cg_iterations < 0) bad("cg_iterations", o.cg_iterations, ">= 0");
+  if (!(o.accept_floor > 0 && o.accept_floor <= 1)) bad("accept_floor", o.accept_floor, "(0, 1]");
+  if (!(o.feature_angle_deg > 0 && o.feature_angle_deg <= 180))
+    bad("feature_angle_deg", o.feature_angle_deg, "(0, 180] degrees");
+  if (!(o.surface_tolerance >= 0) || !std::isfinite(o.surface_tolerance))
+    bad("surface_tolerance", o.surface_tolerance, "a finite number >= 0 (mm)");
+}
+
+}  // namespace
+
+double hex_scaled_jacobian9(const std::array<Vec3, 8>& p) {
+  double s = 1.0;
+  for (const auto& t : kHexCornerTets)
+    s = std::min(s, scaled_det(p[t[1]] - p[t[0]], p[t[2]] - p[t[0]], p[t[3]] - p[t[0]]));
+  const auto x = principal_axes(p);
+  return std::min(s, scaled_det(x[0], x[1], x[2]));
+}
+
+double hex_condition(const std::array<Vec3, 8>& p) {
+  double worst = 0.0;
+  for (const auto& t : kHexCornerTets) {
+    const Vec3 c1 = p[t[1]] - p[t[0]], c2 = p[t[2]] - p[t[0]], c3 = p[t[3]] - p[t[0]];
+    const double det = c1.dot(c2.cross(c3));
+    if (det <= tol::kMetricDegenerate) return kMetricMax;
+    const double f = std::sqrt(c1.squaredNorm() + c2.squaredNorm() + c3.squaredNorm());
+    const double g = std::sqrt(c2.cross(c3).squaredNorm() + c3.cross(c1).squaredNorm() +
+                               c1.cross(c2).squaredNorm());
+    worst = std::max(worst, f * g / (3.0 * det));
+  }
+  return worst;
+}
+
+void improve_hexes(Mesh& mesh, const HexImproveOptions& options, const SurfaceProjector& project,
+                   HexImproveStats* stats) {
+  check_options(options);
+  check_vertex_ids(mesh);
+  HexImproveStats local;
+  HexImproveStats& s = stats ? *stats : local;
+  s = HexImproveStats{};
+  sj_summary(mesh, &s.min_scaled_jacobian_before, &s.mean_scaled_jacobian_before);
+  if (!mesh.hexes.empty()) {
+    HexImprover improver(mesh, options, project);
+    s.boundary_vertices = improver.boundary_count();
+    s.fixed_vertices = improver.fixed_count();
+    improver.smooth(s);
+    improver.optimise(s);
+    s.max_surface_distance = improver.max_surface_distance();
+  }
+  sj_summary(mesh, &s.min_scaled_jacobian_after, &s.mean_scaled_jacobian_after);
+}
+
+}  // namespace octomesh

@@ -1,0 +1,104 @@
+// Quality improvement of any hexahedral mesh (seeds/003 "Geometric Flow", "Hexahedral Mesh",
+// "Step 4: Optimization Method"): geometric-flow smoothing of the boundary (surface diffusion with
+// the bilinear-quad Laplace-Beltrami discretisation plus tangential motion to the area-weighted
+// mass centre), interior vertices to the volume-weighted mass centre of their trilinear hexes, then
+// conjugate-gradient optimisation of the condition number around the worst vertices.
+//
+// Every move is checked before it is committed: the 9-point scaled Jacobian (8 corners and the
+// centre, Verdict's definition) of every hex around the vertex must stay above
+// tol::kHexValidScaledJacobian, and the smallest of them must not decrease unless it stays above
+// HexImproveOptions::accept_floor. A rejected move is retried at half the step (a few times), then
+// dropped. So a valid mesh stays valid, and its minimum scaled Jacobian never decreases below
+// min(its initial value, accept_floor).
+//
+// Depends on mesh/ only: the isosurface is reached through a projection callback supplied by the
+// caller (hexmesh/ or the CLI). Coordinates are physical (mm).
+#pragma once
+
+#include <array>
+#include <cstdint>
+#include <functional>
+
+#include "mesh/mesh.h"
+
+namespace octomesh {
+
+namespace tol {
+// These belong in common/tolerances.h; they live here until that file has no one else's
+// uncommitted lines.
+
+/// A hex counts as valid for the improvement and pillowing code when its 9-point scaled Jacobian
+/// is above this (dimensionless). Slightly above 0 so that rounding never lets a flat corner in.
+inline constexpr double kHexValidScaledJacobian = 1e-3;
+/// Smoothing: the normal (surface-diffusion) displacement of a boundary vertex per iteration is
+/// capped at this fraction of its mean boundary edge length (an explicit fourth-order flow is
+/// unstable beyond a few percent).
+inline constexpr double kHexFlowMaxNormalStep = 0.1;
+/// Optimisation: finite-difference step of the condition-number gradient, as a fraction of the
+/// vertex's mean edge length.
+inline constexpr double kHexGradientStep = 1e-4;
+}  // namespace tol
+
+/// A point-to-surface projection (mm -> mm): returns the point of the target surface nearest to
+/// (or reached by a Newton walk from) its argument.
+using SurfaceProjector = std::function<Vec3(const Vec3&)>;
+
+/// Scaled Jacobian of a hexahedron (VTK order) at its 8 corners and at its centre, the minimum of
+/// the 9 (Verdict: det / product of the three column lengths; 0 when a column is shorter than
+/// tol::kMetricDegenerate). In [-1, 1]; 1 for a parallelepiped with right angles.
+double hex_scaled_jacobian9(const std::array<Vec3, 8>& p);
+
+/// Largest corner condition number |A|_F |A^-1|_F / 3 of a hexahedron over its 8 corners
+/// (Verdict's hex condition; kMetricMax (1e30) when a corner determinant is <= 1e-30).
+double hex_condition(const std::array<Vec3, 8>& p);
+
+struct HexImproveOptions {
+  /// Gauss-Seidel sweeps of smoothing (boundary flow + interior mass centres).
+  int smoothing_iterations = 8;
+  /// Fraction of the way to the (tangential) mass centre a vertex moves per sweep, in (0, 1].
+  double relaxation = 0.5;
+  /// Time step of the surface diffusion flow, in units of (mean edge length)^4 (dimensionless);
+  /// the normal displacement is further capped by tol::kHexFlowMaxNormalStep.
+  double flow_time_step = 0.01;
+  /// Rounds of condition-number optimisation of the worst vertices.
+  int optimisation_rounds = 4;
+  /// A vertex is optimised when a hex around it has a 9-point scaled Jacobian below this.
+  double optimise_below = 0.6;
+  /// Conjugate-gradient iterations per optimised vertex.
+  int cg_iterations = 6;
+  /// A move may lower the smallest scaled Jacobian around the vertex only while it stays at or
+  /// above this (dimensionless, in (0, 1]).
+  double accept_floor = 0.5;
+  /// Boundary vertices (with a projector) may end at most this far from their projection (mm);
+  /// a move that leaves a vertex further away than both this and its distance before is refused.
+  double surface_tolerance = 1e-3;
+  /// A boundary vertex where some boundary quad's normal turns more than this from the vertex's
+  /// mean normal is a feature (a crease or corner, as on a box) and stays fixed (degrees).
+  double feature_angle_deg = 40.0;
+};
+
+struct HexImproveStats {
+  double min_scaled_jacobian_before = 0, min_scaled_jacobian_after = 0;
+  double mean_scaled_jacobian_before = 0, mean_scaled_jacobian_after = 0;
+  std::int64_t boundary_vertices = 0;  // on faces used by one hex
+  std::int64_t fixed_vertices = 0;     // interface (kTagInterface), feature, non-manifold ones
+  std::int64_t moves_accepted = 0, moves_rejected = 0;
+  std::int64_t optimised_vertices = 0;
+  double max_surface_distance = 0;  // mm, over boundary vertices, after (0 without a projector)
+};
+
+/// Improves the hexes of `mesh` in place (other cell blocks are ignored; points used by no hex are
+/// not moved). Boundary vertices (on a face that belongs to one hex) move on the surface: every
+/// candidate position is passed through `project` when it is set (otherwise the vertex moves in
+/// its tangent plane only, and the surface-diffusion term is the only normal motion). Vertices
+/// tagged kTagInterface (material interfaces), feature vertices (options.feature_angle_deg, judged
+/// once on the input) and vertices on a non-manifold boundary edge stay fixed. Interior vertices
+/// move toward the mass centre of their hexes (hex centroid weighted by the trilinear volume). \pre
+/// every hex of `mesh` is valid in the sense above (hex_scaled_jacobian9 >
+/// tol::kHexValidScaledJacobian); otherwise the hexes around an invalid one are left as they are.
+/// Throws InputError when a hex references a point outside mesh.points, or an option is out of
+/// range (named).
+void improve_hexes(Mesh& mesh, const HexImproveOptions& options, const SurfaceProjector& project,
+                   HexImproveStats* stats = nullptr);
+
+}  // namespace octomesh
