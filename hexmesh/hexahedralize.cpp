@@ -1,0 +1,463 @@
+// Uniform dual hexahedra at a starting octree level (seeds/003 steps 1 and 3).
+#include "hexmesh/hexahedralize.h"
+
+#include <Eigen/Dense>
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <string>
+#include <vector>
+
+#include "common/errors.h"
+#include "octree/hermite.h"
+#include "octree/octree.h"
+#include "octree/qef.h"
+#include "quality/hex_improve.h"
+
+namespace octomesh {
+
+namespace {
+
+// The samples of the field (read in place when stored) and the region predicate in octree
+// coordinates (off the image: outside the region).
+class Sampler {
+ public:
+  Sampler(const GridField& field, double iso, bool exterior)
+      : field_(field), dims_(field.geometry().dims), iso_(iso), exterior_(exterior) {
+    data_ = field.dense();
+    if (!data_) {
+      own_.resize(static_cast<size_t>(field.geometry().sample_count()));
+      field.sample_block({0, 0, 0}, dims_, own_.data());
+      data_ = own_.data();
+    }
+  }
+  const Index3& dims() const { return dims_; }
+  bool in_image(const Index3& idx) const {
+    for (int a = 0; a < 3; ++a)
+      if (idx[a] < 0 || idx[a] >= dims_[a]) return false;
+    return true;
+  }
+  float at(const Index3& idx) const {
+    return data_[static_cast<size_t>(idx[0] + dims_[0] * (idx[1] + dims_[1] * idx[2]))];
+  }
+  bool region_value(double v) const {
+    if (std::isnan(v)) return false;
+    return exterior_ ? !(v >= iso_) : v >= iso_;
+  }
+  // Region predicate at index coordinates.
+  bool region(const Index3& idx) const { return in_image(idx) && region_value(at(idx)); }
+  // Region predicate at octree coordinates.
+  bool region_octree(std::int64_t x, std::int64_t y, std::int64_t z) const {
+    return region({x - kOctreeOffset, y - kOctreeOffset, z - kOctreeOffset});
+  }
+  const GridField& field() const { return field_; }
+  double iso() const { return iso_; }
+
+ private:
+  const GridField& field_;
+  Index3 dims_;
+  double iso_;
+  bool exterior_;
+  const float* data_ = nullptr;
+  std::vector<float> own_;
+};
+
+std::int64_t count_failures(const Sampler& s, int depth, int level) {
+  const std::int64_t h = std::int64_t{1} << (depth - level);
+  const std::int64_t half = h / 2;
+  Index3 cells;
+  for (int a = 0; a < 3; ++a) cells[a] = s.dims()[a] / h + 1;
+  std::int64_t failures = 0;
+  for (std::int64_t k = 0; k < cells[2]; ++k) {
+    for (std::int64_t j = 0; j < cells[1]; ++j) {
+      for (std::int64_t i = 0; i < cells[0]; ++i) {
+        // Signs of the 3 x 3 x 3 lattice of the cell at level + 1.
+        bool sg[3][3][3];
+        for (int c = 0; c < 3; ++c)
+          for (int b = 0; b < 3; ++b)
+            for (int a = 0; a < 3; ++a)
+              sg[a][b][c] = s.region_octree(i * h + a * half, j * h + b * half, k * h + c * half);
+        bool fail = false;
+        for (int c = 0; c < 3 && !fail; ++c) {
+          for (int b = 0; b < 3 && !fail; ++b) {
+            for (int a = 0; a < 3 && !fail; ++a) {
+              if (a != 1 && b != 1 && c != 1) continue;  // a corner of the coarse cell
+              // The element holding the middle vertex: its odd coordinates range over {0, 2}.
+              const int a0 = a == 1 ? 0 : a, a1 = a == 1 ? 2 : a;
+              const int b0 = b == 1 ? 0 : b, b1 = b == 1 ? 2 : b;
+              const int c0 = c == 1 ? 0 : c, c1 = c == 1 ? 2 : c;
+              bool shared = false;
+              for (int z = c0; z <= c1 && !shared; z += 2)
+                for (int y = b0; y <= b1 && !shared; y += 2)
+                  for (int x = a0; x <= a1 && !shared; x += 2)
+                    if (sg[x][y][z] == sg[a][b][c]) shared = true;
+              if (!shared) fail = true;
+            }
+          }
+        }
+        if (fail) ++failures;
+      }
+    }
+  }
+  return failures;
+}
+
+// Cube configurations (corner k = (k & 1, k >> 1 & 1, k >> 2 & 1)) whose dual vertex or edges
+// would be pinched: a face with its region corners on one diagonal only, or region / non-region
+// corners not connected through the cube's edges.
+std::array<bool, 256> pinched_configurations() {
+  static constexpr int kFaces[6][4] = {{0, 2, 6, 4}, {1, 3, 7, 5}, {0, 1, 5, 4},
+                                       {2, 3, 7, 6}, {0, 1, 3, 2}, {4, 5, 7, 6}};
+  std::array<bool, 256> bad{};
+  for (int cfg = 0; cfg < 256; ++cfg) {
+    bool pinched = false;
+    for (const auto& f : kFaces) {
+      const bool s0 = cfg >> f[0] & 1, s1 = cfg >> f[1] & 1, s2 = cfg >> f[2] & 1,
+                 s3 = cfg >> f[3] & 1;
+      if (s0 == s2 && s1 == s3 && s0 != s1) pinched = true;
+    }
+    for (int side = 0; side < 2 && !pinched; ++side) {
+      int members = 0, first = -1;
+      for (int k = 0; k < 8; ++k) {
+        if ((cfg >> k & 1) == side) {
+          ++members;
+          if (first < 0) first = k;
+        }
+      }
+      if (members == 0) continue;
+      int reached = 1 << first, grow = 1;
+      while (grow) {
+        grow = 0;
+        for (int k = 0; k < 8; ++k) {
+          if (!(reached >> k & 1)) continue;
+          for (int bit = 1; bit < 8; bit <<= 1) {
+            const int n = k ^ bit;
+            if ((cfg >> n & 1) == side && !(reached >> n & 1)) {
+              reached |= 1 << n;
+              grow = 1;
+            }
+          }
+        }
+      }
+      int count = 0;
+      for (int k = 0; k < 8; ++k) count += reached >> k & 1;
+      if (count != members) pinched = true;
+    }
+    bad[static_cast<size_t>(cfg)] = pinched;
+  }
+  return bad;
+}
+
+struct Lattice {
+  std::int64_t h = 1;
+  Index3 n{0, 0, 0};  // vertices per axis; vertex m sits at octree coordinate m * h
+  std::vector<std::uint8_t> region;
+  std::vector<std::uint8_t> fixable;  // in the image
+  size_t id(std::int64_t i, std::int64_t j, std::int64_t k) const {
+    return static_cast<size_t>(i + n[0] * (j + n[1] * k));
+  }
+  Index3 index_of(std::int64_t i, std::int64_t j, std::int64_t k) const {
+    return {i * h - kOctreeOffset, j * h - kOctreeOffset, k * h - kOctreeOffset};
+  }
+};
+
+Lattice make_lattice(const Sampler& s, std::int64_t h) {
+  Lattice lat;
+  lat.h = h;
+  for (int a = 0; a < 3; ++a) lat.n[a] = s.dims()[a] / h + 2;
+  const size_t total = static_cast<size_t>(lat.n[0] * lat.n[1] * lat.n[2]);
+  lat.region.assign(total, 0);
+  lat.fixable.assign(total, 0);
+  for (std::int64_t k = 0; k < lat.n[2]; ++k)
+    for (std::int64_t j = 0; j < lat.n[1]; ++j)
+      for (std::int64_t i = 0; i < lat.n[0]; ++i) {
+        const Index3 idx = lat.index_of(i, j, k);
+        lat.fixable[lat.id(i, j, k)] = s.in_image(idx);
+        lat.region[lat.id(i, j, k)] = s.region(idx);
+      }
+  return lat;
+}
+
+// Adds grid vertices to the region until no face or cell is pinched; returns how many.
+std::int64_t remove_pinches(Lattice& lat) {
+  static const std::array<bool, 256> bad = pinched_configurations();
+  std::int64_t added = 0;
+  auto grow = [&](size_t v) {
+    if (!lat.region[v] && lat.fixable[v]) {
+      lat.region[v] = 1;
+      ++added;
+      return true;
+    }
+    return false;
+  };
+  const std::int64_t dx = 1, dy = lat.n[0], dz = lat.n[0] * lat.n[1];
+  const std::int64_t off[8] = {0, dx, dy, dx + dy, dz, dx + dz, dy + dz, dx + dy + dz};
+  for (bool changed = true; changed;) {
+    changed = false;
+    for (std::int64_t k = 0; k + 1 < lat.n[2]; ++k)
+      for (std::int64_t j = 0; j + 1 < lat.n[1]; ++j)
+        for (std::int64_t i = 0; i + 1 < lat.n[0]; ++i) {
+          const size_t base = lat.id(i, j, k);
+          int cfg = 0;
+          for (int c = 0; c < 8; ++c) cfg |= lat.region[base + static_cast<size_t>(off[c])] << c;
+          if (!bad[static_cast<size_t>(cfg)]) continue;
+          for (int c = 0; c < 8; ++c)
+            if (grow(base + static_cast<size_t>(off[c]))) changed = true;
+        }
+  }
+  return added;
+}
+
+struct CellBox {
+  Vec3 lo, hi;  // the cell clipped to the image box, index coordinates
+};
+
+CellBox cell_box(const Lattice& lat, const Index3& dims, std::int64_t i, std::int64_t j,
+                 std::int64_t k) {
+  const Index3 lo = lat.index_of(i, j, k);
+  CellBox b;
+  for (int a = 0; a < 3; ++a) {
+    b.lo[a] = static_cast<double>(std::clamp<std::int64_t>(lo[a], 0, dims[a] - 1));
+    b.hi[a] = static_cast<double>(std::clamp<std::int64_t>(lo[a] + lat.h, 0, dims[a] - 1));
+  }
+  return b;
+}
+
+// QEF point of a boundary cell from the Hermite data of the voxel edges inside it.
+Vec3 boundary_point(const Sampler& s, const Lattice& lat, std::int64_t ci, std::int64_t cj,
+                    std::int64_t ck, const CellBox& box) {
+  const Index3 lo = lat.index_of(ci, cj, ck);
+  Qef qef;
+  for (int axis = 0; axis < 3; ++axis) {
+    const int b = (axis + 1) % 3, c = (axis + 2) % 3;
+    for (std::int64_t u = 0; u <= lat.h; ++u) {
+      for (std::int64_t w = 0; w <= lat.h; ++w) {
+        for (std::int64_t t = 0; t < lat.h; ++t) {
+          Index3 v0;
+          v0[axis] = lo[axis] + t;
+          v0[b] = lo[b] + u;
+          v0[c] = lo[c] + w;
+          Index3 v1 = v0;
+          v1[axis] += 1;
+          const bool in0 = s.in_image(v0), in1 = s.in_image(v1);
+          if (!in0 && !in1) continue;
+          const bool r0 = s.region(v0), r1 = s.region(v1);
+          if (r0 == r1) continue;
+          if (in0 && in1) {
+            const HermiteSample hs =
+                edge_crossing(s.field(), v0, axis, s.at(v0), s.at(v1), s.iso());
+            qef.add(hs.point, hs.normal);
+          } else {
+            // The image border closes the region: a plane through the in-image end.
+            const Index3& inner = in0 ? v0 : v1;
+            Vec3 n = Vec3::Zero();
+            n[axis] = 1.0;
+            qef.add(Vec3(static_cast<double>(inner[0]), static_cast<double>(inner[1]),
+                         static_cast<double>(inner[2])),
+                    n);
+          }
+        }
+      }
+    }
+  }
+  const Vec3 size = box.hi - box.lo;
+  const Vec3 qlo = box.lo + tol::kHexCellMargin * size, qhi = box.hi - tol::kHexCellMargin * size;
+  if (qef.count() == 0) {
+    // The region was changed by remove_pinches: the mass point of the cell's sign-change edges.
+    static constexpr int kEdges[12][2] = {{0, 1}, {2, 3}, {4, 5}, {6, 7}, {0, 2}, {1, 3},
+                                          {4, 6}, {5, 7}, {0, 4}, {1, 5}, {2, 6}, {3, 7}};
+    for (const auto& e : kEdges) {
+      const auto corner = [&](int k) {
+        return lat.region[lat.id(ci + (k & 1), cj + (k >> 1 & 1), ck + (k >> 2 & 1))];
+      };
+      if (corner(e[0]) == corner(e[1])) continue;
+      Vec3 m;
+      for (int a = 0; a < 3; ++a) {
+        const double x0 = static_cast<double>(lo[a] + ((e[0] >> a & 1) ? lat.h : 0));
+        const double x1 = static_cast<double>(lo[a] + ((e[1] >> a & 1) ? lat.h : 0));
+        m[a] = std::clamp(0.5 * (x0 + x1), box.lo[a], box.hi[a]);
+      }
+      qef.add(m, Vec3::Zero());
+    }
+  }
+  return qef.solve(qlo, qhi).x;
+}
+
+constexpr int kHexCorner[8][3] = {{0, 0, 0}, {1, 0, 0}, {1, 1, 0}, {0, 1, 0},
+                                  {0, 0, 1}, {1, 0, 1}, {1, 1, 1}, {0, 1, 1}};
+
+}  // namespace
+
+std::int64_t sign_test_failures(const GridField& field, double iso, int level) {
+  const int depth = octree_voxel_level(field.geometry());
+  if (level < 0 || level >= depth) {
+    throw InputError("sign test level " + std::to_string(level) + ": accepted 0 to " +
+                     std::to_string(depth - 1) + " (one below the voxel level " +
+                     std::to_string(depth) + ")");
+  }
+  const Sampler s(field, iso, false);
+  return count_failures(s, depth, level);
+}
+
+Mesh hexahedralize(const GridField& field, const HexOptions& options, HexStats* stats) {
+  const auto start = std::chrono::steady_clock::now();
+  if (!std::isfinite(options.iso)) {
+    throw InputError("--iso " + std::to_string(options.iso) + ": accepted a finite number");
+  }
+  const GridGeometry& geom = field.geometry();
+  const int depth = octree_voxel_level(geom);
+  if (options.level < -1 || options.level > depth) {
+    throw InputError("--level " + std::to_string(options.level) +
+                     ": accepted -1 (automatic) or 0 to " + std::to_string(depth) +
+                     " (the voxel level of this grid)");
+  }
+  if (options.max_cell_voxels < 1) {
+    throw InputError("max_cell_voxels " + std::to_string(options.max_cell_voxels) +
+                     ": accepted >= 1");
+  }
+  HexStats local;
+  HexStats& st = stats ? *stats : local;
+  st = HexStats{};
+  st.voxel_level = depth;
+  const Sampler s(field, options.iso, options.exterior);
+
+  int level = options.level;
+  if (level < 0) {
+    level = depth;
+    while (level > 0 && (std::int64_t{1} << (depth - level + 1)) <= options.max_cell_voxels) {
+      const std::int64_t f = count_failures(s, depth, level - 1);
+      st.coarser_failures = f;
+      if (f != 0) break;
+      --level;
+      st.coarser_failures = -1;
+    }
+  } else if (level > 0) {
+    st.coarser_failures = count_failures(s, depth, level - 1);
+  }
+  st.level = level;
+  const std::int64_t h = std::int64_t{1} << (depth - level);
+  st.cell_voxels = h;
+
+  Lattice lat = make_lattice(s, h);
+  st.manifold_fixes = remove_pinches(lat);
+
+  // Cell points: ids for every cell with a region corner.
+  const Index3 nc{lat.n[0] - 1, lat.n[1] - 1, lat.n[2] - 1};
+  auto cell_id = [&](std::int64_t i, std::int64_t j, std::int64_t k) {
+    return static_cast<size_t>(i + nc[0] * (j + nc[1] * k));
+  };
+  std::vector<std::int32_t> point_of_cell(static_cast<size_t>(nc[0] * nc[1] * nc[2]), -1);
+  std::vector<Vec3> qef_point, centre;
+  std::vector<char> boundary;
+  for (std::int64_t k = 0; k < nc[2]; ++k)
+    for (std::int64_t j = 0; j < nc[1]; ++j)
+      for (std::int64_t i = 0; i < nc[0]; ++i) {
+        int in = 0;
+        for (const auto& c : kHexCorner) in += lat.region[lat.id(i + c[0], j + c[1], k + c[2])];
+        if (in == 0) continue;
+        const CellBox box = cell_box(lat, s.dims(), i, j, k);
+        point_of_cell[cell_id(i, j, k)] = static_cast<std::int32_t>(centre.size());
+        centre.push_back(0.5 * (box.lo + box.hi));
+        boundary.push_back(in < 8);
+        qef_point.push_back(in < 8 ? boundary_point(s, lat, i, j, k, box) : centre.back());
+      }
+  st.boundary_cells = std::count(boundary.begin(), boundary.end(), 1);
+
+  Mesh mesh;
+  for (std::int64_t k = 1; k + 1 < lat.n[2]; ++k)
+    for (std::int64_t j = 1; j + 1 < lat.n[1]; ++j)
+      for (std::int64_t i = 1; i + 1 < lat.n[0]; ++i) {
+        if (!lat.region[lat.id(i, j, k)]) continue;
+        std::array<std::int32_t, 8> hex;
+        for (int c = 0; c < 8; ++c)
+          hex[c] = point_of_cell[cell_id(i - 1 + kHexCorner[c][0], j - 1 + kHexCorner[c][1],
+                                         k - 1 + kHexCorner[c][2])];
+        mesh.hexes.add(hex);
+      }
+  st.region_vertices = static_cast<std::int64_t>(mesh.hexes.size());
+  if (mesh.hexes.empty()) {
+    throw MeshingError(std::string("hexahedralize: no grid vertex of level ") +
+                       std::to_string(level) + " is " +
+                       (options.exterior ? "below" : "at or above") + " iso " +
+                       std::to_string(options.iso) + ": no hex");
+  }
+  const Mat3 frame = geom.direction * geom.spacing.asDiagonal();
+  const bool flip = frame.col(0).dot(frame.col(1).cross(frame.col(2))) < 0;
+  if (flip) {
+    for (auto& hex : mesh.hexes.cells)
+      hex = {hex[0], hex[3], hex[2], hex[1], hex[4], hex[7], hex[6], hex[5]};
+  }
+
+  // Positions: QEF points, pulled toward the cell centres where a hex is invalid.
+  const size_t np = centre.size();
+  std::vector<double> t(np, 1.0);
+  std::vector<int> halvings(np, 0);
+  mesh.points.resize(np);
+  auto place = [&](size_t p) {
+    mesh.points[p] = geom.to_physical(centre[p] + t[p] * (qef_point[p] - centre[p]));
+  };
+  for (size_t p = 0; p < np; ++p) place(p);
+  constexpr int kMaxHalvings = 6;
+  std::vector<char> touched(np, 0);
+  for (int round = 0;; ++round) {
+    std::int64_t invalid = 0;
+    std::vector<size_t> moved;
+    for (const auto& hex : mesh.hexes.cells) {
+      std::array<Vec3, 8> p;
+      for (int c = 0; c < 8; ++c) p[c] = mesh.points[static_cast<size_t>(hex[c])];
+      if (hex_scaled_jacobian9(p) > tol::kHexValidScaledJacobian) continue;
+      ++invalid;
+      for (std::int32_t v : hex) {
+        const size_t pv = static_cast<size_t>(v);
+        if (!boundary[pv] || t[pv] == 0.0 || touched[pv] == round + 1) continue;
+        touched[pv] = static_cast<char>(round + 1);
+        t[pv] = ++halvings[pv] >= kMaxHalvings ? 0.0 : 0.5 * t[pv];
+        moved.push_back(pv);
+      }
+    }
+    if (invalid == 0) break;
+    if (moved.empty() || round > 4 * kMaxHalvings) {
+      throw MeshingError("hexahedralize: " + std::to_string(invalid) +
+                         " hexes stay invalid with their points at the cell centres");
+    }
+    for (size_t pv : moved) place(pv);
+  }
+  for (size_t p = 0; p < np; ++p) st.untangled_points += t[p] < 1.0 && boundary[p];
+  mesh.point_tags.assign(np, 0);
+  for (size_t p = 0; p < np; ++p)
+    if (boundary[p]) mesh.point_tags[p] = kTagBoundary;
+  st.hexes = static_cast<std::int64_t>(mesh.hexes.size());
+  st.points = static_cast<std::int64_t>(np);
+  st.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+  return mesh;
+}
+
+SurfaceProjector isosurface_projector(const GridField& field, double iso) {
+  const GridField* f = &field;
+  return [f, iso](const Vec3& x) -> Vec3 {
+    const GridGeometry& g = f->geometry();
+    const Vec3 start = g.to_index(x);
+    Vec3 p = start;
+    for (int it = 0; it < 12; ++it) {
+      const double r = f->value(p) - iso;
+      const Vec3 grad = f->gradient(p);
+      const double gg = grad.squaredNorm();
+      if (!(gg > 0) || !std::isfinite(gg)) break;
+      if (std::abs(r) / std::sqrt(gg) < tol::kHexProjectionTolerance) return g.to_physical(p);
+      Vec3 step = r * grad / gg;
+      const double len = step.norm();
+      if (len > 1.0) step /= len;
+      p -= step;
+      if ((p - start).norm() > 2.0) break;
+    }
+    const double r = f->value(p) - iso;
+    const Vec3 grad = f->gradient(p);
+    if (grad.squaredNorm() > 0 && std::abs(r) / grad.norm() < 1e3 * tol::kHexProjectionTolerance &&
+        (p - start).norm() <= 2.0) {
+      return g.to_physical(p);
+    }
+    return x;
+  };
+}
+
+}  // namespace octomesh

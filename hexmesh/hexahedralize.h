@@ -1,0 +1,80 @@
+// Uniform hexahedral meshes of the solid {value >= iso} (or of its complement in the image box)
+// by the dual of a signed grid (seeds/003 "Isocontour-based Quad/Hex Meshing", steps 1 and 3):
+// one hex around every grid vertex of the region, from the points of the eight cells around it
+// (the QEF minimiser of the Hermite data for a cell the isosurface crosses, the centre for a cell
+// inside the region). The grid is the octree's lattice at one level (octree/octree.h coordinates:
+// grid vertex (i, j, k) at (i + 1, j + 1, k + 1), the layer off the image counts as outside), so
+// the level's cells are the octree's cells of that level.
+#pragma once
+
+#include <cstdint>
+
+#include "mesh/mesh.h"
+#include "quality/hex_improve.h"
+#include "volumes/grid_field.h"
+
+namespace octomesh {
+
+namespace tol {
+// Belongs in common/tolerances.h (see quality/hex_improve.h for why it is here).
+/// hexahedralize: a boundary cell's point is kept inside the cell (clipped to the image box)
+/// shrunk by this fraction of its size on every side, like tol::kOctreeVertexMargin.
+inline constexpr double kHexCellMargin = 0.02;
+/// isosurface_projector: Newton steps stop when |f - iso| / |grad f| is below this (voxels).
+inline constexpr double kHexProjectionTolerance = 1e-6;
+}  // namespace tol
+
+struct HexOptions {
+  double iso = 0.0;
+  /// Mesh the image box minus the solid ({value < iso} inside the image) instead of the solid.
+  bool exterior = false;
+  /// Octree level of the uniform grid (0 is the root, octree_voxel_level(grid) the voxels; cells
+  /// of level l are 2^(L - l) voxels wide). -1: automatic, the coarsest level reached from the
+  /// voxel level up through levels that all pass Ju's sign test (seeds/003 step 1), whose cells
+  /// are at most max_cell_voxels wide.
+  int level = -1;
+  /// Automatic level only: the widest cell allowed (voxels; 1 keeps the voxel level).
+  int max_cell_voxels = 2;
+};
+
+struct HexStats {
+  int voxel_level = 0;                 // L
+  int level = 0;                       // the level used
+  std::int64_t cell_voxels = 1;        // 2^(L - level)
+  std::int64_t coarser_failures = -1;  // cells of level - 1 failing the sign test (-1: not tested)
+  std::int64_t region_vertices = 0;    // grid vertices of the region = hexes
+  std::int64_t manifold_fixes = 0;     // grid vertices added to the region to remove pinches
+  std::int64_t boundary_cells = 0;     // cells with a point from the QEF
+  std::int64_t untangled_points = 0;   // QEF points pulled toward their cell centre
+  std::int64_t hexes = 0;
+  std::int64_t points = 0;
+  double seconds = 0.0;
+};
+
+/// The number of cells of `level` that fail Ju's sign test against level + 1: a cell fails when
+/// the middle vertex of one of its edges, faces or of the cube (a vertex of level + 1) differs in
+/// sign from every vertex of that edge, face or cube. Signs: value >= iso inside, off the image
+/// outside. \pre 0 <= level < octree_voxel_level(field.geometry()). Throws InputError otherwise.
+std::int64_t sign_test_failures(const GridField& field, double iso, int level);
+
+/// The hex mesh described at the top. Points in physical coordinates (mm); hexes in VTK order,
+/// positive; point_tags: kTagBoundary on the points of boundary cells. Pinches of the region
+/// (two region vertices of a face on one diagonal only, or a cell whose region or non-region
+/// corners are not connected through its edges) would make the hexes meet along an edge or at a
+/// point; they are removed first by adding the cell's or face's other grid vertices to the region
+/// (HexStats::manifold_fixes), so the boundary is a closed 2-manifold quad surface. Where the
+/// QEF points make a hex invalid (9-point scaled Jacobian <= tol::kHexValidScaledJacobian), the
+/// points of its boundary cells are pulled toward their cell centres, halving the distance until
+/// it is valid (all at the centres, the hexes are boxes): every hex is valid.
+/// The whole grid at that level is sampled once (4 bytes per sample).
+/// Throws InputError for a non-finite iso, a level outside [0, L], max_cell_voxels < 1.
+/// Throws MeshingError when the region has no grid vertex at that level.
+Mesh hexahedralize(const GridField& field, const HexOptions& options, HexStats* stats = nullptr);
+
+/// Projection onto the isosurface {field.value = iso} for quality/ (physical coordinates, mm):
+/// Newton steps along the gradient (at most one voxel each, stopping at
+/// tol::kHexProjectionTolerance voxels); a point from which the walk does not converge within
+/// two voxels is returned unchanged. The field must outlive the projector.
+SurfaceProjector isosurface_projector(const GridField& field, double iso);
+
+}  // namespace octomesh
