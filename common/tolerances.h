@@ -27,6 +27,9 @@ inline constexpr double kOctreeVertexMargin = 0.02;
 /// Feature-sensitive error: |grad f^i| below this (value units per voxel) is raised to it, so a
 /// flat trilinear interpolant makes the error large rather than infinite.
 inline constexpr double kOctreeGradientFloor = 1e-6;
+/// Octree Hermite data: a crossing is kept at least this far (fraction of the voxel edge) from
+/// the edge's ends, so a sample equal to iso does not put the surface through a grid vertex.
+inline constexpr double kOctreeCrossingMargin = 0.05;
 
 /// Quality metrics: a length, area, volume or Jacobian below this counts as zero and the ratio
 /// metric that would divide by it returns kMetricMax (Verdict's VERDICT_DBL_MIN, kept for

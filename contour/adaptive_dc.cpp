@@ -1,8 +1,8 @@
 #include "contour/adaptive_dc.h"
 
-#include <Eigen/Geometry>
 #include <tbb/parallel_for.h>
 
+#include <Eigen/Geometry>
 #include <algorithm>
 #include <sstream>
 #include <unordered_map>
@@ -133,21 +133,70 @@ std::vector<std::int32_t> bad_vertices(const Faces& faces, size_t vertex_count) 
         bad[v] = 1;
         return;
       }
+    // Walk the cycle from the first link edge: it must come back after exactly n steps.
+    const std::int32_t start = first->first;
     std::int32_t at = first->second;
-    for (std::ptrdiff_t step = 1; step < n; ++step) {
+    std::ptrdiff_t steps = 1;
+    while (at != start) {
       const auto it = std::lower_bound(first, last, std::make_pair(at, std::int32_t{-1}));
-      if (it == last || it->first != at) {
+      if (it == last || it->first != at || ++steps > n) {
         bad[v] = 1;
         return;
       }
       at = it->second;
     }
-    if (at != first->first) bad[v] = 1;
+    if (steps != n) bad[v] = 1;
   });
   std::vector<std::int32_t> out;
   for (size_t v = 0; v < vertex_count; ++v)
     if (bad[v]) out.push_back(static_cast<std::int32_t>(v));
   return out;
+}
+
+// True when all 4 edges of face f of a voxel leaf cross and belong to one sheet: the sheet passes
+// through the face twice.
+bool one_sheet_twice(const LeafSurface& s, int f) {
+  const std::array<int, 4> fe = cell_face_edges(f);
+  for (int e : fe)
+    if (!(s.crossing_edges >> e & 1u)) return false;
+  for (int e : fe)
+    if (s.edge_vertex[static_cast<size_t>(e)] != s.edge_vertex[static_cast<size_t>(fe[0])])
+      return false;
+  return true;
+}
+
+// Two voxel leaves that both hold one sheet passing twice through their common face would give
+// the edge between their vertices four faces. Deciding that face the other way splits the sheet
+// into two on both sides (the two arcs on the face are reconnected), so the face is flipped and
+// both leaves recomputed; one face at a time, since a flip only ever splits sheets. Returns the
+// number of faces flipped.
+std::int64_t separate_sheets(const Octree& tree, const std::vector<std::size_t>& surface_leaves,
+                             const std::vector<std::int32_t>& slot,
+                             std::vector<LeafSurface>& surfaces,
+                             std::unordered_map<std::uint64_t, std::uint8_t>& flips) {
+  std::int64_t flipped = 0;
+  for (size_t s = 0; s < surface_leaves.size(); ++s) {
+    const size_t i = surface_leaves[s];
+    if (tree.leaf_level(i) != tree.voxel_level()) continue;
+    for (int w = 0; w < 3; ++w) {
+      const int f = 2 * w + 1;  // the high face; the low one is seen from the other leaf
+      if (!one_sheet_twice(surfaces[s], f)) continue;
+      OctreeCell other = tree.leaf(i);
+      other.index[static_cast<size_t>(w)] += 1;
+      const std::int64_t j = tree.find_leaf(other);
+      if (j < 0 || slot[static_cast<size_t>(j)] < 0) continue;
+      const size_t t = static_cast<size_t>(slot[static_cast<size_t>(j)]);
+      if (!one_sheet_twice(surfaces[t], f - 1)) continue;
+      std::uint8_t& fi = flips[tree.leaf_key(i)];
+      std::uint8_t& fj = flips[tree.leaf_key(static_cast<size_t>(j))];
+      fi = static_cast<std::uint8_t>(fi ^ (1u << f));
+      fj = static_cast<std::uint8_t>(fj ^ (1u << (f - 1)));
+      surfaces[s] = tree.leaf_surface(i, fi);
+      surfaces[t] = tree.leaf_surface(static_cast<size_t>(j), fj);
+      ++flipped;
+    }
+  }
+  return flipped;
 }
 
 }  // namespace
@@ -156,7 +205,8 @@ Mesh adaptive_dual_contour(const GridField& field, const SurfaceOptions& options
                            AdaptiveStats* stats) {
   Octree tree(field, options.iso, options.octree);
   const GridGeometry& grid = field.geometry();
-  std::unordered_map<std::uint64_t, LeafSurface> cache;
+  std::unordered_map<std::uint64_t, LeafSurface> cache;   // unflipped surfaces by leaf key
+  std::unordered_map<std::uint64_t, std::uint8_t> flips;  // voxel leaves: flipped faces
   AdaptiveStats local;
 
   for (int round = 0;; ++round) {
@@ -182,18 +232,23 @@ Mesh adaptive_dual_contour(const GridField& field, const SurfaceOptions& options
     std::vector<LeafSurface> surfaces(surface_leaves.size());
     std::vector<char> fresh(surface_leaves.size(), 0);
     for (size_t s = 0; s < surface_leaves.size(); ++s) {
-      const auto it = cache.find(tree.leaf_key(surface_leaves[s]));
-      if (it != cache.end()) {
+      const std::uint64_t key = tree.leaf_key(surface_leaves[s]);
+      const auto it = cache.find(key);
+      if (it != cache.end() && flips.count(key) == 0) {
         surfaces[s] = it->second;
       } else {
         fresh[s] = 1;
       }
     }
     tbb::parallel_for(size_t{0}, surface_leaves.size(), [&](size_t s) {
-      if (fresh[s]) surfaces[s] = tree.leaf_surface(surface_leaves[s]);
+      if (!fresh[s]) return;
+      const auto it = flips.find(tree.leaf_key(surface_leaves[s]));
+      surfaces[s] = tree.leaf_surface(surface_leaves[s], it == flips.end() ? 0 : it->second);
     });
     for (size_t s = 0; s < surface_leaves.size(); ++s)
-      if (fresh[s]) cache.emplace(tree.leaf_key(surface_leaves[s]), surfaces[s]);
+      if (fresh[s] && flips.count(tree.leaf_key(surface_leaves[s])) == 0)
+        cache.emplace(tree.leaf_key(surface_leaves[s]), surfaces[s]);
+    local.flipped_faces += separate_sheets(tree, surface_leaves, slot, surfaces, flips);
     std::vector<std::int32_t> base(surface_leaves.size() + 1, 0);
     for (size_t s = 0; s < surface_leaves.size(); ++s)
       base[s + 1] = base[s] + static_cast<std::int32_t>(surfaces[s].vertices.size());
@@ -217,8 +272,7 @@ Mesh adaptive_dual_contour(const GridField& field, const SurfaceOptions& options
         const size_t s =
             static_cast<size_t>(slot[static_cast<size_t>(e.ring[static_cast<size_t>(q)])]);
         ring[static_cast<size_t>(q)] =
-            base[s] +
-            surfaces[s].edge_vertex[static_cast<size_t>(4 * e.axis + kRingLocalEdge[q])];
+            base[s] + surfaces[s].edge_vertex[static_cast<size_t>(4 * e.axis + kRingLocalEdge[q])];
       }
       Polygon poly;
       for (int q = 0; q < 4; ++q)
@@ -332,12 +386,14 @@ Mesh adaptive_dual_contour(const GridField& field, const SurfaceOptions& options
       bool touches = false;
       for (int k = faces.start[f]; k < faces.start[f + 1]; ++k)
         if (bad_set.count(faces.corner[static_cast<size_t>(k)]) &&
-            tree.leaf_level(static_cast<size_t>(owner[static_cast<size_t>(
-                faces.corner[static_cast<size_t>(k)])])) == tree.voxel_level())
+            tree.leaf_level(static_cast<size_t>(
+                owner[static_cast<size_t>(faces.corner[static_cast<size_t>(k)])])) ==
+                tree.voxel_level())
           touches = true;
       if (!touches) continue;
       for (int k = faces.start[f]; k < faces.start[f + 1]; ++k) {
-        const size_t l = static_cast<size_t>(owner[static_cast<size_t>(faces.corner[static_cast<size_t>(k)])]);
+        const size_t l =
+            static_cast<size_t>(owner[static_cast<size_t>(faces.corner[static_cast<size_t>(k)])]);
         if (tree.leaf_level(l) < tree.voxel_level()) split.push_back(l);
       }
     }

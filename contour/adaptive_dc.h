@@ -19,11 +19,12 @@ struct AdaptiveStats {
   std::int64_t vertices = 0;
   std::int64_t triangles = 0;
   std::int64_t quads = 0;
-  int repair_rounds = 0;            // rounds that split leaves around a non-manifold vertex
-  std::int64_t repaired_leaves = 0;  // leaves split by those rounds
+  int repair_rounds = 0;               // rounds that split leaves around a non-manifold vertex
+  std::int64_t repaired_leaves = 0;    // leaves split by those rounds
   std::int64_t reverted_vertices = 0;  // vertices moved back to their mass point (folds)
+  std::int64_t flipped_faces = 0;      // voxel faces decided against the asymptotic decider
   std::array<std::int64_t, kOctreeMaxLevel + 1> surface_leaves_per_level{};
-  OctreeStats octree;               // of the final octree
+  OctreeStats octree;  // of the final octree
 };
 
 /// The isosurface {value = options.iso} of `field` (inside: value >= iso) by adaptive dual

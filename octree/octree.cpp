@@ -74,7 +74,8 @@ Vec3 to_vec(const Index3& p) {
   return Vec3(static_cast<double>(p[0]), static_cast<double>(p[1]), static_cast<double>(p[2]));
 }
 
-// ---- the surface on a cell's boundary -------------------------------------------------------------
+// ---- the surface on a cell's boundary
+// -------------------------------------------------------------
 
 struct UnionFind {
   std::array<int, 96> parent;
@@ -101,7 +102,7 @@ struct UnionFind {
 // through the face when the saddle value is inside, i.e. when the product of the inside pair is
 // at least that of the outside pair. The rule only depends on the four values, so both cells that
 // share the face decide alike.
-void link_face(const double v[4], const int e[4], UnionFind& uf) {
+void link_face(const double v[4], const int e[4], bool flip, UnionFind& uf) {
   bool in[4];
   for (int k = 0; k < 4; ++k) in[k] = v[k] >= 0.0;
   int crossing[4];
@@ -112,7 +113,7 @@ void link_face(const double v[4], const int e[4], UnionFind& uf) {
     uf.unite(crossing[0], crossing[1]);
   } else if (n == 4) {
     const double p02 = v[0] * v[2], p13 = v[1] * v[3];
-    const bool inside_connected = in[0] ? p02 >= p13 : p13 >= p02;
+    const bool inside_connected = (in[0] ? p02 >= p13 : p13 >= p02) != flip;
     // Cut off the corners of the class that is not connected: join each one's two edges.
     const bool cut_inside = !inside_connected;
     for (int k = 0; k < 4; ++k)
@@ -123,7 +124,8 @@ void link_face(const double v[4], const int e[4], UnionFind& uf) {
 // The lattice of (n + 1)^3 points of a cell (n = 1: its corners, n = 2: its 3 x 3 x 3 lattice),
 // values minus iso, point (a, b, c) at flat index a + (n + 1) (b + (n + 1) c). Edge ids: 3 * (flat
 // index of the lower end) + axis. Joins the crossing edges of the boundary faces.
-void link_boundary(int n, const double* v, UnionFind& uf) {
+// Face (w, side) is decided the other way when bit 2 w + side of `flip` is set (n = 1 only).
+void link_boundary(int n, const double* v, UnionFind& uf, std::uint8_t flip = 0) {
   const int m = n + 1;
   auto flat = [m](int a, int b, int c) { return a + m * (b + m * c); };
   for (int w = 0; w < 3; ++w) {
@@ -149,7 +151,7 @@ void link_boundary(int n, const double* v, UnionFind& uf) {
           fe[1] = 3 * pt[1] + x;
           fe[2] = 3 * pt[3] + u;
           fe[3] = 3 * pt[0] + x;
-          link_face(fv, fe, uf);
+          link_face(fv, fe, (flip >> (2 * w + (side ? 1 : 0)) & 1) != 0, uf);
         }
       }
     }
@@ -226,7 +228,8 @@ bool sign_test(const double* v) {
 
 // Feature-sensitive error of Zhang-Bajaj-Sohn: sum over the finer level's samples (the 19
 // non-corner points of the lattice) of |f^{i+1} - f^i| / |grad f^i|, f^i the trilinear interpolant
-// of the corners; in voxels (s: the cell's size in voxels).
+// of the corners, values minus iso; in voxels (s: the cell's size in voxels). Points that are
+// further than half a cell from the surface of both levels (first-order distance) are left out.
 double feature_error(const double* v, double s) {
   double c[8];
   for (int k = 0; k < 8; ++k) c[k] = v[2 * (k & 1) + 3 * (2 * (k >> 1 & 1)) + 9 * (2 * (k >> 2))];
@@ -247,14 +250,19 @@ double feature_error(const double* v, double s) {
           g += c[k] * Vec3(sx * wy * wz, wx * sy * wz, wx * wy * sz);
         }
         const double grad = std::max(g.norm() / s, tol::kOctreeGradientFloor);
-        error += std::fabs(v[cx + 3 * (cy + 3 * cz)] - f) / grad;
+        const double fine = v[cx + 3 * (cy + 3 * cz)];
+        // Only where the surface of either level passes within half a cell of the point: away
+        // from it the difference measures texture, not the surface.
+        if (std::min(std::fabs(fine), std::fabs(f)) / grad > 0.5 * s) continue;
+        error += std::fabs(fine - f) / grad;
       }
   return error;
 }
 
 }  // namespace
 
-// ---- construction ---------------------------------------------------------------------------------
+// ---- construction
+// ---------------------------------------------------------------------------------
 
 int octree_voxel_level(const GridGeometry& grid) {
   std::int64_t longest = 0;
@@ -279,8 +287,8 @@ int octree_voxel_level(const GridGeometry& grid) {
 namespace {
 
 void check_options(const OctreeOptions& o, int depth, const GridGeometry& grid) {
-  const std::string accepted_level = "it must be in [0, " + std::to_string(depth) +
-                                     "] (the voxel level of this grid)";
+  const std::string accepted_level =
+      "it must be in [0, " + std::to_string(depth) + "] (the voxel level of this grid)";
   if (o.max_level < -1 || o.max_level > depth) {
     throw InputError("octree option max_level = " + std::to_string(o.max_level) +
                      " is not accepted; it must be -1 (the voxel level) or in [0, " +
@@ -292,9 +300,9 @@ void check_options(const OctreeOptions& o, int depth, const GridGeometry& grid) 
   }
   const int max_level = o.max_level < 0 ? depth : o.max_level;
   if (o.min_level > max_level) {
-    throw InputError("octree option min_level = " + std::to_string(o.min_level) +
-                     " is not accepted; it must not exceed max_level = " +
-                     std::to_string(max_level));
+    throw InputError(
+        "octree option min_level = " + std::to_string(o.min_level) +
+        " is not accepted; it must not exceed max_level = " + std::to_string(max_level));
   }
   if (!(o.error_tol >= 0.0) || !std::isfinite(o.error_tol)) {
     throw InputError("octree option error_tol = " + std::to_string(o.error_tol) +
@@ -359,7 +367,9 @@ namespace {
 class CellProbe {
  public:
   CellProbe(const Octree& tree, int level, const Index3& index)
-      : tree_(tree), level_(level), size_(std::int64_t{1} << (tree.voxel_level() - level)),
+      : tree_(tree),
+        level_(level),
+        size_(std::int64_t{1} << (tree.voxel_level() - level)),
         origin_(scaled(index, std::int64_t{1} << (tree.voxel_level() - level))) {}
 
   std::int64_t size() const { return size_; }
@@ -372,8 +382,8 @@ class CellProbe {
     for (int c = 0; c <= n; ++c)
       for (int b = 0; b <= n; ++b)
         for (int a = 0; a <= n; ++a)
-          out[t++] = static_cast<double>(tree_.value({origin_[0] + a * h, origin_[1] + b * h,
-                                                      origin_[2] + c * h})) -
+          out[t++] = static_cast<double>(tree_.value(
+                         {origin_[0] + a * h, origin_[1] + b * h, origin_[2] + c * h})) -
                      tree_.iso();
   }
 
@@ -381,7 +391,8 @@ class CellProbe {
   bool touches_outside(const Index3& dims) const {
     for (int a = 0; a < 3; ++a) {
       if (origin_[static_cast<size_t>(a)] < kOctreeOffset) return true;
-      if (origin_[static_cast<size_t>(a)] + size_ > dims[static_cast<size_t>(a)] - 1 + kOctreeOffset)
+      if (origin_[static_cast<size_t>(a)] + size_ >
+          dims[static_cast<size_t>(a)] - 1 + kOctreeOffset)
         return true;
     }
     return false;
@@ -391,9 +402,9 @@ class CellProbe {
   std::pair<Vec3, Vec3> physical_box(const GridGeometry& g) const {
     Vec3 lo = Vec3::Constant(std::numeric_limits<double>::infinity()), hi = -lo;
     for (int c = 0; c < 8; ++c) {
-      const Vec3 p = Octree::to_index(to_vec({origin_[0] + (c & 1) * size_,
-                                              origin_[1] + (c >> 1 & 1) * size_,
-                                              origin_[2] + (c >> 2 & 1) * size_}));
+      const Vec3 p =
+          Octree::to_index(to_vec({origin_[0] + (c & 1) * size_, origin_[1] + (c >> 1 & 1) * size_,
+                                   origin_[2] + (c >> 2 & 1) * size_}));
       const Vec3 x = g.to_physical(p);
       lo = lo.cwiseMin(x);
       hi = hi.cwiseMax(x);
@@ -451,7 +462,14 @@ HermiteSample long_edge_crossing(const Octree& tree, Index3 a, int axis, std::in
     return h;
   }
   const Index3 g{p[0] - kOctreeOffset, p[1] - kOctreeOffset, p[2] - kOctreeOffset};
-  return edge_crossing(tree.field(), g, axis, va, vb, iso);
+  HermiteSample h = edge_crossing(tree.field(), g, axis, va, vb, iso);
+  // A sample equal to iso puts the crossing on a grid vertex shared by up to 8 cells (integer
+  // images at an integer iso do this often); moved into the edge, the vertices of those cells
+  // stay apart.
+  const double at = static_cast<double>(g[static_cast<size_t>(axis)]);
+  h.point[axis] = std::clamp(h.point[axis], at + tol::kOctreeCrossingMargin,
+                             at + 1.0 - tol::kOctreeCrossingMargin);
+  return h;
 }
 
 // The merged QEF of the n^3 sub-cells of the cell (values: its (n + 1)^3 lattice minus iso).
@@ -471,8 +489,8 @@ Qef lattice_qef(const Octree& tree, const CellProbe& cell, int n, const double* 
           if ((v[p] >= 0.0) == (v[q] >= 0.0)) continue;
           const Index3 start{cell.origin()[0] + a * h, cell.origin()[1] + b * h,
                              cell.origin()[2] + c * h};
-          crossing[static_cast<size_t>(3 * p + axis)] = long_edge_crossing(
-              tree, start, axis, h, v[p] + tree.iso(), v[q] + tree.iso());
+          crossing[static_cast<size_t>(3 * p + axis)] =
+              long_edge_crossing(tree, start, axis, h, v[p] + tree.iso(), v[q] + tree.iso());
           has[static_cast<size_t>(3 * p + axis)] = 1;
         }
       }
@@ -500,8 +518,8 @@ Qef lattice_qef(const Octree& tree, const CellProbe& cell, int n, const double* 
 
 std::pair<Vec3, Vec3> vertex_box(const CellProbe& cell) {
   const double s = static_cast<double>(cell.size());
-  const Vec3 lo = Octree::to_index(to_vec(cell.origin())) +
-                  Vec3::Constant(tol::kOctreeVertexMargin * s);
+  const Vec3 lo =
+      Octree::to_index(to_vec(cell.origin())) + Vec3::Constant(tol::kOctreeVertexMargin * s);
   return {lo, lo + Vec3::Constant((1.0 - 2.0 * tol::kOctreeVertexMargin) * s)};
 }
 
@@ -563,9 +581,8 @@ void Octree::build() {
           if (dense == nullptr) {
             const std::int64_t m = nb + 1;
             for (int c = 0; c < 8; ++c) {
-              const float f = seed[static_cast<size_t>((bx + (c & 1)) +
-                                                       m * ((by + (c >> 1 & 1)) +
-                                                            m * (bz + (c >> 2 & 1))))];
+              const float f = seed[static_cast<size_t>(
+                  (bx + (c & 1)) + m * ((by + (c >> 1 & 1)) + m * (bz + (c >> 2 & 1))))];
               mn = std::min(mn, f);
               mx = std::max(mx, f);
             }
@@ -622,8 +639,8 @@ void Octree::build() {
     if (pyramid_base_ >= 0 && level <= pyramid_base_) {
       const int p = pyramid_base_ - level;
       const std::int64_t n = std::int64_t{1} << level;
-      const size_t at = static_cast<size_t>(pyramid_offset_[static_cast<size_t>(p)] +
-                                            index[0] + n * (index[1] + n * index[2]));
+      const size_t at = static_cast<size_t>(pyramid_offset_[static_cast<size_t>(p)] + index[0] +
+                                            n * (index[1] + n * index[2]));
       return {pyramid_min_[at], pyramid_max_[at]};
     }
     const std::int64_t s = std::int64_t{1} << (depth_ - level);
@@ -735,7 +752,8 @@ void Octree::ensure_node(int level, const Index3& index) {
   // The node found at level m is a leaf: split it and its descendants on the way to `index`.
   for (int j = m; j < level; ++j) {
     const Index3 parent = shifted(index, level - j);
-    for (int c = 0; c < 8; ++c) nodes_[static_cast<size_t>(j + 1)].insert(pack(child_of(parent, c)));
+    for (int c = 0; c < 8; ++c)
+      nodes_[static_cast<size_t>(j + 1)].insert(pack(child_of(parent, c)));
     ++stats_.balance_splits;
   }
 }
@@ -790,7 +808,8 @@ void Octree::collect_leaves() {
   stats_.heterogeneous_leaves = het;
 }
 
-// ---- queries --------------------------------------------------------------------------------------
+// ---- queries
+// --------------------------------------------------------------------------------------
 
 OctreeCell Octree::leaf(std::size_t i) const {
   OctreeCell c;
@@ -844,8 +863,8 @@ void for_leaves_in(const std::vector<std::uint64_t>& keys, const Index3& cell, s
   const std::uint64_t count = static_cast<std::uint64_t>(cs) * static_cast<std::uint64_t>(cs) *
                               static_cast<std::uint64_t>(cs);
   const std::uint64_t last = (morton(cell) + count) << 5;
-  for (auto it = std::lower_bound(keys.begin(), keys.end(), first);
-       it != keys.end() && *it < last; ++it)
+  for (auto it = std::lower_bound(keys.begin(), keys.end(), first); it != keys.end() && *it < last;
+       ++it)
     f(static_cast<std::size_t>(it - keys.begin()));
 }
 
@@ -962,8 +981,8 @@ std::vector<MinimalEdge> Octree::minimal_edges(bool sign_change_only) const {
           }
           const std::int64_t j = leaf_containing(m);
           const int lj = leaf_level(static_cast<size_t>(j));
-          if (lj > level) keep = false;                 // subdivided there: not minimal
-          if (lj == level && q < self) keep = false;    // an earlier leaf of this size owns it
+          if (lj > level) keep = false;               // subdivided there: not minimal
+          if (lj == level && q < self) keep = false;  // an earlier leaf of this size owns it
           edge.ring[static_cast<size_t>(q)] = static_cast<std::int32_t>(j);
         }
         if (keep) out.push_back(edge);
@@ -978,7 +997,7 @@ std::vector<MinimalEdge> Octree::minimal_edges(bool sign_change_only) const {
   return all;
 }
 
-LeafSurface Octree::leaf_surface(std::size_t i) const {
+LeafSurface Octree::leaf_surface(std::size_t i, std::uint8_t flipped_faces) const {
   LeafSurface out;
   const OctreeCell c = leaf(i);
   const CellProbe cell(*this, c.level, c.index);
@@ -998,11 +1017,12 @@ LeafSurface Octree::leaf_surface(std::size_t i) const {
   double v[8];
   cell.lattice(1, v);
   UnionFind uf;
-  link_boundary(1, v, uf);
+  link_boundary(1, v, uf, flipped_faces);
   std::array<int, 12> root{};
   std::array<int, 12> component{};
   int components = 0;
   std::array<Qef, 12> qefs;
+  std::array<std::pair<Vec3, Vec3>, 12> sheet_box;  // bounding box of each sheet's crossings
   for (int e = 0; e < 12; ++e) {
     const int axis = e / 4, u = (axis + 1) % 3, w = (axis + 2) % 3;
     int p[3] = {0, 0, 0};
@@ -1021,10 +1041,14 @@ LeafSurface Octree::leaf_surface(std::size_t i) const {
       root[static_cast<size_t>(id)] = r;
     }
     component[static_cast<size_t>(e)] = id;
+    out.crossing_edges = static_cast<std::uint16_t>(out.crossing_edges | 1u << e);
     const Index3 start{cell.origin()[0] + p[0], cell.origin()[1] + p[1], cell.origin()[2] + p[2]};
-    const HermiteSample h =
-        long_edge_crossing(*this, start, axis, 1, v[lo] + iso_, v[hi] + iso_);
+    const HermiteSample h = long_edge_crossing(*this, start, axis, 1, v[lo] + iso_, v[hi] + iso_);
     qefs[static_cast<size_t>(id)].add(h.point, h.normal);
+    auto& box = sheet_box[static_cast<size_t>(id)];
+    if (qefs[static_cast<size_t>(id)].count() == 1) box = {h.point, h.point};
+    box.first = box.first.cwiseMin(h.point);
+    box.second = box.second.cwiseMax(h.point);
   }
   if (components == 0) {
     out.vertices.push_back(to_index(to_vec(cell.origin()) + Vec3::Constant(0.5)));
@@ -1033,7 +1057,16 @@ LeafSurface Octree::leaf_surface(std::size_t i) const {
     return out;
   }
   for (int k = 0; k < components; ++k) {
-    const Qef::Solution sol = solve_in_cell(qefs[static_cast<size_t>(k)], cell);
+    Qef::Solution sol = solve_in_cell(qefs[static_cast<size_t>(k)], cell);
+    if (components > 1) {
+      // Several sheets share the cell: each vertex stays within its own crossings' box, so that
+      // the sheets' vertices cannot pass each other.
+      const auto [lo, hi] = vertex_box(cell);
+      const auto& box = sheet_box[static_cast<size_t>(k)];
+      const Vec3 blo = box.first.cwiseMax(lo).cwiseMin(hi);
+      const Vec3 bhi = box.second.cwiseMax(lo).cwiseMin(hi);
+      sol = qefs[static_cast<size_t>(k)].solve(blo, bhi);
+    }
     out.vertices.push_back(sol.x);
     out.mass_points.push_back(mass_in_cell(qefs[static_cast<size_t>(k)], cell));
     out.residuals.push_back(sol.residual);
@@ -1041,6 +1074,19 @@ LeafSurface Octree::leaf_surface(std::size_t i) const {
   for (int e = 0; e < 12; ++e)
     out.edge_vertex[static_cast<size_t>(e)] =
         static_cast<std::int8_t>(std::max(component[static_cast<size_t>(e)], 0));
+  return out;
+}
+
+std::array<int, 4> cell_face_edges(int f) {
+  const int w = f / 2, side = f % 2;
+  std::array<int, 4> out{};
+  int n = 0;
+  for (int e = 0; e < 12; ++e) {
+    const int a = e / 4;
+    if (a == w) continue;
+    const int offset = w == (a + 1) % 3 ? (e & 1) : (e >> 1 & 1);
+    if (offset == side) out[static_cast<size_t>(n++)] = e;
+  }
   return out;
 }
 

@@ -44,9 +44,9 @@ struct OctreeCell {
 /// (positions (-u,-v), (+u,-v), (+u,+v), (-u,+v) with u = axis + 1, v = axis + 2, mod 3). With 3
 /// distinct leaves, two neighbouring positions hold the same leaf.
 struct MinimalEdge {
-  Index3 start{0, 0, 0};  // octree coordinates of the lower end
-  int axis = 0;           // 0, 1, 2
-  int level = 0;          // the edge has length 2^(L - level) voxels
+  Index3 start{0, 0, 0};                             // octree coordinates of the lower end
+  int axis = 0;                                      // 0, 1, 2
+  int level = 0;                                     // the edge has length 2^(L - level) voxels
   std::array<std::int32_t, 4> ring{-1, -1, -1, -1};  // leaf indices
   bool start_inside = false;
   bool end_inside = false;
@@ -57,11 +57,16 @@ struct MinimalEdge {
 /// its 12 edges (edge e has axis e / 4 and offsets (e & 1) along axis + 1 and (e >> 1 & 1) along
 /// axis + 2, mod 3), the vertex that a polygon around that edge uses.
 struct LeafSurface {
-  std::vector<Vec3> vertices;       // index coordinates (voxels), each inside the leaf's cell
-  std::vector<Vec3> mass_points;    // the mass point of each vertex's crossings (same box)
-  std::vector<double> residuals;    // QEF residual at each vertex (voxels^2)
+  std::vector<Vec3> vertices;     // index coordinates (voxels), each inside the leaf's cell
+  std::vector<Vec3> mass_points;  // the mass point of each vertex's crossings (same box)
+  std::vector<double> residuals;  // QEF residual at each vertex (voxels^2)
   std::array<std::int8_t, 12> edge_vertex{0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0};
+  std::uint16_t crossing_edges = 0;  // voxel leaves: bit e set when edge e is a sign change
 };
+
+/// Local numbering of a cell's faces: face f = 2 w + side is the face normal to axis w at the low
+/// (side 0) or high (side 1) end. The 4 edges of face f, in the numbering of LeafSurface.
+std::array<int, 4> cell_face_edges(int f);
 
 struct OctreeStats {
   std::int64_t leaves = 0;
@@ -102,7 +107,9 @@ class Octree {
   std::uint64_t leaf_key(std::size_t i) const { return keys_[i]; }
   OctreeCell leaf(std::size_t i) const;
   int leaf_level(std::size_t i) const { return static_cast<int>(keys_[i] & 31u); }
-  std::int64_t leaf_size(std::size_t i) const { return std::int64_t{1} << (depth_ - leaf_level(i)); }
+  std::int64_t leaf_size(std::size_t i) const {
+    return std::int64_t{1} << (depth_ - leaf_level(i));
+  }
   /// Minimum corner in octree coordinates.
   Index3 leaf_origin(std::size_t i) const;
 
@@ -133,8 +140,11 @@ class Octree {
   /// sign-change edges); at the voxel level one per sheet of the cell (faces decided by the
   /// asymptotic decider, consistently with the neighbour across each face). Each vertex lies
   /// inside the cell shrunk by tol::kOctreeVertexMargin of its size. A leaf without any crossing
-  /// gets one vertex at its centre. Thread-safe.
-  LeafSurface leaf_surface(std::size_t i) const;
+  /// gets one vertex at its centre. Thread-safe. Voxel leaves: the faces whose bit is set in
+  /// `flipped_faces` (bit f for face f, see cell_face_edges) are decided against the asymptotic
+  /// decider (used to separate two sheets that would otherwise share a vertex on each side of
+  /// the face).
+  LeafSurface leaf_surface(std::size_t i, std::uint8_t flipped_faces = 0) const;
 
   /// Splits the given leaves into their 8 children (leaves at the voxel level are ignored), then
   /// restores the balance. Leaf indices change.

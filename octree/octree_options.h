@@ -17,8 +17,8 @@ class GridField;
 struct RegionOfInterest {
   enum class Shape { kBox, kSphere };
   Shape shape = Shape::kBox;
-  Vec3 a{0, 0, 0};     // box: min corner; sphere: centre
-  Vec3 b{0, 0, 0};     // box: max corner; sphere: b.x() is the radius
+  Vec3 a{0, 0, 0};  // box: min corner; sphere: centre
+  Vec3 b{0, 0, 0};  // box: max corner; sphere: b.x() is the radius
   int level = 0;
 };
 
@@ -28,9 +28,9 @@ struct OctreeOptions {
     kQefResidual,       // residual of the merged QEF (voxels^2)
   };
   Error error = Error::kFeatureSensitive;
-  double error_tol = 1.0;     // a cell is refined while its error exceeds this
-  int min_level = 0;          // refine every cell at least to this level
-  int max_level = -1;         // refine no cell beyond this level (-1: the voxel level)
+  double error_tol = 1.0;  // a cell is refined while its error exceeds this
+  int min_level = 0;       // refine every cell at least to this level
+  int max_level = -1;      // refine no cell beyond this level (-1: the voxel level)
   std::vector<RegionOfInterest> regions;
   /// An external scalar field on the same grid (e.g. a finite-element error estimate): a cell is
   /// refined while the field's maximum over the cell exceeds error_tol. Not owned; may be null.

@@ -28,8 +28,7 @@ std::uint64_t spread(std::uint64_t a) {
   return r;
 }
 std::uint64_t morton_of(const Index3& p) {
-  return spread(static_cast<std::uint64_t>(p[0])) |
-         spread(static_cast<std::uint64_t>(p[1])) << 1 |
+  return spread(static_cast<std::uint64_t>(p[0])) | spread(static_cast<std::uint64_t>(p[1])) << 1 |
          spread(static_cast<std::uint64_t>(p[2])) << 2;
 }
 
@@ -43,7 +42,8 @@ void expect_exact_tiling(const Octree& t) {
     ASSERT_EQ(morton_of(t.leaf_origin(i)), next) << "leaf " << i;
     next += s * s * s;
     volume += s * s * s;
-    for (int a = 0; a < 3; ++a) ASSERT_EQ(t.leaf_origin(i)[static_cast<size_t>(a)] % t.leaf_size(i), 0);
+    for (int a = 0; a < 3; ++a)
+      ASSERT_EQ(t.leaf_origin(i)[static_cast<size_t>(a)] % t.leaf_size(i), 0);
   }
   const std::uint64_t r = static_cast<std::uint64_t>(t.root_size());
   EXPECT_EQ(volume, r * r * r);
@@ -168,9 +168,8 @@ TEST(OctreeAdaptive, LevelBoundsAndRegionsOfInterest) {
   for (size_t i = 0; i < t.leaf_count(); ++i) {
     const Index3 c = t.leaf_origin(i);
     const double s = static_cast<double>(t.leaf_size(i));
-    Vec3 lo = g.to_physical(Octree::to_index(Vec3(static_cast<double>(c[0]),
-                                                  static_cast<double>(c[1]),
-                                                  static_cast<double>(c[2]))));
+    Vec3 lo = g.to_physical(Octree::to_index(
+        Vec3(static_cast<double>(c[0]), static_cast<double>(c[1]), static_cast<double>(c[2]))));
     Vec3 hi = lo + Vec3::Constant(s);
     bool meets_box = true;
     for (int a = 0; a < 3; ++a)
