@@ -1,0 +1,146 @@
+// octomesh hex: uniform hexahedral meshes (dual of the signed grid at a starting octree level),
+// pillowed and smoothed.
+#include <cstdio>
+#include <memory>
+#include <optional>
+
+#include "apps/commands.h"
+#include "apps/input.h"
+#include "apps/output_frame.h"
+#include "apps/report.h"
+#include "common/atomic_file.h"
+#include "common/errors.h"
+#include "common/progress.h"
+#include "hexmesh/hexahedralize.h"
+#include "mesh/mesh_io.h"
+#include "quality/hex_improve.h"
+#include "quality/pillow.h"
+#include "quality/report.h"
+
+namespace octomesh {
+
+namespace {
+
+struct HexCli {
+  InputOptions input;
+  HexOptions hex;
+  std::optional<double> iso;
+  bool no_pillow = false;
+  HexImproveOptions improve;
+  std::string output;
+  std::string report;
+  OutputFrame frame = OutputFrame::kLps;
+};
+
+void run_hex(HexCli& cli) {
+  Report report("hex");
+  check_output_path(cli.output);
+  if (!cli.report.empty()) check_output_path(cli.report);
+  LoadedInput input = [&] {
+    PhaseTimer t(report, "read");
+    return load_input(cli.input);
+  }();
+  if (cli.input.labels) {
+    throw InputError("hex --labels (multi-material hexes) is not available yet");
+  }
+  if (!cli.iso) {
+    if (!input.implicit) throw InputError("--iso is required for an image input");
+    cli.iso = 0.0;
+  }
+  check_isovalue(input, *cli.iso);
+  cli.hex.iso = *cli.iso;
+  report.json()["input"] = input.description;
+  report.json()["parameters"] = {{"iso", cli.hex.iso},
+                                 {"exterior", cli.hex.exterior},
+                                 {"level", cli.hex.level},
+                                 {"max_cell_voxels", cli.hex.max_cell_voxels},
+                                 {"pillow", !cli.no_pillow},
+                                 {"smoothing_iterations", cli.improve.smoothing_iterations},
+                                 {"optimisation_rounds", cli.improve.optimisation_rounds}};
+  HexStats hs;
+  Mesh mesh;
+  {
+    PhaseTimer t(report, "hexahedralize");
+    mesh = hexahedralize(*input.field, cli.hex, &hs);
+  }
+  report.json()["hexahedralize"] = {{"voxel_level", hs.voxel_level},
+                                    {"level", hs.level},
+                                    {"cell_voxels", hs.cell_voxels},
+                                    {"coarser_sign_test_failures", hs.coarser_failures},
+                                    {"manifold_fixes", hs.manifold_fixes},
+                                    {"boundary_cells", hs.boundary_cells},
+                                    {"untangled_points", hs.untangled_points},
+                                    {"hexes", hs.hexes}};
+  const SurfaceProjector project = isosurface_projector(*input.field, cli.hex.iso);
+  if (!cli.no_pillow) {
+    PhaseTimer t(report, "pillow");
+    PillowStats ps;
+    mesh = pillow(mesh, PillowOptions{}, project, &ps);
+    report.json()["pillow"] = {{"new_hexes", ps.new_hexes},
+                               {"new_points", ps.new_points},
+                               {"reduced_depth", ps.reduced_depth},
+                               {"unprojected", ps.unprojected}};
+  }
+  {
+    PhaseTimer t(report, "improve");
+    HexImproveStats is;
+    improve_hexes(mesh, cli.improve, project, &is);
+    report.json()["improve"] = {{"min_scaled_jacobian_before", is.min_scaled_jacobian_before},
+                                {"min_scaled_jacobian_after", is.min_scaled_jacobian_after},
+                                {"mean_scaled_jacobian_before", is.mean_scaled_jacobian_before},
+                                {"mean_scaled_jacobian_after", is.mean_scaled_jacobian_after},
+                                {"moves_accepted", is.moves_accepted},
+                                {"moves_rejected", is.moves_rejected},
+                                {"fixed_vertices", is.fixed_vertices},
+                                {"max_surface_distance_mm", is.max_surface_distance}};
+  }
+  {
+    PhaseTimer t(report, "quality");
+    const QualityReport q = compute_quality_report(mesh);
+    report.json()["quality"] = to_json(q);
+    if (!q.valid) {
+      throw MeshingError("hex: the mesh of '" + input.description +
+                         "' is not valid, nothing written: " +
+                         (q.problems.empty() ? std::string("?") : q.problems.front()));
+    }
+  }
+  apply_output_frame(mesh, input.geometry(), cli.frame);
+  {
+    PhaseTimer t(report, "write");
+    write_mesh(mesh, cli.output);
+  }
+  report.json()["output"] = cli.output;
+  report.json()["counts"] = {{"points", mesh.points.size()}, {"hexes", mesh.hexes.size()}};
+  report.write(cli.report);
+  if (!progress_quiet()) {
+    std::fprintf(stderr, "octomesh hex: level %d (%lld-voxel cells), %zu points, %zu hexes -> %s\n",
+                 hs.level, static_cast<long long>(hs.cell_voxels), mesh.points.size(),
+                 mesh.hexes.size(), cli.output.c_str());
+  }
+}
+
+}  // namespace
+
+Command add_hex_command(CLI::App& app) {
+  auto cli = std::make_shared<HexCli>();
+  CLI::App* cmd = app.add_subcommand("hex", "hexahedral mesh (dual of the signed grid), pillowed");
+  add_input_options(cmd, cli->input, true);
+  cmd->add_option("--iso", cli->iso, "isovalue: the solid is where value >= iso");
+  cmd->add_option("-o,--output", cli->output, "output mesh: .vtu .msh .mesh .meshb .inp .exo")
+      ->required();
+  cmd->add_flag("--exterior", cli->hex.exterior, "mesh the image box minus the solid");
+  cmd->add_flag("--no-pillow", cli->no_pillow, "no boundary layer (pillowing)");
+  cmd->add_option("--level", cli->hex.level,
+                  "octree level of the grid (0 root .. voxel level); default: the coarsest level "
+                  "that passes the sign test, within --max-cell");
+  cmd->add_option("--max-cell", cli->hex.max_cell_voxels,
+                  "automatic level: widest cell in voxels (default 2)");
+  cmd->add_option("--smooth", cli->improve.smoothing_iterations, "smoothing sweeps (default 8)");
+  cmd->add_option("--optimise", cli->improve.optimisation_rounds,
+                  "condition-number optimisation rounds (default 4)");
+  add_output_frame_option(cmd, cli->frame);
+  cmd->add_option("--report", cli->report, "write a JSON report");
+  return {cmd, [cli] { run_hex(*cli); }};
+}
+
+}  // namespace octomesh
