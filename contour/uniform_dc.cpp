@@ -325,23 +325,64 @@ void block_origin(const Grid& g, std::int64_t b, std::int64_t origin[3]) {
 
 // Phase 1: whether the block straddles iso; its cells' sign configurations and asymptotic face
 // decisions.
+// Whether stored samples of the block (local 0 .. kB) lie on both sides of iso, read in place.
+bool dense_block_straddles(const Grid& g, const std::int64_t origin[3]) {
+  bool any_in = false, any_out = false;
+  std::int64_t rlo[3], rhi[3];
+  for (int a = 0; a < 3; ++a) {
+    // Extended samples 0 and n + 1 are the virtual outside layer.
+    if (origin[a] == 0 || origin[a] + kB >= g.n[a] + 1) any_out = true;
+    rlo[a] = std::max<std::int64_t>(origin[a] - 1, 0);
+    rhi[a] = std::min<std::int64_t>(origin[a] + kB - 1, g.n[a] - 1);
+    if (rlo[a] > rhi[a]) return false;
+  }
+  const float iso = static_cast<float>(g.iso);
+  const bool exact_iso = static_cast<double>(iso) == g.iso;
+  for (std::int64_t k = rlo[2]; k <= rhi[2]; ++k)
+    for (std::int64_t j = rlo[1]; j <= rhi[1]; ++j) {
+      const float* row = g.dense + (rlo[0] + g.n[0] * (j + g.n[1] * k));
+      const std::int64_t len = rhi[0] - rlo[0] + 1;
+      bool in = false, out = false;
+      if (exact_iso) {
+        for (std::int64_t i = 0; i < len; ++i) {
+          in |= row[i] >= iso;
+          out |= !(row[i] >= iso);
+        }
+      } else {
+        for (std::int64_t i = 0; i < len; ++i) {
+          in |= is_inside(row[i], g.iso);
+          out |= !is_inside(row[i], g.iso);
+        }
+      }
+      any_in |= in;
+      any_out |= out;
+      if (any_in && any_out) return true;
+    }
+  return false;
+}
+
 void classify_block(const Grid& g, std::int64_t b, Scratch& s, BlockData& out) {
   std::int64_t origin[3];
   block_origin(g, b, origin);
-  load_samples(g, origin, 0, kB, s);
-  bool any_in = false, any_out = false;
-  for (int k = 0; k <= kB && !(any_in && any_out); ++k)
-    for (int j = 0; j <= kB; ++j) {
-      const float* row = &s.samples[static_cast<size_t>(buf_index(0, j, k))];
-      for (int i = 0; i <= kB; ++i) {
-        if (is_inside(row[i], g.iso)) {
-          any_in = true;
-        } else {
-          any_out = true;
+  if (g.dense != nullptr) {
+    if (!dense_block_straddles(g, origin)) return;
+    load_samples(g, origin, 0, kB, s);
+  } else {
+    load_samples(g, origin, 0, kB, s);
+    bool any_in = false, any_out = false;
+    for (int k = 0; k <= kB && !(any_in && any_out); ++k)
+      for (int j = 0; j <= kB; ++j) {
+        const float* row = &s.samples[static_cast<size_t>(buf_index(0, j, k))];
+        for (int i = 0; i <= kB; ++i) {
+          if (is_inside(row[i], g.iso)) {
+            any_in = true;
+          } else {
+            any_out = true;
+          }
         }
       }
-    }
-  if (!(any_in && any_out)) return;
+    if (!(any_in && any_out)) return;
+  }
   out.active = true;
   if (g.dense == nullptr) out.samples = s.samples;
   out.config.assign(kCells, 0);
@@ -730,7 +771,8 @@ Mesh uniform_dual_contour(const GridField& field, const SurfaceOptions& options,
   // A quad that no diagonal splits into two triangles facing its edge's outward direction is a
   // fold (QEF minimisers of noisy normals pulled apart): its vertices go back to their mass
   // points, and the check is repeated while anything changed.
-  for (int round = 0; round < tol::kDcFoldRounds; ++round) {
+  // (Stored fields: every vertex is its mass point already.)
+  for (int round = 0; round < (g.dense != nullptr ? 0 : tol::kDcFoldRounds); ++round) {
     std::vector<std::vector<std::int32_t>> revert(static_cast<size_t>(nblocks));
     for_blocks([&](std::int64_t b) {
       const BlockData& d = blocks[static_cast<size_t>(b)];

@@ -258,6 +258,25 @@ TEST(UniformDc, ResultDoesNotDependOnTheThreadCount) {
   ASSERT_EQ(one.tris.size(), two.tris.size());
   EXPECT_TRUE(one.points == two.points);
   EXPECT_TRUE(one.tris.cells == two.tris.cells);
+  // Stored data too: white noise on 41 x 37 x 45 samples (many blocks, many ambiguous faces).
+  SampledVolume v({41, 37, 45});
+  std::mt19937 rng(5);
+  std::uniform_real_distribution<float> u(0.0f, 1.0f);
+  for (float& x : v.volume.values) x = u(rng);
+  VolumeField noise(v.volume);
+  SurfaceOptions opt;
+  opt.iso = 0.47;
+  {
+    tbb::global_control c(tbb::global_control::max_allowed_parallelism, 1);
+    one = extract_surface(noise, opt);
+  }
+  {
+    tbb::global_control c(tbb::global_control::max_allowed_parallelism, 2);
+    two = extract_surface(noise, opt);
+  }
+  EXPECT_GT(one.tris.size(), 100000u);
+  EXPECT_TRUE(one.points == two.points);
+  EXPECT_TRUE(one.tris.cells == two.tris.cells);
 }
 
 TEST(UniformDc, WholeImageInsideGivesTheImageBox) {
