@@ -54,8 +54,9 @@ struct SurfaceStats {
 /// The result is a closed, consistently oriented 2-manifold; the mesh does not depend on the
 /// number of threads.
 /// Stored fields (field.dense()) are read in place; computed fields are sampled block by block
-/// (8^3 cells), so memory grows with the surface, not with the grid (time still visits every
-/// block once).
+/// (8^3 cells), so sample memory grows with the surface, not with the grid (time still visits
+/// every block once, and each block of the grid costs about 300 bytes of bookkeeping: uniform
+/// contouring of a 2048^3 grid needs about 5 GB; use the adaptive contourer there).
 /// A field with every sample inside gives the surface of the image box.
 /// Throws MeshingError when no sample is inside (the message gives iso), or when
 /// options.adaptive is set and the adaptive contourer is not available. Throws InputError for a

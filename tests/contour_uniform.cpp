@@ -117,6 +117,8 @@ TEST(UniformDc, GyroidTopologyIsResolutionIndependent) {
     const Mesh mesh = extract_surface(field, SurfaceOptions{}, &stats);
     const SurfaceCheck c = expect_valid_surface(field, 0.0, mesh, stats, res[r] <= 40);
     euler[r] = c.euler_characteristic;
+    std::cout << "gyroid at " << res[r] << ": chi " << euler[r] << ", genus " << c.genus
+              << ", components " << c.components << "\n";
     EXPECT_EQ(euler[r] % 2, 0);
     EXPECT_NEAR(c.enclosed_volume, g->exact_volume(), 0.02 * g->exact_volume());
   }
@@ -345,6 +347,23 @@ TEST(UniformDc, BrainAtIso60IsAClosedManifoldWithoutDegenerateOrIntersectingTria
   // The brain is one large component (plus possibly a few specks of bright voxels).
   EXPECT_GT(c.enclosed_volume, 1.0e6);  // mm^3: an adult brain is about 1.2 litres
   EXPECT_LT(c.enclosed_volume, 1.8e6);
+}
+
+TEST(UniformDc, AdaptiveOptionDispatchesToTheAdaptiveContourer) {
+  const ImplicitPtr f = make_sphere(Vec3(0.3, -0.2, 0.1), 20.0);
+  ImplicitField field(f, grid_for(*f, 48));
+  SurfaceOptions opt;
+  opt.adaptive = true;
+  SurfaceStats stats;
+  const Mesh adaptive = extract_surface(field, opt, &stats);
+  EXPECT_TRUE(stats.adaptive);
+  EXPECT_EQ(stats.vertices, static_cast<std::int64_t>(adaptive.points.size()));
+  const SurfaceCheck c = check_surface(adaptive);
+  EXPECT_TRUE(c.closed_manifold());
+  EXPECT_EQ(c.euler_characteristic, 2);
+  // Coarser than the voxel level: fewer faces than the uniform surface.
+  const Mesh uniform = extract_surface(field, SurfaceOptions{});
+  EXPECT_LT(adaptive.tris.size() + adaptive.quads.size(), uniform.tris.size());
 }
 
 }  // namespace
