@@ -1,5 +1,7 @@
 #include "quality/report.h"
 
+#include "quality/self_intersection.h"
+
 #include <algorithm>
 #include <cstdarg>
 #include <cstdio>
@@ -162,7 +164,11 @@ QualityReport compute_quality_report(const Mesh& mesh) {
   r.hexes = static_cast<std::int64_t>(mesh.hexes.size());
   r.has_surface = mesh.has_surface_cells();
   r.has_volume = mesh.has_volume_cells();
-  if (r.has_surface) r.surface = check_surface(mesh);
+  if (r.has_surface) {
+    r.surface = check_surface(mesh);
+    r.self_intersecting_pairs =
+        static_cast<std::int64_t>(find_self_intersections(mesh, 0).pairs);
+  }
   if (r.has_volume) r.volume = check_volume(mesh);
   r.metrics = compute_mesh_metrics(mesh);
   if (const MetricStats* d = find_metric(r.metrics.tets, "min_dihedral")) {
@@ -190,7 +196,11 @@ QualityReport compute_quality_report(const Mesh& mesh) {
     add_problem(p, s.nonmanifold_vertices, "non-manifold vertices");
     add_problem(p, s.misoriented_edges, "misoriented edges");
     add_problem(p, s.degenerate_faces, "degenerate (zero-area) faces");
-    r.valid = s.closed_manifold() && s.oriented() && s.degenerate_faces == 0;
+    add_problem(p, r.self_intersecting_pairs, "self-intersecting face pairs (exact)");
+    const bool inside_out = s.closed_manifold() && s.oriented() && s.enclosed_volume <= 0;
+    if (inside_out) p.push_back("inside out: the closed surface encloses a non-positive volume");
+    r.valid = s.closed_manifold() && s.oriented() && s.degenerate_faces == 0 &&
+              r.self_intersecting_pairs == 0 && !inside_out;
   } else {
     p.push_back("the mesh has no cells");
   }
@@ -206,7 +216,10 @@ nlohmann::json to_json(const QualityReport& r) {
              {"hexahedra", r.hexes}}},
            {"valid", r.valid},
            {"problems", r.problems}};
-  if (r.has_surface) out["surface"] = surface_json(r.surface);
+  if (r.has_surface) {
+    out["surface"] = surface_json(r.surface);
+    out["surface"]["self_intersecting_pairs"] = r.self_intersecting_pairs;
+  }
   if (r.has_volume) out["volume"] = volume_json(r.volume);
   json metrics = json::object();
   if (!r.metrics.triangles.empty()) metrics["triangle"] = metrics_json(r.metrics.triangles);

@@ -23,9 +23,13 @@ struct QualityReport {
   MeshMetrics metrics;         // per cell type, every metric with min / mean / max / histogram
   Histogram tet_min_dihedral;  // degrees, [0, 180] by 5 (empty without tets)
   std::int64_t hexes_with_2plus_boundary_faces = 0;  // hexes with >= 2 faces on the boundary
+  /// Pairs of surface triangles (quads split along 0-2) that intersect other than in the
+  /// vertices or edge they share (exact, quality/self_intersection.h); -1 without surface cells.
+  std::int64_t self_intersecting_pairs = -1;
   // A volume mesh is valid when check_volume says so (conforming, no inverted cell, closed and
   // oriented boundary); a surface-only mesh when it is a closed, oriented manifold without
-  // degenerate faces. Surface cells of a volume mesh are reported but do not decide validity.
+  // degenerate faces or self-intersections that encloses a positive volume (an inside-out
+  // surface is not valid). Surface cells of a volume mesh are reported but do not decide validity.
   // A mesh without cells is not valid. (Multi-material interface surfaces are non-manifold by
   // nature; check each material's region separately.)
   bool valid = false;

@@ -133,5 +133,36 @@ TEST(QualityReport, OpenSurfaceAndInvertedCellAreProblems) {
   EXPECT_EQ(r.problems[0], "the mesh has no cells");
 }
 
+// The closed tetrahedron surface, outward; then inside out; then with a fold that crosses it.
+TEST(QualityReport, InsideOutAndSelfIntersectingSurfacesAreNotValid) {
+  Mesh tet;
+  tet.points = {Vec3(0, 0, 0), Vec3(1, 0, 0), Vec3(0, 1, 0), Vec3(0, 0, 1)};
+  tet.tris.add({0, 2, 1});
+  tet.tris.add({0, 1, 3});
+  tet.tris.add({1, 2, 3});
+  tet.tris.add({0, 3, 2});
+  QualityReport r = compute_quality_report(tet);
+  EXPECT_TRUE(r.valid);
+  EXPECT_EQ(r.self_intersecting_pairs, 0);
+  EXPECT_EQ(to_json(r)["surface"]["self_intersecting_pairs"].get<int>(), 0);
+
+  Mesh inside_out = tet;
+  for (auto& t : inside_out.tris.cells) std::swap(t[1], t[2]);
+  r = compute_quality_report(inside_out);
+  EXPECT_FALSE(r.valid);
+  ASSERT_EQ(r.problems.size(), 1u);
+  EXPECT_EQ(r.problems[0], "inside out: the closed surface encloses a non-positive volume");
+
+  // A second, separate closed tetrahedron surface pushed through the first one's face.
+  Mesh crossing = tet;
+  const std::int32_t o = 4;
+  for (const Vec3& p : tet.points) crossing.points.push_back(p + Vec3(0.2, 0.2, -0.5));
+  for (auto t : tet.tris.cells) crossing.tris.add({t[0] + o, t[1] + o, t[2] + o});
+  r = compute_quality_report(crossing);
+  EXPECT_FALSE(r.valid);
+  EXPECT_GT(r.self_intersecting_pairs, 0);
+  EXPECT_NE(to_text(r).find("self-intersecting face pairs"), std::string::npos);
+}
+
 }  // namespace
 }  // namespace octomesh
