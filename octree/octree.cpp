@@ -1008,8 +1008,8 @@ LeafSurface Octree::leaf_surface(std::size_t i, std::uint8_t flipped_faces) cons
     cell.lattice(n, v.data());
     const Qef q = lattice_qef(*this, cell, n, v.data());
     const Qef::Solution sol = solve_in_cell(q, cell);
-    out.vertices.push_back(sol.x);
     out.mass_points.push_back(mass_in_cell(q, cell));
+    out.vertices.push_back(field_->dense() != nullptr ? out.mass_points.back() : sol.x);
     out.residuals.push_back(sol.residual);
     return out;
   }
@@ -1067,8 +1067,11 @@ LeafSurface Octree::leaf_surface(std::size_t i, std::uint8_t flipped_faces) cons
       const Vec3 bhi = box.second.cwiseMax(lo).cwiseMin(hi);
       sol = qefs[static_cast<size_t>(k)].solve(blo, bhi);
     }
-    out.vertices.push_back(sol.x);
     out.mass_points.push_back(mass_in_cell(qefs[static_cast<size_t>(k)], cell));
+    // Stored data: the normals of a voxel's trilinear interpolant are noisy and its minimiser
+    // buys little at this scale, while it makes neighbouring vertices fold; the mass point does
+    // not.
+    out.vertices.push_back(field_->dense() != nullptr ? out.mass_points.back() : sol.x);
     out.residuals.push_back(sol.residual);
   }
   for (int e = 0; e < 12; ++e)

@@ -138,7 +138,10 @@ class Octree {
   /// The surface vertices of leaf i: one QEF minimiser per leaf whose QEF is the merge of the
   /// QEFs of its sub-cells at level min(level + max_level_difference, L) (Hermite data of their
   /// sign-change edges); at the voxel level one per sheet of the cell (faces decided by the
-  /// asymptotic decider, consistently with the neighbour across each face). Each vertex lies
+  /// asymptotic decider, consistently with the neighbour across each face; several sheets keep
+  /// their vertices inside their own crossings' boxes). Stored data (field.dense()) take the mass
+  /// point of the crossings instead of the minimiser: the trilinear normals of image data are
+  /// noisy and their minimisers fold the surface. Each vertex lies
   /// inside the cell shrunk by tol::kOctreeVertexMargin of its size. A leaf without any crossing
   /// gets one vertex at its centre. Thread-safe. Voxel leaves: the faces whose bit is set in
   /// `flipped_faces` (bit f for face f, see cell_face_edges) are decided against the asymptotic

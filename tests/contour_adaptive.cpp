@@ -187,6 +187,9 @@ TEST(ContourAdaptive, Ch2betBrainIsAClosedManifold) {
   EXPECT_LT(static_cast<double>(m.tris.size()), 0.45 * static_cast<double>(u.tris.size()));
   const SurfaceErrorStats e = surface_error(m, field, 60.0);
   EXPECT_LT(e.median, 0.1);
+  // Mass-point vertices keep the surface nearly free of self-intersections; a handful of pairs
+  // between coarse cells remain (6 when this was written): a regression guard, not the goal.
+  EXPECT_LE(find_self_intersections(m).pairs, 10u);
 }
 
 }  // namespace
