@@ -366,5 +366,27 @@ TEST(UniformDc, AdaptiveOptionDispatchesToTheAdaptiveContourer) {
   EXPECT_LT(adaptive.tris.size() + adaptive.quads.size(), uniform.tris.size());
 }
 
+TEST(UniformDc, SurfaceClosesAtTheImageBorder) {
+  // A sphere of radius 14 mm centred on the grid's x = 0 face: only the half x >= 0 is in the
+  // image, so the surface is a hemisphere closed by a flat disc just outside the border (at
+  // x = -kDcCellMargin voxels). Enclosed volume 2/3 pi r^3 (+ the margin's slab), genus 0.
+  GridGeometry grid;
+  grid.dims = {20, 36, 36};
+  grid.origin = Vec3(0.0, -17.5, -17.5);
+  const double r = 14.0;
+  const ImplicitPtr f = make_sphere(Vec3(0.0, 0.13, -0.21), r);
+  ImplicitField field(f, grid);
+  SurfaceStats stats;
+  const Mesh mesh = extract_surface(field, SurfaceOptions{}, &stats);
+  const SurfaceCheck c = expect_valid_surface(field, 0.0, mesh, stats);
+  EXPECT_EQ(c.euler_characteristic, 2);
+  EXPECT_EQ(c.components, 1);
+  const double half = 2.0 / 3.0 * M_PI * r * r * r;
+  EXPECT_NEAR(c.enclosed_volume, half, 0.005 * half);
+  double min_x = 1e300;
+  for (const Vec3& p : mesh.points) min_x = std::min(min_x, p.x());
+  EXPECT_NEAR(min_x, -tol::kDcCellMargin, 1e-12);
+}
+
 }  // namespace
 }  // namespace octomesh
