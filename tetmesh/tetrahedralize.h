@@ -65,8 +65,13 @@ struct TetStats {
 /// surface. Adaptive: the balanced octree, refined like adaptive_dual_contour refines it.
 /// Where the plain split of a diamond or a pyramid would give a non-positive tet, the split
 /// through the ring is tried, then a fan from an interior point of that polyhedron (same faces,
-/// so the mesh stays conforming); `stats->unresolved` counts what none of these fixed (0 on
-/// every input tested).
+/// so the mesh stays conforming); then interior vertices whose tets are not all positive are
+/// moved towards the centroid of their neighbours (surface vertices never move), and closed gaps
+/// left next to cells where one inside corner touches two sheets (ambiguous faces) are filled.
+/// `stats->non_positive_tets` counts what remains. KNOWN LIMITS: uniform grids of implicit shapes
+/// give none; on Colin27 a few tets and gaps remain (see the tests); adaptive octrees invert
+/// diamonds whose ring has 3 leaves when the coarse leaf's surface vertex lies far from the
+/// middle of its face (the ring does not wind around the edge).
 /// Throws InputError for a non-finite iso or bad octree options; MeshingError when no sample is
 /// inside (nothing to mesh) or when the octree of the adaptive surface cannot be reproduced.
 /// `stats` may be null.
