@@ -1,0 +1,160 @@
+// octomesh tet: tetrahedral meshes of the region inside an isosurface (tetmesh/tetrahedralize.h),
+// then quality improvement (quality/tet_improve.h) unless --no-improve.
+#include <cstdio>
+#include <memory>
+#include <optional>
+#include <sstream>
+#include <vector>
+
+#include "apps/commands.h"
+#include "apps/input.h"
+#include "apps/octree_cli.h"
+#include "apps/output_frame.h"
+#include "apps/report.h"
+#include "common/atomic_file.h"
+#include "common/errors.h"
+#include "common/progress.h"
+#include "mesh/mesh_io.h"
+#include "quality/report.h"
+#include "quality/tet_improve.h"
+#include "tetmesh/tetrahedralize.h"
+
+namespace octomesh {
+
+namespace {
+
+struct TetCli {
+  InputOptions input;
+  OctreeCli octree;
+  TetOptions tet;
+  std::optional<double> iso;
+  bool exterior = false;
+  std::vector<double> interval;
+  bool no_improve = false;
+  std::string output;
+  std::string report;
+  OutputFrame frame = OutputFrame::kLps;
+};
+
+void check_region_options(const TetCli& cli) {
+  if (!cli.interval.empty()) {
+    if (cli.interval.size() != 2 || !(cli.interval[0] < cli.interval[1])) {
+      std::ostringstream msg;
+      msg << "--interval: need LO HI with LO < HI, got";
+      for (double v : cli.interval) msg << ' ' << v;
+      throw InputError(msg.str());
+    }
+    throw InputError("--interval " + std::to_string(cli.interval[0]) + " " +
+                     std::to_string(cli.interval[1]) +
+                     ": interval volumes are not available yet; mesh the inside of one isosurface "
+                     "(--iso V)");
+  }
+  if (cli.exterior) {
+    throw InputError(
+        "--exterior: the region between the isosurface and the image box is not available yet");
+  }
+  if (cli.input.labels) {
+    throw InputError("tet --labels (multi-material tets) is not available yet");
+  }
+}
+
+void run_tet(TetCli& cli) {
+  Report report("tet");
+  check_output_path(cli.output);
+  if (!cli.report.empty()) check_output_path(cli.report);
+  check_region_options(cli);
+  LoadedInput input = [&] {
+    PhaseTimer t(report, "read");
+    return load_input(cli.input);
+  }();
+  if (!cli.iso) {
+    if (!input.implicit) throw InputError("--iso is required for an image input");
+    cli.iso = 0.0;
+  }
+  check_isovalue(input, *cli.iso);
+  cli.tet.iso = *cli.iso;
+  finalize_octree_options(cli.octree, input.geometry());
+  cli.tet.octree = cli.octree.options;
+  report.json()["input"] = input.description;
+  report.json()["parameters"] = {{"iso", cli.tet.iso},
+                                 {"adaptive", cli.tet.adaptive},
+                                 {"improve", !cli.no_improve},
+                                 {"error", cli.octree.error_kind},
+                                 {"error_tol", cli.octree.options.error_tol},
+                                 {"min_level", cli.octree.options.min_level},
+                                 {"max_level", cli.octree.options.max_level}};
+  Mesh mesh;
+  TetStats stats;
+  {
+    PhaseTimer t(report, "tetrahedralize");
+    try {
+      mesh = tetrahedralize(*input.field, cli.tet, &stats);
+    } catch (const MeshingError&) {
+      // An isovalue inside the range but above every sample that counts: nothing inside.
+      throw InputError("--iso " + std::to_string(cli.tet.iso) + ": the region value >= iso of '" +
+                       input.description + "' is empty; choose a lower isovalue");
+    }
+  }
+  report.json()["tetrahedralize"] = {{"tets", stats.tets},
+                                     {"points", stats.points},
+                                     {"boundary_points", stats.boundary_points},
+                                     {"boundary_triangles", stats.boundary_triangles},
+                                     {"pyramids", stats.pyramids},
+                                     {"diamonds", stats.diamonds},
+                                     {"steiner_points", stats.steiner_points},
+                                     {"relocated_vertices", stats.relocated_vertices},
+                                     {"cavities", stats.cavities},
+                                     {"unresolved_cavities", stats.unresolved_cavities},
+                                     {"non_positive_tets", stats.non_positive_tets}};
+  if (!cli.no_improve) {
+    PhaseTimer t(report, "improve");
+    const TetImproveStats s = improve_tets(mesh);
+    report.json()["improve"] = {{"moves", s.moves},
+                                {"refused", s.refused},
+                                {"min_mean_ratio_before", s.min_mean_ratio_before},
+                                {"min_mean_ratio_after", s.min_mean_ratio_after},
+                                {"min_dihedral_before", s.min_dihedral_before},
+                                {"min_dihedral_after", s.min_dihedral_after}};
+  }
+  {
+    PhaseTimer t(report, "quality");
+    const QualityReport q = compute_quality_report(mesh);
+    report.json()["quality"] = to_json(q);
+  }
+  apply_output_frame(mesh, input.geometry(), cli.frame);
+  {
+    PhaseTimer t(report, "write");
+    write_mesh(mesh, cli.output);
+  }
+  report.json()["output"] = cli.output;
+  report.json()["counts"] = {{"points", mesh.points.size()}, {"tets", mesh.tets.size()}};
+  report.write(cli.report);
+  if (!progress_quiet()) {
+    std::fprintf(stderr, "octomesh tet: %zu points, %zu tets -> %s\n", mesh.points.size(),
+                 mesh.tets.size(), cli.output.c_str());
+  }
+}
+
+}  // namespace
+
+Command add_tet_command(CLI::App& app) {
+  auto cli = std::make_shared<TetCli>();
+  CLI::App* cmd = app.add_subcommand("tet", "tetrahedral mesh of the region value >= iso");
+  add_input_options(cmd, cli->input, true);
+  cmd->add_option("--iso", cli->iso, "isovalue: the solid is where value >= iso");
+  cmd->add_option("-o,--output", cli->output, "output mesh: .vtu .msh .mesh .meshb .inp .exo")
+      ->required();
+  cmd->add_flag("--adaptive", cli->tet.adaptive, "adaptive octree (see --error-tol)");
+  cmd->add_flag("--exterior", cli->exterior,
+                "the region between the isosurface and the image box (not available yet)");
+  cmd->add_option("--interval", cli->interval,
+                  "LO HI: the region between two isosurfaces (not available yet)")
+      ->expected(2);
+  cmd->add_flag("--no-improve", cli->no_improve, "skip the quality improvement");
+  add_octree_options(cmd, cli->octree);
+  add_output_frame_option(cmd, cli->frame);
+  cmd->add_option("--report", cli->report, "write a JSON report");
+  return {cmd, [cli] { run_tet(*cli); }};
+}
+
+}  // namespace octomesh
