@@ -1,6 +1,7 @@
 // compute_volume_info: exact percentiles on analytic data and against a full sort, label counts,
 // bounds of an oblique grid, and the Colin27 images.
 #include <gtest/gtest.h>
+#include <tbb/task_arena.h>
 
 #include <algorithm>
 #include <cmath>
@@ -65,6 +66,21 @@ TEST(VolumesStats, RandomValuesMatchFullSort) {
   double sum = 0;
   for (float x : v.values) sum += x;
   EXPECT_NEAR(info.mean, sum / double(v.values.size()), 1e-12 * std::abs(sum));
+}
+
+// The mean is a floating-point sum: it must not depend on how many threads add it up.
+TEST(VolumesStats, MeanDoesNotDependOnTheThreadCount) {
+  Volume v;
+  v.geometry.dims = {128, 128, 80};
+  std::mt19937 rng(11);
+  std::lognormal_distribution<float> spread(0.0f, 4.0f);  // magnitudes over many decades
+  for (int s = 0; s < 128 * 128 * 80; ++s) v.values.push_back(s % 2 ? spread(rng) : -spread(rng));
+  std::vector<double> means;
+  for (int threads : {1, 2, 3, 8}) {
+    tbb::task_arena arena(threads);
+    arena.execute([&] { means.push_back(compute_volume_info(v).mean); });
+  }
+  for (size_t t = 1; t < means.size(); ++t) EXPECT_EQ(means[t], means[0]) << t;
 }
 
 TEST(VolumesStats, LabelCountsAndObliqueBounds) {

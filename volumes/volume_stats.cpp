@@ -22,7 +22,9 @@ struct MinMaxSum {
 
 template <typename T>
 MinMaxSum min_max_sum(const std::vector<T>& data) {
-  return tbb::parallel_reduce(
+  // Deterministic: the split into ranges and the order of the joins do not depend on the thread
+  // count, so the sum (and the mean `info` prints) is the same with 1 thread or 64.
+  return tbb::parallel_deterministic_reduce(
       tbb::blocked_range<std::size_t>(0, data.size(), std::size_t(1) << 16), MinMaxSum{},
       [&](const tbb::blocked_range<std::size_t>& r, MinMaxSum acc) {
         for (std::size_t s = r.begin(); s != r.end(); ++s) {
