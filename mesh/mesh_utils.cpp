@@ -1,7 +1,9 @@
 #include "mesh/mesh_utils.h"
 
 #include <algorithm>
+#include <cmath>
 #include <set>
+#include <sstream>
 
 #include "common/errors.h"
 
@@ -63,6 +65,16 @@ void check_mesh(const Mesh& mesh, const std::string& context) {
   if (!mesh.point_tags.empty() && mesh.point_tags.size() != n) {
     throw InputError(context + ": " + std::to_string(mesh.point_tags.size()) + " point tags for " +
                      std::to_string(n) + " points (expected none or one per point)");
+  }
+  for (size_t i = 0; i < n; ++i) {
+    const Vec3& p = mesh.points[i];
+    if (!std::isfinite(p.x()) || !std::isfinite(p.y()) || !std::isfinite(p.z())) {
+      std::ostringstream msg;
+      msg.precision(17);
+      msg << context << ": point " << i << " has the coordinates (" << p.x() << ", " << p.y()
+          << ", " << p.z() << "); coordinates must be finite (no NaN or infinity)";
+      throw InputError(msg.str());
+    }
   }
   check_block(mesh.tris, "triangle", n, context);
   check_block(mesh.quads, "quad", n, context);

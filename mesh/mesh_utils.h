@@ -11,7 +11,8 @@ namespace octomesh {
 
 /// Checks the array shapes of `mesh`: every cell index in [0, points.size()), each non-empty
 /// `material` / `other_material` array holds one entry per cell of its block, and `point_tags` is
-/// empty or holds one entry per point.
+/// empty or holds one entry per point, and every point coordinate is finite (the first NaN or
+/// infinite point is named by its index).
 /// Throws InputError "<context>: <what is wrong>" (context names the file or the caller).
 void check_mesh(const Mesh& mesh, const std::string& context);
 

@@ -516,6 +516,20 @@ TEST(MeshFormats, ReadIndexOutOfRangeIsAnInputError) {
   EXPECT_NE(message.find("vertex 3"), std::string::npos) << message;
 }
 
+TEST(MeshFormats, NonFiniteCoordinatesAreAnInputError) {
+  const std::string off = tmp_path("nan_point.off");
+  std::ofstream(off) << "OFF\n3 1 0\n0 0 0\n1 nan 0\n0 1 0\n3 0 1 2\n";
+  const std::string off_message = input_error([&] { read_mesh(off); });
+  EXPECT_NE(off_message.find("'" + off + "'"), std::string::npos) << off_message;
+  EXPECT_NE(off_message.find("point 1 "), std::string::npos) << off_message;
+  const std::string obj = tmp_path("huge_point.obj");
+  std::ofstream(obj) << "v 0 0 0\nv 1 0 0\nv 0 1e999 0\nf 1 2 3\n";
+  const std::string obj_message = input_error([&] { read_mesh(obj); });
+  EXPECT_NE(obj_message.find("'" + obj + "'"), std::string::npos) << obj_message;
+  EXPECT_NE(obj_message.find("point 2 "), std::string::npos) << obj_message;
+  EXPECT_NE(obj_message.find("finite"), std::string::npos) << obj_message;
+}
+
 // ---- a larger mesh: exact at scale ---------------------------------------------------------
 
 /// An n^3 grid of hexes whose material is the octant, the first layer split into 6 tets each,
