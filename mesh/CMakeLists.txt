@@ -17,7 +17,14 @@ target_link_libraries(octomesh_mesh PUBLIC octomesh_common)
 
 # octomesh_mesh_io (adapter): VTK XML (.vtu, .vtp), Exodus II (.exo) and the write_mesh /
 # read_mesh dispatch by extension. VTK headers appear only in this target's .cpp files.
-add_library(octomesh_mesh_io STATIC vtk_errors.cpp vtk_xml_io.cpp exodus_io.cpp mesh_io.cpp)
+#
+# octomesh_vtk_errors (adapter, tiny): VTK error events collected into one message; shared by
+# octomesh_mesh_io and octomesh_volume_io (.vti). VTK headers only in vtk_errors.cpp.
+add_library(octomesh_vtk_errors STATIC vtk_errors.cpp)
+target_link_libraries(octomesh_vtk_errors PRIVATE VTK::CommonCore)
+target_include_directories(octomesh_vtk_errors PUBLIC ${PROJECT_SOURCE_DIR})
+
+add_library(octomesh_mesh_io STATIC vtk_xml_io.cpp exodus_io.cpp mesh_io.cpp)
 target_link_libraries(octomesh_mesh_io PUBLIC octomesh_mesh
-                      PRIVATE VTK::CommonCore VTK::CommonDataModel VTK::IOXML VTK::IOExodus
+                      PRIVATE octomesh_vtk_errors VTK::CommonCore VTK::CommonDataModel VTK::IOXML VTK::IOExodus
                               VTK::exodusII)

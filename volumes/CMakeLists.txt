@@ -9,6 +9,6 @@ find_package(ZLIB REQUIRED)  # the NIfTI payload check (payload_checks.cpp)
 add_library(octomesh_volume_io STATIC read_volume.cpp payload_checks.cpp itk_io.cpp vtk_image_io.cpp
                                       vdb_io.cpp)
 target_link_libraries(octomesh_volume_io PUBLIC octomesh_volumes
-                      PRIVATE ${ITK_LIBRARIES} VTK::CommonCore VTK::CommonDataModel VTK::IOXML
+                      PRIVATE octomesh_vtk_errors ${ITK_LIBRARIES} VTK::CommonCore VTK::CommonDataModel VTK::IOXML
                               VTK::IOImage OpenVDB::openvdb ZLIB::ZLIB)
 target_include_directories(octomesh_volume_io SYSTEM PRIVATE ${ITK_INCLUDE_DIRS})

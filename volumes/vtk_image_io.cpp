@@ -1,7 +1,6 @@
 // VTK adapter: VTK XML image data (.vti). The only file of octomesh's volumes that includes VTK.
-#include <vtkCallbackCommand.h>
-#include <vtkCommand.h>
 #include <vtkDataArray.h>
+#include <vtkExecutive.h>
 #include <vtkFloatArray.h>
 #include <vtkImageData.h>
 #include <vtkIntArray.h>
@@ -16,31 +15,12 @@
 #include <cstring>
 
 #include "common/errors.h"
+#include "mesh/vtk_errors.h"
 #include "volumes/volume_io_detail.h"
 
 namespace octomesh::detail {
 
 namespace {
-
-// Collects VTK's error and warning messages instead of letting them print to stderr.
-struct VtkMessages {
-  std::string first;
-  static void on_event(vtkObject*, unsigned long, void* self, void* call_data) {
-    auto* me = static_cast<VtkMessages*>(self);
-    if (me->first.empty() && call_data != nullptr) {
-      me->first = static_cast<const char*>(call_data);
-      std::replace(me->first.begin(), me->first.end(), '\n', ' ');
-      while (!me->first.empty() && me->first.back() == ' ') me->first.pop_back();
-    }
-  }
-};
-
-void watch(vtkObject* object, VtkMessages& messages, vtkCallbackCommand* callback) {
-  callback->SetCallback(&VtkMessages::on_event);
-  callback->SetClientData(&messages);
-  object->AddObserver(vtkCommand::ErrorEvent, callback);
-  object->AddObserver(vtkCommand::WarningEvent, callback);
-}
 
 bool vtk_type_is_signed(int t) {
   return t == VTK_CHAR || t == VTK_SIGNED_CHAR || t == VTK_SHORT || t == VTK_INT || t == VTK_LONG ||
@@ -108,18 +88,20 @@ bool copy_array(const vtkDataArray& array, std::size_t n, Out* out) {
 
 Volume read_vti(const std::string& path, const VolumeReadOptions& options) {
   vtkNew<vtkXMLImageDataReader> reader;
-  VtkMessages messages;
-  vtkNew<vtkCallbackCommand> callback;
-  watch(reader, messages, callback);
+  vtkio::VtkErrors errors;
+  errors.watch(reader);
+  errors.watch(reader->GetExecutive());
+  reader->SetReaderErrorObserver(errors.observer());
+  reader->SetParserErrorObserver(errors.observer());
   if (!reader->CanReadFile(path.c_str())) {
     throw InputError("'" + path + "' is not a readable VTK image data (.vti) file");
   }
   reader->SetFileName(path.c_str());
   reader->Update();
   vtkImageData* image = reader->GetOutput();
-  if (!messages.first.empty() || image == nullptr) {
+  if (errors.failed() || image == nullptr) {
     throw InputError("'" + path + "': cannot read the VTK image data (truncated or corrupt?): " +
-                     messages.first);
+                     (errors.failed() ? errors.message() : std::string("no image")));
   }
   int extent[6];
   image->GetExtent(extent);
@@ -207,15 +189,15 @@ void write_vti(const Volume& volume, const std::string& path) {
     image->GetPointData()->SetScalars(array);
   }
   vtkNew<vtkXMLImageDataWriter> writer;
-  VtkMessages messages;
-  vtkNew<vtkCallbackCommand> callback;
-  watch(writer, messages, callback);
+  vtkio::VtkErrors errors;
+  errors.watch(writer);
   writer->SetFileName(path.c_str());
   writer->SetInputData(image);
   writer->SetDataModeToAppended();
   writer->EncodeAppendedDataOff();
-  if (writer->Write() != 1 || !messages.first.empty()) {
-    throw InputError("cannot write '" + path + "': " + messages.first);
+  if (writer->Write() != 1 || errors.failed()) {
+    throw InputError("cannot write '" + path +
+                     "': " + (errors.failed() ? errors.message() : std::string("unknown error")));
   }
 }
 
