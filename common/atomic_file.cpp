@@ -78,4 +78,12 @@ void AtomicOutput::commit() {
   committed_ = true;
 }
 
+std::string AtomicOutput::with_target_name(std::string message) const {
+  for (size_t at = message.find(temp_); at != std::string::npos;
+       at = message.find(temp_, at + target_.size())) {
+    message.replace(at, temp_.size(), target_);
+  }
+  return message;
+}
+
 }  // namespace octomesh

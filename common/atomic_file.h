@@ -4,6 +4,8 @@
 
 #include <string>
 
+#include "common/errors.h"
+
 namespace octomesh {
 
 /// Checks that `path`'s folder exists and is writable; throws InputError naming the folder.
@@ -25,7 +27,22 @@ class AtomicOutput {
   const std::string& path() const { return temp_; }
   void commit();
 
+  /// Runs `writer(path())` and commits. An InputError from the writer is rethrown with every
+  /// mention of the temporary path replaced by the target's (libraries name the file they
+  /// write); the temporary file is removed as usual.
+  template <typename Writer>
+  void write_and_commit(Writer&& writer) {
+    try {
+      writer(temp_);
+    } catch (const InputError& e) {
+      throw InputError(with_target_name(e.what()));
+    }
+    commit();
+  }
+
  private:
+  std::string with_target_name(std::string message) const;
+
   std::string target_;
   std::string temp_;
   bool committed_ = false;

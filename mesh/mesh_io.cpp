@@ -1,5 +1,7 @@
 #include "mesh/mesh_io.h"
 
+#include <new>
+
 #include "common/atomic_file.h"
 #include "common/errors.h"
 #include "mesh/abaqus_io.h"
@@ -53,23 +55,25 @@ void write_mesh(const Mesh& mesh, const std::string& path) {
   const Format& format = format_of(path, "write");
   check_mesh(mesh, "mesh for '" + path + "'");
   AtomicOutput out(path);
-  try {
-    format.write(mesh, out.path());
-  } catch (const InputError& e) {
-    // Name the target, not the temporary file, in the message.
-    std::string message = e.what();
-    for (size_t at = message.find(out.path()); at != std::string::npos;
-         at = message.find(out.path(), at + path.size())) {
-      message.replace(at, out.path().size(), path);
-    }
-    throw InputError(message);
-  }
-  out.commit();
+  // Messages name the target, not the temporary file.
+  out.write_and_commit([&](const std::string& temp) { format.write(mesh, temp); });
 }
 
 Mesh read_mesh(const std::string& path) {
   const Format& format = format_of(path, "read");
-  Mesh mesh = format.read(path);
+  Mesh mesh;
+  try {
+    mesh = format.read(path);
+  } catch (const InputError&) {
+    throw;
+  } catch (const MeshingError&) {
+    throw;
+  } catch (const std::bad_alloc&) {
+    throw;
+  } catch (const std::exception& e) {
+    // A library's own exception or a parse error: still bad input, named by its file.
+    throw InputError("'" + path + "': cannot read the mesh: " + e.what());
+  }
   check_mesh(mesh, "'" + path + "'");
   return mesh;
 }

@@ -4,7 +4,6 @@
 #include <gmock/gmock.h>
 #include <gtest/gtest.h>
 
-#include <chrono>
 #include <cmath>
 #include <cstdio>
 #include <cstring>
@@ -247,6 +246,26 @@ TEST(VolumesIo, MetaImageHandWrittenUint8AndInt16) {
   EXPECT_EQ(s16.labels, std::vector<std::int32_t>(shorts.begin(), shorts.end()));
 }
 
+TEST(VolumesIo, MetaImageBadCompressedDataSize) {
+  const std::string dir = scratch("mha_bad_size");
+  const std::vector<std::uint8_t> bytes(8, 1);
+  for (const std::string size : {"abc", "99999999999999999999999"}) {
+    const std::string h =
+        "ObjectType = Image\nNDims = 3\nBinaryData = True\nBinaryDataByteOrderMSB = False\n"
+        "CompressedData = True\nCompressedDataSize = " +
+        size +
+        "\nElementSpacing = 1 1 1\nDimSize = 2 2 2\nElementType = MET_UCHAR\n"
+        "ElementDataFile = LOCAL\n";
+    const std::string file = dir + "/bad_size.mha";
+    write_text(file, h, bytes.data(), bytes.size());
+    // "abc" stops ITK's header parser; a size past 2^64 reaches octomesh's payload check.
+    EXPECT_THAT(error_of(file), StartsWith("'" + file + "'")) << size;
+    if (size != "abc") {
+      EXPECT_THAT(error_of(file), HasSubstr("CompressedDataSize '" + size + "'"));
+    }
+  }
+}
+
 // A NIfTI-1 file written byte by byte: int16 samples with scl_slope 2 and scl_inter -5.
 TEST(VolumesIo, NiftiHandWrittenScaledInt16) {
   const std::string dir = scratch("nifti_scaled");
@@ -343,6 +362,78 @@ TEST(VolumesIo, DicomSeriesRoundTrip) {
   EXPECT_THAT(error_of(empty), StartsWith("folder '" + empty + "' holds no DICOM series"));
 }
 
+// A multi-frame DICOM file written here byte by byte (explicit VR little endian, signed 16-bit
+// samples): one file holding the whole volume, its frames the slices.
+void put_element(std::string& out, std::uint16_t group, std::uint16_t element, const char* vr,
+                 const std::string& value) {
+  auto put16 = [&out](std::uint32_t x) {
+    out.push_back(static_cast<char>(x & 0xff));
+    out.push_back(static_cast<char>((x >> 8) & 0xff));
+  };
+  put16(group);
+  put16(element);
+  out.append(vr, 2);
+  const std::string v = value.size() % 2 ? value + (std::string(vr) == "UI" ? '\0' : ' ') : value;
+  if (std::string(vr) == "OW" || std::string(vr) == "OB") {
+    put16(0);
+    put16(static_cast<std::uint32_t>(v.size() & 0xffff));
+    put16(static_cast<std::uint32_t>(v.size() >> 16));
+  } else {
+    put16(static_cast<std::uint32_t>(v.size()));
+  }
+  out += v;
+}
+
+std::string us_value(std::uint16_t x) {
+  return std::string{static_cast<char>(x & 0xff), static_cast<char>(x >> 8)};
+}
+
+void write_multiframe_dicom(const std::string& file, int columns, int rows, int frames,
+                            const std::vector<std::int16_t>& samples) {
+  std::string meta;
+  put_element(meta, 0x0002, 0x0001, "OB", std::string("\0\1", 2));
+  put_element(meta, 0x0002, 0x0002, "UI", "1.2.840.10008.5.1.4.1.1.7.3");
+  put_element(meta, 0x0002, 0x0003, "UI", "1.2.826.0.1.3680043.2.1125.9.1.3");
+  put_element(meta, 0x0002, 0x0010, "UI", "1.2.840.10008.1.2.1");
+  std::string out(128, '\0');
+  out += "DICM";
+  const auto n = static_cast<std::uint32_t>(meta.size());
+  put_element(out, 0x0002, 0x0000, "UL",
+              std::string{static_cast<char>(n & 0xff), static_cast<char>((n >> 8) & 0xff),
+                          static_cast<char>((n >> 16) & 0xff), static_cast<char>(n >> 24)});
+  out += meta;
+  put_element(out, 0x0008, 0x0016, "UI", "1.2.840.10008.5.1.4.1.1.7.3");
+  put_element(out, 0x0008, 0x0018, "UI", "1.2.826.0.1.3680043.2.1125.9.1.3");
+  put_element(out, 0x0008, 0x0060, "CS", "OT");
+  put_element(out, 0x0020, 0x000D, "UI", "1.2.826.0.1.3680043.2.1125.9.1.1");
+  put_element(out, 0x0020, 0x000E, "UI", "1.2.826.0.1.3680043.2.1125.9.1.2");
+  put_element(out, 0x0028, 0x0002, "US", us_value(1));
+  put_element(out, 0x0028, 0x0004, "CS", "MONOCHROME2");
+  put_element(out, 0x0028, 0x0008, "IS", std::to_string(frames));
+  put_element(out, 0x0028, 0x0010, "US", us_value(static_cast<std::uint16_t>(rows)));
+  put_element(out, 0x0028, 0x0011, "US", us_value(static_cast<std::uint16_t>(columns)));
+  put_element(out, 0x0028, 0x0100, "US", us_value(16));
+  put_element(out, 0x0028, 0x0101, "US", us_value(16));
+  put_element(out, 0x0028, 0x0102, "US", us_value(15));
+  put_element(out, 0x0028, 0x0103, "US", us_value(1));
+  std::string pixels;
+  for (std::int16_t v : samples) pixels += us_value(static_cast<std::uint16_t>(v));
+  put_element(out, 0x7FE0, 0x0010, "OW", pixels);
+  std::ofstream(file, std::ios::binary) << out;
+}
+
+TEST(VolumesIo, DicomMultiFrameFile) {
+  const std::string dir = scratch("dicom_multiframe");
+  std::vector<std::int16_t> samples;
+  for (int s = 0; s < 4 * 3 * 5; ++s) samples.push_back(static_cast<std::int16_t>(s * 7 - 100));
+  write_multiframe_dicom(dir + "/frames.dcm", 4, 3, 5, samples);
+  const Volume r = read_volume(dir);
+  EXPECT_EQ(r.geometry.dims, (Index3{4, 3, 5}));
+  ASSERT_EQ(r.values.size(), samples.size());
+  for (size_t s = 0; s < samples.size(); ++s) EXPECT_EQ(r.values[s], float(samples[s])) << s;
+  EXPECT_EQ(r.pixel_type, "int16");
+}
+
 // ---- Colin27 ----------------------------------------------------------------------------------
 
 // A second NIfTI-1 reader, written here from the format's header layout: gunzip through the
@@ -399,20 +490,15 @@ TEST(VolumesIo, Colin27Ch2betMatchesHandReader) {
   EXPECT_EQ(differ, 0u);
 }
 
-TEST(VolumesIo, Colin27Ch2betterReadsFast) {
-  const auto t0 = std::chrono::steady_clock::now();
+// The read time of this 35.2 M voxel image is measured in bench/, not asserted here.
+TEST(VolumesIo, Colin27Ch2better) {
   const Volume v = read_volume(kMricron + "/ch2better.nii.gz");
-  const double seconds =
-      std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
   EXPECT_EQ(v.geometry.dims, (Index3{301, 370, 316}));
   EXPECT_EQ(v.geometry.spacing, Vec3(0.5, 0.5, 0.5));
   EXPECT_EQ(v.values.size(), 301u * 370u * 316u);
   EXPECT_EQ(v.pixel_type, "uint8");
   // Qform and sform agree here: origin (-75, -107, -69.5) RAS.
   EXPECT_EQ(v.geometry.origin, Vec3(75, 107, -69.5));
-  // 35.2 M voxels, inflated twice (the payload check, then ITK): about 1.6 s on an idle 2-core
-  // machine; the bound leaves room for a machine shared by several builds.
-  EXPECT_LT(seconds, 8.0);
 }
 
 TEST(VolumesIo, Colin27AalLabels) {

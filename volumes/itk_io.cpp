@@ -100,8 +100,10 @@ std::string check_header(itk::ImageIOBase& io, const std::string& path, std::int
   std::int64_t dims[8] = {1, 1, 1, 1, 1, 1, 1, 1};
   const int shown = std::min(nd, 8);
   for (int a = 0; a < shown; ++a) dims[a] = static_cast<std::int64_t>(io.GetDimensions(a));
-  if (slices >= 0) {  // a DICOM series: the header is one file, the slices are the files
-    dims[2] = slices;
+  if (slices >= 0) {
+    // A DICOM series: the slices are the files, unless one file holds them all (a multi-frame,
+    // enhanced DICOM file, whose frame count GDCM reports as the third dimension).
+    if (nd < 3 || dims[2] == 1) dims[2] = slices;
     check_three_d(path, 3, dims);
   } else {
     check_three_d(path, shown, dims);

@@ -4,11 +4,13 @@
 #include <zlib.h>
 
 #include <algorithm>
+#include <charconv>
 #include <cmath>
 #include <cstring>
 #include <filesystem>
 #include <fstream>
 #include <string>
+#include <system_error>
 #include <vector>
 
 #include "common/errors.h"
@@ -182,10 +184,8 @@ void apply_non_finite(const std::vector<std::int64_t>& where, Volume& v,
                       const VolumeReadOptions& options, const std::string& path) {
   if (where.empty()) return;
   if (!options.nan_as) {
-    throw InputError("'" + path + "': " + std::to_string(where.size()) +
-                     " voxels are NaN or infinite, the first at voxel " +
-                     voxel_name(v.geometry, where.front()) +
-                     "; pass --nan-as VALUE to replace them");
+    throw InputError(non_finite_message(path, static_cast<std::int64_t>(where.size()), v.geometry,
+                                        where.front()));
   }
   const float value = *options.nan_as;
   if (v.is_labels()) {
@@ -226,7 +226,11 @@ void check_metaimage_payload(const std::string& path, std::uint64_t expected) {
   if (header_value(head, "CompressedData") == "True") {
     const std::string size = header_value(head, "CompressedDataSize");
     if (size.empty()) return;
-    expected = std::stoull(size);
+    const auto [end, ec_parse] = std::from_chars(size.data(), size.data() + size.size(), expected);
+    if (ec_parse != std::errc() || end != size.data() + size.size()) {
+      throw InputError("'" + path + "': the MetaImage header's CompressedDataSize '" + size +
+                       "' is not a byte count");
+    }
   }
   if (held < expected) {
     throw InputError(

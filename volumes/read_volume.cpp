@@ -5,6 +5,7 @@
 #include <filesystem>
 #include <fstream>
 #include <limits>
+#include <new>
 #include <sstream>
 
 #include "common/atomic_file.h"
@@ -77,10 +78,25 @@ void convert_labels(const T* data, std::size_t n, Volume& volume, const VolumeRe
     volume.labels[s] = static_cast<std::int32_t>(v);
   }
   if (non_finite > 0 && !options.nan_as) {
-    throw InputError("'" + path + "': " + std::to_string(non_finite) +
-                     " voxels are NaN or infinite, the first at voxel " +
-                     detail::voxel_name(volume.geometry, first_non_finite) +
-                     "; pass --nan-as VALUE to replace them");
+    throw InputError(
+        detail::non_finite_message(path, non_finite, volume.geometry, first_non_finite));
+  }
+}
+
+// Runs a format reader; any failure other than InputError, MeshingError and std::bad_alloc (a
+// library's own exception, a parse error) becomes an InputError naming the file.
+template <typename Read>
+Volume reading(const std::string& path, Read read) {
+  try {
+    return read();
+  } catch (const InputError&) {
+    throw;
+  } catch (const MeshingError&) {
+    throw;
+  } catch (const std::bad_alloc&) {
+    throw;
+  } catch (const std::exception& e) {
+    throw InputError("'" + path + "': cannot read the image: " + e.what());
   }
 }
 
@@ -93,6 +109,13 @@ std::string voxel_name(const GridGeometry& g, std::int64_t flat) {
   const std::int64_t j = (flat / g.dims[0]) % g.dims[1];
   const std::int64_t k = flat / (g.dims[0] * g.dims[1]);
   return "(" + std::to_string(i) + ", " + std::to_string(j) + ", " + std::to_string(k) + ")";
+}
+
+std::string non_finite_message(const std::string& path, std::int64_t count, const GridGeometry& g,
+                               std::int64_t first) {
+  return "'" + path + "': " + std::to_string(count) +
+         " voxels are NaN or infinite, the first at voxel " + voxel_name(g, first) +
+         "; pass --nan-as VALUE to replace them";
 }
 
 void check_three_d(const std::string& path, int ndims, const std::int64_t* dims) {
@@ -132,9 +155,7 @@ void check_finite(Volume& volume, const VolumeReadOptions& options, const std::s
     if (options.nan_as) v[s] = *options.nan_as;
   }
   if (count > 0 && !options.nan_as) {
-    throw InputError("'" + path + "': " + std::to_string(count) +
-                     " voxels are NaN or infinite, the first at voxel " +
-                     voxel_name(volume.geometry, first) + "; pass --nan-as VALUE to replace them");
+    throw InputError(non_finite_message(path, count, volume.geometry, first));
   }
 }
 
@@ -170,13 +191,17 @@ std::vector<std::string> volume_extensions() {
 }
 
 Volume read_volume(const std::string& spec, const VolumeReadOptions& options) {
-  const auto [path, grid_name] = split_grid_name(spec);
+  const auto split = split_grid_name(spec);
+  const std::string& path = split.first;
+  const std::string& grid_name = split.second;
   std::error_code ec;
   const fs::file_status status = fs::status(path, ec);
   if (!fs::exists(status)) {
     throw InputError("input file '" + path + "' does not exist");
   }
-  if (fs::is_directory(status)) return detail::read_dicom(path, options);
+  if (fs::is_directory(status)) {
+    return reading(path, [&] { return detail::read_dicom(path, options); });
+  }
   const std::string ext = file_extension(path);
   const bool known = contains(itk_extensions(), ext) || ext == ".vti" || ext == ".vdb";
   if (!known) {
@@ -186,9 +211,11 @@ Volume read_volume(const std::string& spec, const VolumeReadOptions& options) {
   if (!std::ifstream(path, std::ios::binary).good()) {
     throw InputError("input file '" + path + "' cannot be opened for reading");
   }
-  if (ext == ".vti") return detail::read_vti(path, options);
-  if (ext == ".vdb") return detail::read_vdb(path, grid_name, options);
-  return detail::read_itk(path, options);
+  return reading(path, [&] {
+    if (ext == ".vti") return detail::read_vti(path, options);
+    if (ext == ".vdb") return detail::read_vdb(path, grid_name, options);
+    return detail::read_itk(path, options);
+  });
 }
 
 void write_volume(const Volume& volume, const std::string& path) {
@@ -202,26 +229,17 @@ void write_volume(const Volume& volume, const std::string& path) {
                      extension_shown(ext) + "; known: " + joined(all));
   }
   detail::check_writable(volume, path);
-  check_output_path(path);
-  AtomicOutput out(path);
-  try {
+  AtomicOutput out(path);  // checks the output folder
+  // The adapters (and the libraries' messages) name the temporary file: the target is named.
+  out.write_and_commit([&](const std::string& temp) {
     if (ext == ".vti") {
-      detail::write_vti(volume, out.path());
+      detail::write_vti(volume, temp);
     } else if (ext == ".vdb") {
-      detail::write_vdb(volume, out.path());
+      detail::write_vdb(volume, temp);
     } else {
-      detail::write_itk(volume, out.path());
+      detail::write_itk(volume, temp);
     }
-  } catch (const InputError& e) {
-    // The adapters (and the libraries' messages) name the temporary file: name the target.
-    std::string message = e.what();
-    for (size_t at = 0; (at = message.find(out.path(), at)) != std::string::npos;) {
-      message.replace(at, out.path().size(), path);
-      at += path.size();
-    }
-    throw InputError(message);
-  }
-  out.commit();
+  });
 }
 
 void write_dicom_series(const Volume& volume, const std::string& folder) {

@@ -54,6 +54,11 @@ void labels_from(const float* data, std::size_t n, Volume& volume, const VolumeR
 /// "(i, j, k)" of a flat index in `g`.
 std::string voxel_name(const GridGeometry& g, std::int64_t flat);
 
+/// The InputError message for `count` NaN or infinite voxels of `path`, the first at flat index
+/// `first` in `g`; it points to --nan-as.
+std::string non_finite_message(const std::string& path, std::int64_t count, const GridGeometry& g,
+                               std::int64_t first);
+
 /// Throws InputError unless the volume has samples of one kind matching its dims.
 void check_writable(const Volume& volume, const std::string& path);
 
