@@ -89,7 +89,9 @@ std::int64_t split_pass(AdaptMesh& am, const AdaptOptions& o, AdaptStats& s) {
     const auto [a, b] = e;
     if (edge_shell(am, a, b).empty()) continue;
     std::int32_t p = -1;
-    const CavityStatus st = split_edge(am, a, b, c, &p);
+    AcceptCriteria ce = c;
+    if (-l0 > o.split_any_above) ce.relative = 0.0;
+    const CavityStatus st = split_edge(am, a, b, ce, &p);
     if (st == CavityStatus::kOk) {
       ++done;
       ++s.splits;
@@ -202,18 +204,28 @@ void adapt(AdaptMesh& am, const AdaptOptions& o, AdaptStats* stats) {
   AdaptStats& s = stats ? *stats : local;
   for (int pass = 0; pass < o.max_passes; ++pass) {
     ++s.passes;
+    auto now = [&] {
+      return std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+    };
+    const double t0 = now();
     const std::int64_t collapsed = collapse_pass(am, o, s);
+    const double t1 = now();
     const std::int64_t split = split_pass(am, o, s);
+    const double t2 = now();
+    std::int64_t swapped = 0, moved = 0;
     for (int k = 0; k < o.optimize_sweeps; ++k) {
-      swap_pass(am, o.optimize_below, s);
-      move_pass(am, o, o.optimize_below, s);
+      swapped += swap_pass(am, o.optimize_below, s);
+      moved += move_pass(am, o, o.optimize_below, s);
     }
+    const double t3 = now();
     const double edges = static_cast<double>(am.live_tets()) * 1.2;
     if (o.verbose) {
-      std::fprintf(stderr, "adapt pass %d: %lld collapses, %lld splits, %lld tets, %.1f s\n",
-                   pass + 1, static_cast<long long>(collapsed), static_cast<long long>(split),
-                   static_cast<long long>(am.live_tets()),
-                   std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count());
+      std::fprintf(stderr,
+                   "adapt pass %d: %lld collapses (%.1f s), %lld splits (%.1f s), %lld swaps + "
+                   "%lld moves (%.1f s), %lld tets\n",
+                   pass + 1, static_cast<long long>(collapsed), t1 - t0,
+                   static_cast<long long>(split), t2 - t1, static_cast<long long>(swapped),
+                   static_cast<long long>(moved), t3 - t2, static_cast<long long>(am.live_tets()));
     }
     if (static_cast<double>(collapsed + split) < o.stop_fraction * edges) break;
   }

@@ -27,8 +27,9 @@ struct AdaptOptions {
   double collapse_below = 1.0 / std::sqrt(2.0);
   double split_above = std::sqrt(2.0);
   double quality_floor = 0.2;         // new tets of a split/collapse: >= min(floor, old worst
-  double split_relative = 0.5;        // ... times this factor for splits)
-  double optimize_below = 0.3;        // swaps and moves work on tets below this quality
+  double split_relative = 1.0;        // ... times this factor for splits)
+  double split_any_above = 3.0;       // edges longer than this are split whenever it is valid
+  double optimize_below = 0.6;        // swaps and moves work on tets below this quality
   double final_optimize_below = 0.6;  // ... and below this in the final sweeps
   int optimize_sweeps = 2;            // swap + move sweeps per pass
   int final_sweeps = 4;               // swap + move sweeps after the last pass
