@@ -205,6 +205,7 @@ Mesh pillow(const Mesh& mesh, const PillowOptions& options, const SurfaceProject
   std::vector<Vec3> normal_sum(nc, Vec3::Zero());
   std::vector<double> edge_sum(nc, 0.0);
   std::vector<int> edge_count(nc, 0);
+  std::vector<std::vector<Vec3>> corner_normals(nc);
   for (const LayerFace& f : faces) {
     const Hex& h = hexes[static_cast<size_t>(f.hex)];
     std::array<Vec3, 4> q;
@@ -217,6 +218,7 @@ Mesh pillow(const Mesh& mesh, const PillowOptions& options, const SurfaceProject
                             key(h[kHexFaces[f.face][k]], region[static_cast<size_t>(f.hex)]))) -
                         n0;
       normal_sum[ci] += n;
+      corner_normals[ci].push_back(n);
       edge_sum[ci] += (q[(k + 1) % 4] - q[k]).norm();
       ++edge_count[ci];
     }
@@ -246,6 +248,7 @@ Mesh pillow(const Mesh& mesh, const PillowOptions& options, const SurfaceProject
   // Shrink the moves around invalid hexes until none is left: first the lift of the layer hexes'
   // surface vertices, then the depth of the copies.
   constexpr int kRounds = 40;
+  constexpr int kSwitchRound = kRounds / 2;
   const size_t n_old = hexes.size();
   std::vector<char> reduced(nc, 0);
   for (int round = 0;; ++round) {
@@ -270,13 +273,28 @@ Mesh pillow(const Mesh& mesh, const PillowOptions& options, const SurfaceProject
         if (static_cast<size_t>(v) < n0) continue;
         const size_t i = static_cast<size_t>(v) - n0;
         reduced[i] = 1;
-        if (!switched[i] && round + 1 >= kRounds / 2 && normal_sum[i].norm() > 0) {
+        if (!switched[i] && round + 1 >= kSwitchRound && normal_sum[i].norm() > 0) {
           const Vec3& x = mesh.points[static_cast<size_t>(copy_vertex[i])];
-          inward[i] = x - normal_sum[i].normalized() * edge_sum[i] / std::max(edge_count[i], 1);
+          // Push the direction away from the corner normals it is closest to facing, so that it
+          // points into every L1 quad at this vertex where that is possible.
+          Vec3 d = -normal_sum[i].normalized();
+          for (int it = 0; it < 32; ++it) {
+            const Vec3* worst = nullptr;
+            double w = -1.0;
+            for (const Vec3& n : corner_normals[i]) {
+              if (n.dot(d) > w || !worst) {
+                w = n.dot(d);
+                worst = &n;
+              }
+            }
+            if (!worst || w < -0.3) break;
+            d = (d - 0.5 * *worst).normalized();
+          }
+          inward[i] = x + d * edge_sum[i] / std::max(edge_count[i], 1);
           depth[i] = options.depth;
           switched[i] = 1;
         } else {
-          depth[i] *= 0.5;
+          depth[i] = std::max(0.5 * depth[i], 1e-3 * options.depth);
         }
       }
     }
