@@ -143,6 +143,19 @@ std::array<bool, 256> pinched_configurations() {
       for (int k = 0; k < 8; ++k) count += reached >> k & 1;
       if (count != members) pinched = true;
     }
+    // A twisted configuration (as {0, 1, 3, 4}): the quads around the dual vertex face both ways
+    // along one axis, so no direction points into the region from all of them and the boundary
+    // layer of pillow() could not be made valid there.
+    bool facing[3][2] = {{false, false}, {false, false}, {false, false}};
+    for (int k = 0; k < 8; ++k) {
+      if (!(cfg >> k & 1)) continue;
+      for (int a = 0; a < 3; ++a) {
+        const int n = k ^ (1 << a);
+        if (!(cfg >> n & 1)) facing[a][n >> a & 1] = true;
+      }
+    }
+    for (int a = 0; a < 3; ++a)
+      if (facing[a][0] && facing[a][1]) pinched = true;
     bad[static_cast<size_t>(cfg)] = pinched;
   }
   return bad;
@@ -359,7 +372,8 @@ Mesh hexahedralize(const GridField& field, const HexOptions& options, HexStats* 
         point_of_cell[cell_id(i, j, k)] = static_cast<std::int32_t>(centre.size());
         centre.push_back(0.5 * (box.lo + box.hi));
         boundary.push_back(in < 8);
-        qef_point.push_back(in < 8 ? boundary_point(s, lat, i, j, k, box) : centre.back());
+        qef_point.push_back(in < 8 && !options.centres_only ? boundary_point(s, lat, i, j, k, box)
+                                                            : centre.back());
       }
   st.boundary_cells = std::count(boundary.begin(), boundary.end(), 1);
 
@@ -390,7 +404,7 @@ Mesh hexahedralize(const GridField& field, const HexOptions& options, HexStats* 
 
   // Positions: QEF points, pulled toward the cell centres where a hex is invalid.
   const size_t np = centre.size();
-  std::vector<double> t(np, 1.0);
+  std::vector<double> t(np, options.centres_only ? 0.0 : 1.0);
   std::vector<int> halvings(np, 0);
   mesh.points.resize(np);
   auto place = [&](size_t p) {
@@ -430,6 +444,24 @@ Mesh hexahedralize(const GridField& field, const HexOptions& options, HexStats* 
   st.points = static_cast<std::int64_t>(np);
   st.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
   return mesh;
+}
+
+Mesh hexahedralize_pillowed(const GridField& field, const HexOptions& options,
+                            const PillowOptions& pillow_options, HexStats* stats,
+                            PillowStats* pillow_stats, bool* from_boxes) {
+  const SurfaceProjector project = isosurface_projector(field, options.iso);
+  if (from_boxes) *from_boxes = false;
+  if (!options.centres_only) {
+    try {
+      return pillow(hexahedralize(field, options, stats), pillow_options, project, pillow_stats);
+    } catch (const MeshingError&) {
+      // Fall through to the boxes.
+    }
+  }
+  if (from_boxes) *from_boxes = true;
+  HexOptions boxes = options;
+  boxes.centres_only = true;
+  return pillow(hexahedralize(field, boxes, stats), pillow_options, project, pillow_stats);
 }
 
 SurfaceProjector isosurface_projector(const GridField& field, double iso) {

@@ -11,6 +11,7 @@
 
 #include "mesh/mesh.h"
 #include "quality/hex_improve.h"
+#include "quality/pillow.h"
 #include "volumes/grid_field.h"
 
 namespace octomesh {
@@ -35,6 +36,9 @@ struct HexOptions {
   int level = -1;
   /// Automatic level only: the widest cell allowed (voxels; 1 keeps the voxel level).
   int max_cell_voxels = 2;
+  /// Put the points of the boundary cells at their cell centres too (the hexes are then boxes):
+  /// the input for pillow(), which lifts the surface layer onto the isosurface itself.
+  bool centres_only = false;
 };
 
 struct HexStats {
@@ -70,6 +74,16 @@ std::int64_t sign_test_failures(const GridField& field, double iso, int level);
 /// Throws InputError for a non-finite iso, a level outside [0, L], max_cell_voxels < 1.
 /// Throws MeshingError when the region has no grid vertex at that level.
 Mesh hexahedralize(const GridField& field, const HexOptions& options, HexStats* stats = nullptr);
+
+/// hexahedralize() followed by pillow() with isosurface_projector(field, options.iso): the mesh
+/// with QEF points is pillowed; when no layer depth keeps that one valid (pillow's MeshingError,
+/// which happens on real data where untangled points fold the boundary quads), the mesh of boxes
+/// (options.centres_only) is pillowed instead, its surface layer lifted onto the isosurface by
+/// pillow() as far as validity allows. `from_boxes` (may be null) tells which.
+/// Throws what hexahedralize and pillow throw.
+Mesh hexahedralize_pillowed(const GridField& field, const HexOptions& options,
+                            const PillowOptions& pillow_options, HexStats* stats = nullptr,
+                            PillowStats* pillow_stats = nullptr, bool* from_boxes = nullptr);
 
 /// Projection onto the isosurface {field.value = iso} for quality/ (physical coordinates, mm):
 /// Newton steps along the gradient (at most one voxel each, stopping at

@@ -237,28 +237,51 @@ TEST(HexmeshHexahedralize, ExteriorOfSphere) {
   EXPECT_NEAR(vc.total_volume, box - f->exact_volume(), 0.01 * (box - f->exact_volume()));
 }
 
-TEST(HexmeshHexahedralize, BrainMaskAtTwoVoxels) {
-  // ch2bet >= 60 on the level-(L-1) grid (2 mm cells): valid, conforming, closed manifold.
+}  // namespace
+}  // namespace octomesh
+
+namespace octomesh {
+namespace {
+
+TEST(HexmeshHexahedralize, BrainMaskPillowedAndSmoothed) {
+  // ch2bet >= 60 on the level-(L-1) grid (2 mm cells).
   const Volume v = read_volume(std::string(OCTOMESH_MRICRON_DIR) + "/ch2bet.nii.gz");
   const VolumeField field(v);
   HexOptions o;
   o.iso = 60;
   o.level = octree_voxel_level(v.geometry) - 1;
-  HexStats st;
-  const Mesh m = hexahedralize(field, o, &st);
-  const VolumeCheck vc = check_volume(m);
-  EXPECT_EQ(st.cell_voxels, 2);
-  EXPECT_EQ(vc.inverted, 0);
-  EXPECT_TRUE(vc.conforming());
-  EXPECT_TRUE(vc.boundary.closed_manifold());
-  EXPECT_TRUE(vc.valid());
-  EXPECT_EQ(st.hexes, vc.hexes);
-  EXPECT_GT(quality(m, vc).min_sj, 0.0);
-  // About 1.4 litres of brain at 2 mm cells: 8 mm^3 per hex.
-  EXPECT_NEAR(vc.total_volume, 8.0 * static_cast<double>(st.hexes), 0.05 * vc.total_volume);
-  std::printf("brain: %lld hexes, fixes %lld, untangled %lld, volume %.0f mm^3\n",
-              static_cast<long long>(st.hexes), static_cast<long long>(st.manifold_fixes),
-              static_cast<long long>(st.untangled_points), vc.total_volume);
+  HexStats hs;
+  const Mesh raw = hexahedralize(field, o, &hs);
+  const VolumeCheck raw_check = check_volume(raw);
+  EXPECT_EQ(hs.cell_voxels, 2);
+  EXPECT_TRUE(raw_check.valid());
+  EXPECT_TRUE(raw_check.boundary.closed_manifold());
+  EXPECT_GT(quality(raw, raw_check).min_sj, 0.0);
+  // About 1.7 litres inside the mask at 2 mm cells: 8 mm^3 per hex.
+  EXPECT_NEAR(raw_check.total_volume, 8.0 * static_cast<double>(hs.hexes),
+              0.05 * raw_check.total_volume);
+
+  PillowStats ps;
+  bool from_boxes = false;
+  Mesh m = hexahedralize_pillowed(field, o, PillowOptions{}, nullptr, &ps, &from_boxes);
+  const VolumeCheck pc = check_volume(m);
+  EXPECT_TRUE(pc.valid());
+  EXPECT_TRUE(pc.boundary.closed_manifold());
+  EXPECT_EQ(quality(m, pc).two_plus, 0);
+  EXPECT_EQ(static_cast<std::int64_t>(m.hexes.size()), hs.hexes + pc.boundary_faces);
+  HexImproveStats is;
+  improve_hexes(m, HexImproveOptions{}, isosurface_projector(field, 60.0), &is);
+  const VolumeCheck fc = check_volume(m);
+  const Quality q = quality(m, fc);
+  EXPECT_TRUE(fc.valid());
+  EXPECT_EQ(q.two_plus, 0);
+  EXPECT_GE(q.min_sj, is.min_scaled_jacobian_before - 1e-12);
+  EXPECT_GE(q.min_sj, 0.05);
+  EXPECT_GE(q.mean_sj, 0.85);
+  EXPECT_NEAR(fc.total_volume, raw_check.total_volume, 0.03 * raw_check.total_volume);
+  std::printf("brain: boxes %d, %zu hexes, SJ min %.3f mean %.3f, unprojected %lld, fixes %lld\n",
+              from_boxes, m.hexes.size(), q.min_sj, q.mean_sj,
+              static_cast<long long>(ps.unprojected), static_cast<long long>(hs.manifold_fixes));
 }
 
 }  // namespace
