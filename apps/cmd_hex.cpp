@@ -59,9 +59,20 @@ void run_hex(HexCli& cli) {
                                  {"optimisation_rounds", cli.improve.optimisation_rounds}};
   HexStats hs;
   Mesh mesh;
-  {
+  const SurfaceProjector project = isosurface_projector(*input.field, cli.hex.iso);
+  if (cli.no_pillow) {
     PhaseTimer t(report, "hexahedralize");
     mesh = hexahedralize(*input.field, cli.hex, &hs);
+  } else {
+    PhaseTimer t(report, "hexahedralize_and_pillow");
+    PillowStats ps;
+    bool from_boxes = false;
+    mesh = hexahedralize_pillowed(*input.field, cli.hex, PillowOptions{}, &hs, &ps, &from_boxes);
+    report.json()["pillow"] = {{"new_hexes", ps.new_hexes},
+                               {"new_points", ps.new_points},
+                               {"reduced_depth", ps.reduced_depth},
+                               {"unprojected", ps.unprojected},
+                               {"from_boxes", from_boxes}};
   }
   report.json()["hexahedralize"] = {{"voxel_level", hs.voxel_level},
                                     {"level", hs.level},
@@ -71,16 +82,6 @@ void run_hex(HexCli& cli) {
                                     {"boundary_cells", hs.boundary_cells},
                                     {"untangled_points", hs.untangled_points},
                                     {"hexes", hs.hexes}};
-  const SurfaceProjector project = isosurface_projector(*input.field, cli.hex.iso);
-  if (!cli.no_pillow) {
-    PhaseTimer t(report, "pillow");
-    PillowStats ps;
-    mesh = pillow(mesh, PillowOptions{}, project, &ps);
-    report.json()["pillow"] = {{"new_hexes", ps.new_hexes},
-                               {"new_points", ps.new_points},
-                               {"reduced_depth", ps.reduced_depth},
-                               {"unprojected", ps.unprojected}};
-  }
   {
     PhaseTimer t(report, "improve");
     HexImproveStats is;
