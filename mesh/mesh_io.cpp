@@ -23,15 +23,24 @@ struct Format {
   const char* extension;
   void (*write)(const Mesh&, const std::string&);
   Mesh (*read)(const std::string&);
+  // Surface formats: set (with the format's name), write_mesh runs the checks of `write` once
+  // itself and calls this unchecked writer on the surface cells.
+  void (*write_checked_surface)(const Mesh&, const std::string&);
+  const char* surface_format;
 };
 
 constexpr Format kFormats[] = {
-    {".vtu", write_vtu, read_vtu},       {".vtp", write_vtp, read_vtp},
-    {".msh", write_gmsh, read_gmsh},     {".mesh", write_medit, read_medit},
-    {".meshb", write_meshb, read_meshb}, {".inp", write_abaqus, read_abaqus},
-    {".exo", write_exodus, read_exodus}, {".stl", write_stl, read_stl},
-    {".ply", write_ply, read_ply},       {".obj", write_obj, read_obj},
-    {".off", write_off, read_off},
+    {".vtu", write_vtu, read_vtu, nullptr, nullptr},
+    {".vtp", write_vtp, read_vtp, write_vtp_surface, "VTK poly data (.vtp)"},
+    {".msh", write_gmsh, read_gmsh, nullptr, nullptr},
+    {".mesh", write_medit, read_medit, nullptr, nullptr},
+    {".meshb", write_meshb, read_meshb, nullptr, nullptr},
+    {".inp", write_abaqus, read_abaqus, nullptr, nullptr},
+    {".exo", write_exodus, read_exodus, nullptr, nullptr},
+    {".stl", write_stl, read_stl, write_stl_surface, "STL"},
+    {".ply", write_ply, read_ply, write_ply_surface, "PLY"},
+    {".obj", write_obj, read_obj, write_obj_surface, "OBJ"},
+    {".off", write_off, read_off, write_off_surface, "OFF"},
 };
 
 std::string known_list() {
@@ -56,7 +65,13 @@ void write_mesh(const Mesh& mesh, const std::string& path) {
   check_mesh(mesh, "mesh for '" + path + "'");
   AtomicOutput out(path);
   // Messages name the target, not the temporary file.
-  out.write_and_commit([&](const std::string& temp) { format.write(mesh, temp); });
+  out.write_and_commit([&](const std::string& temp) {
+    if (format.write_checked_surface != nullptr) {
+      write_surface(mesh, format.surface_format, temp, format.write_checked_surface);
+    } else {
+      format.write(mesh, temp);
+    }
+  });
 }
 
 Mesh read_mesh(const std::string& path) {

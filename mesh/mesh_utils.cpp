@@ -131,6 +131,16 @@ void require_surface_cells(const Mesh& mesh, const std::string& format, const st
   }
 }
 
+void write_surface(const Mesh& mesh, const std::string& format, const std::string& path,
+                   void (*write)(const Mesh&, const std::string&)) {
+  require_surface_cells(mesh, format, path);
+  if (mesh.has_volume_cells()) {
+    write(surface_cells(mesh), path);
+  } else {
+    write(mesh, path);
+  }
+}
+
 std::string mesh_summary(const Mesh& mesh) {
   return std::to_string(mesh.tris.size()) + " tris, " + std::to_string(mesh.quads.size()) +
          " quads, " + std::to_string(mesh.tets.size()) + " tets, " +

@@ -33,6 +33,11 @@ Mesh surface_cells(const Mesh& mesh);
 /// accepted: the writer then writes surface_cells(mesh).
 void require_surface_cells(const Mesh& mesh, const std::string& format, const std::string& path);
 
+/// What every surface writer does with a checked mesh: require_surface_cells(mesh, format, path),
+/// then write(surface_cells(mesh), path) when the mesh has tets or hexes, else write(mesh, path).
+void write_surface(const Mesh& mesh, const std::string& format, const std::string& path,
+                   void (*write)(const Mesh&, const std::string&));
+
 /// Number of cells of every type, as "N tris, N quads, N tets, N hexes" (for messages and logs).
 std::string mesh_summary(const Mesh& mesh);
 

@@ -72,11 +72,10 @@ bool is_ignored_statement(std::string_view key) {
 
 void write_obj(const Mesh& mesh, const std::string& path) {
   check_mesh(mesh, "'" + path + "'");
-  require_surface_cells(mesh, "OBJ", path);
-  if (mesh.has_volume_cells()) {
-    write_obj(surface_cells(mesh), path);
-    return;
-  }
+  write_surface(mesh, "OBJ", path, write_obj_surface);
+}
+
+void write_obj_surface(const Mesh& mesh, const std::string& path) {
   io::OutputFile file(path);
   std::string out = "# written by octomesh: " + std::to_string(mesh.points.size()) + " vertices, " +
                     std::to_string(mesh.tris.size()) + " triangles, " +

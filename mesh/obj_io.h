@@ -14,6 +14,9 @@ namespace octomesh {
 /// points only they use are dropped). Throws InputError (require_surface_cells) when the mesh has
 /// volume cells and no surface cells, or when `path` cannot be written.
 void write_obj(const Mesh& mesh, const std::string& path);
+/// write_obj without its checks, for write_mesh (which makes them once): `mesh` passed
+/// check_mesh and holds no tets or hexes.
+void write_obj_surface(const Mesh& mesh, const std::string& path);
 
 /// Reads "v" (x y z; further values ignored) and "f" lines with 3 or 4 corners ("i", "i/t",
 /// "i/t/n", "i//n"; negative indices count back from the last vertex); faces of other sizes are an

@@ -30,11 +30,10 @@ void append_faces(std::string& out, io::OutputFile& file, const CellBlock<N>& bl
 
 void write_off(const Mesh& mesh, const std::string& path) {
   check_mesh(mesh, "'" + path + "'");
-  require_surface_cells(mesh, "OFF", path);
-  if (mesh.has_volume_cells()) {
-    write_off(surface_cells(mesh), path);
-    return;
-  }
+  write_surface(mesh, "OFF", path, write_off_surface);
+}
+
+void write_off_surface(const Mesh& mesh, const std::string& path) {
   io::OutputFile file(path);
   std::string out = "OFF\n" + std::to_string(mesh.points.size()) + " " +
                     std::to_string(mesh.tris.size() + mesh.quads.size()) + " 0\n";

@@ -14,6 +14,9 @@ namespace octomesh {
 /// (require_surface_cells) when the mesh has volume cells and no surface cells, or when `path`
 /// cannot be written.
 void write_off(const Mesh& mesh, const std::string& path);
+/// write_off without its checks, for write_mesh (which makes them once): `mesh` passed
+/// check_mesh and holds no tets or hexes.
+void write_off_surface(const Mesh& mesh, const std::string& path);
 
 /// Reads an OFF file ("OFF" header, counts on the same or the next line, '#' comments; values
 /// after a vertex's 3 coordinates or a face's corners, such as colours, are ignored). Faces of 3

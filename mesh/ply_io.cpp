@@ -122,11 +122,10 @@ void put_faces(std::string& out, io::OutputFile& file, const CellBlock<N>& block
 
 void write_ply(const Mesh& mesh, const std::string& path) {
   check_mesh(mesh, "'" + path + "'");
-  require_surface_cells(mesh, "PLY", path);
-  if (mesh.has_volume_cells()) {
-    write_ply(surface_cells(mesh), path);
-    return;
-  }
+  write_surface(mesh, "PLY", path, write_ply_surface);
+}
+
+void write_ply_surface(const Mesh& mesh, const std::string& path) {
   io::OutputFile file(path);
   std::string out;
   out += "ply\nformat binary_little_endian 1.0\ncomment written by octomesh\n";

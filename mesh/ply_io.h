@@ -13,6 +13,9 @@ namespace octomesh {
 /// cells and the points only they use are dropped). Throws InputError (require_surface_cells) when
 /// the mesh has volume cells and no surface cells, or when `path` cannot be written.
 void write_ply(const Mesh& mesh, const std::string& path);
+/// write_ply without its checks, for write_mesh (which makes them once): `mesh` passed
+/// check_mesh and holds no tets or hexes.
+void write_ply_surface(const Mesh& mesh, const std::string& path);
 
 /// Reads ASCII, binary little-endian and binary big-endian PLY of any property types: x, y, z of
 /// element vertex; the list vertex_indices (or vertex_index) of element face, with faces of 3 or 4

@@ -144,11 +144,10 @@ Mesh read_ascii(const std::string& path, const std::string& data) {
 
 void write_stl(const Mesh& mesh, const std::string& path) {
   check_mesh(mesh, "'" + path + "'");
-  require_surface_cells(mesh, "STL", path);
-  if (mesh.has_volume_cells()) {
-    write_stl(surface_cells(mesh), path);
-    return;
-  }
+  write_surface(mesh, "STL", path, write_stl_surface);
+}
+
+void write_stl_surface(const Mesh& mesh, const std::string& path) {
   const std::uint64_t count = mesh.tris.size() + 2 * mesh.quads.size();
   if (count > 0xffffffffull) {
     throw InputError("'" + path + "': " + std::to_string(count) +

@@ -13,6 +13,9 @@ namespace octomesh {
 /// only they use are dropped). Throws InputError (require_surface_cells) when the mesh has volume
 /// cells and no surface cells, or when `path` cannot be written.
 void write_stl(const Mesh& mesh, const std::string& path);
+/// write_stl without its checks, for write_mesh (which makes them once): `mesh` passed
+/// check_mesh and holds no tets or hexes.
+void write_stl_surface(const Mesh& mesh, const std::string& path);
 
 /// Reads a binary or ASCII STL file (binary when the size is 84 + 50 * the triangle count of the
 /// header, ASCII when it starts with "solid" otherwise). Corners with exactly equal float

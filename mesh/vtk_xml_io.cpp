@@ -225,11 +225,10 @@ void write_vtu(const Mesh& mesh, const std::string& path) {
 
 void write_vtp(const Mesh& mesh, const std::string& path) {
   check_mesh(mesh, "'" + path + "'");
-  require_surface_cells(mesh, "VTK poly data (.vtp)", path);
-  if (mesh.has_volume_cells()) {
-    write_vtp(surface_cells(mesh), path);
-    return;
-  }
+  write_surface(mesh, "VTK poly data (.vtp)", path, write_vtp_surface);
+}
+
+void write_vtp_surface(const Mesh& mesh, const std::string& path) {
   auto poly = Ptr<vtkPolyData>::New();
   poly->SetPoints(make_points(mesh));
   auto cells = Ptr<vtkCellArray>::New();

@@ -21,6 +21,9 @@ void write_vtu(const Mesh& mesh, const std::string& path);
 /// (require_surface_cells) for a mesh with volume cells and no surface cells, or when `path`
 /// cannot be written.
 void write_vtp(const Mesh& mesh, const std::string& path);
+/// write_vtp without its checks, for write_mesh (which makes them once): `mesh` passed
+/// check_mesh and holds no tets or hexes.
+void write_vtp_surface(const Mesh& mesh, const std::string& path);
 
 /// Reads a .vtu file. Triangles, quads, tets and hexes are kept in file order per type; vertex,
 /// line and poly-line cells are skipped; any other cell type is an InputError naming it. Cell data

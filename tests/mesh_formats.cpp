@@ -2,16 +2,23 @@
 #include <gtest/gtest.h>
 
 #include <algorithm>
+#include <cmath>
 #include <cstdio>
 #include <cstdlib>
 #include <filesystem>
 #include <fstream>
+#include <iterator>
 #include <string>
 
 #include "common/errors.h"
 #include "mesh/mesh.h"
 #include "mesh/mesh_io.h"
 #include "mesh/mesh_utils.h"
+#include "mesh/obj_io.h"
+#include "mesh/off_io.h"
+#include "mesh/ply_io.h"
+#include "mesh/stl_io.h"
+#include "mesh/vtk_xml_io.h"
 
 namespace octomesh {
 namespace {
@@ -250,6 +257,42 @@ TEST(MeshFormats, SurfaceFormatsRefuseVolumeOnlyMeshes) {
     EXPECT_NE(message.find("holds surfaces only"), std::string::npos) << message;
     EXPECT_NE(message.find(path), std::string::npos) << message;
     EXPECT_FALSE(fs::exists(path)) << path;
+  }
+}
+
+// write_mesh checks once and calls the unchecked surface writers; the format's own write_<x>
+// (which checks itself) writes the same bytes, and both refuse bad arrays naming the file.
+TEST(MeshFormats, WriteMeshAndTheSurfaceWritersAgree) {
+  const Mesh mixed = mixed_mesh();
+  const struct {
+    const char* ext;
+    void (*write)(const Mesh&, const std::string&);
+  } writers[] = {{".stl", write_stl},
+                 {".ply", write_ply},
+                 {".obj", write_obj},
+                 {".off", write_off},
+                 {".vtp", write_vtp}};
+  auto bytes = [](const std::string& path) {
+    std::ifstream in(path, std::ios::binary);
+    return std::string((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+  };
+  Mesh bad = mixed;
+  bad.points[3] = Vec3(0, std::nan(""), 0);
+  for (const auto& w : writers) {
+    const std::string by_dispatch = tmp_path(std::string("dispatch") + w.ext);
+    const std::string direct = tmp_path(std::string("direct") + w.ext);
+    write_mesh(mixed, by_dispatch);
+    w.write(mixed, direct);
+    EXPECT_EQ(bytes(by_dispatch), bytes(direct)) << w.ext;
+    const std::string bad_path = tmp_path(std::string("bad_point") + w.ext);
+    fs::remove(bad_path);
+    const std::string m1 = input_error([&] { write_mesh(bad, bad_path); });
+    EXPECT_NE(m1.find("'" + bad_path + "'"), std::string::npos) << m1;
+    EXPECT_NE(m1.find("point 3 "), std::string::npos) << m1;
+    EXPECT_FALSE(fs::exists(bad_path)) << bad_path;
+    const std::string m2 = input_error([&] { w.write(bad, bad_path); });
+    EXPECT_NE(m2.find("'" + bad_path + "'"), std::string::npos) << m2;
+    EXPECT_NE(m2.find("point 3 "), std::string::npos) << m2;
   }
 }
 
