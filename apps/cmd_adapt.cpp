@@ -1,0 +1,147 @@
+// octomesh adapt: metric-based anisotropic adaptation of a tet mesh (quality/adapt/).
+// The metric is one of the analytic UGAWG fields (re-evaluated at the vertices before every
+// cycle) or a Medit .sol/.solb file with one metric per input vertex (then the metric of later
+// cycles is the one carried over to the new vertices by interpolation).
+#include <cstdio>
+#include <memory>
+#include <string>
+
+#include "apps/commands.h"
+#include "apps/report.h"
+#include "common/atomic_file.h"
+#include "common/errors.h"
+#include "mesh/mesh_io.h"
+#include "quality/adapt/adapt.h"
+#include "quality/adapt/metric.h"
+#include "quality/adapt/sol_io.h"
+#include "quality/validate.h"
+
+namespace octomesh {
+
+namespace {
+
+struct AdaptCli {
+  std::string input;
+  std::string output;
+  std::string metric;
+  std::string sol_output;
+  std::string report;
+  int cycles = 1;
+  double gradation = 0;  // 0: none
+  double hmin = 0, hmax = 0, max_aniso = 0;
+};
+
+bool is_sol_file(const std::string& s) {
+  const std::string ext = file_extension(s);
+  return ext == ".sol" || ext == ".solb";
+}
+
+MetricField condition(const Mesh& mesh, MetricField field, const AdaptCli& cli) {
+  if (cli.hmin > 0 || cli.hmax > 0 || cli.max_aniso > 0) {
+    const double hmin = cli.hmin > 0 ? cli.hmin : 1e-300;
+    const double hmax = cli.hmax > 0 ? cli.hmax : 1e300;
+    const double aniso = cli.max_aniso > 0 ? cli.max_aniso : 1e300;
+    for (auto& m : field) m = bound_metric(m, hmin, hmax, aniso);
+  }
+  if (cli.gradation > 0) apply_gradation(mesh, field, cli.gradation);
+  return field;
+}
+
+void run_adapt(const AdaptCli& cli) {
+  Report report("adapt");
+  check_output_path(cli.output);
+  if (!cli.sol_output.empty()) check_output_path(cli.sol_output);
+  if (!cli.report.empty()) check_output_path(cli.report);
+  if (cli.cycles < 1) {
+    throw InputError("--cycles " + std::to_string(cli.cycles) + ": accepted values are >= 1");
+  }
+  if (cli.gradation != 0 && cli.gradation < 1) {
+    throw InputError("--gradation " + std::to_string(cli.gradation) +
+                     ": accepted values are >= 1 (or 0 for none)");
+  }
+  Mesh mesh = [&] {
+    PhaseTimer t(report, "read");
+    return read_mesh(cli.input);
+  }();
+  if (mesh.tets.empty()) {
+    throw InputError("adapt input '" + cli.input + "' has no tetrahedra (a tet mesh is accepted)");
+  }
+  MetricFunction analytic;
+  MetricField field;
+  if (is_sol_file(cli.metric)) {
+    field = read_metric_sol(cli.metric, mesh.points.size());
+  } else {
+    analytic = ugawg_metric(cli.metric);  // throws InputError naming the accepted values
+  }
+  AdaptOptions options;
+  AdaptStats stats;
+  for (int cycle = 0; cycle < cli.cycles; ++cycle) {
+    PhaseTimer t(report, "adapt");
+    if (analytic) field = evaluate_metric(mesh, analytic);
+    field = condition(mesh, std::move(field), cli);
+    MetricField next;
+    mesh = adapt_mesh(mesh, field, options, &stats, &next);
+    field = std::move(next);
+  }
+  if (analytic) field = evaluate_metric(mesh, analytic);
+  const MetricMeshStats s = metric_mesh_stats(mesh, field);
+  Mesh tets = mesh;
+  tets.tris = {};
+  const VolumeCheck vc = check_volume(tets);
+  std::fprintf(stderr,
+               "adapt: %lld tets, %.1f %% edges of metric length in [0.707, 1.414], lengths "
+               "%.3f..%.3f, metric mean ratio min %.3f mean %.3f, inverted %lld\n",
+               static_cast<long long>(s.tets), 100 * s.unit_edge_share, s.min_length, s.max_length,
+               s.min_quality, s.mean_quality, static_cast<long long>(vc.inverted));
+  if (vc.inverted != 0) {
+    throw MeshingError("adapt produced " + std::to_string(vc.inverted) + " inverted tets");
+  }
+  {
+    PhaseTimer t(report, "write");
+    write_mesh(mesh, cli.output);
+    if (!cli.sol_output.empty()) write_metric_sol(cli.sol_output, field);
+  }
+  report.json()["input"] = cli.input;
+  report.json()["output"] = cli.output;
+  report.json()["parameters"] = {{"metric", cli.metric},       {"cycles", cli.cycles},
+                                 {"gradation", cli.gradation}, {"hmin", cli.hmin},
+                                 {"hmax", cli.hmax},           {"max_anisotropy", cli.max_aniso}};
+  report.json()["counts"] = {{"points", mesh.points.size()},
+                             {"tets", mesh.tets.size()},
+                             {"splits", stats.splits},
+                             {"collapses", stats.collapses},
+                             {"edge_swaps", stats.edge_swaps},
+                             {"face_swaps", stats.face_swaps},
+                             {"moves", stats.moves}};
+  report.json()["metric_quality"] = {{"unit_edge_share", s.unit_edge_share},
+                                     {"min_length", s.min_length},
+                                     {"max_length", s.max_length},
+                                     {"min_mean_ratio", s.min_quality},
+                                     {"mean_mean_ratio", s.mean_quality}};
+  report.json()["valid"] = vc.valid();
+  report.write(cli.report);
+}
+
+}  // namespace
+
+Command add_adapt_command(CLI::App& app) {
+  auto cli = std::make_shared<AdaptCli>();
+  CLI::App* cmd = app.add_subcommand(
+      "adapt", "anisotropic adaptation of a tet mesh to a metric (unit mesh by cavity operators)");
+  cmd->add_option("input", cli->input, "tet mesh (.mesh .meshb .msh .vtu ...)")->required();
+  cmd->add_option("-o,--output", cli->output, "adapted mesh (format by extension)")->required();
+  cmd->add_option("--metric", cli->metric,
+                  "ugawg-linear, ugawg-polar1, ugawg-polar2, or FILE.sol/.solb (one metric per "
+                  "input vertex, mmg's convention)")
+      ->required();
+  cmd->add_option("--cycles", cli->cycles, "adaptation cycles (default 1)");
+  cmd->add_option("--gradation", cli->gradation, "bound the size growth per unit length (>= 1)");
+  cmd->add_option("--hmin", cli->hmin, "smallest size (mm)");
+  cmd->add_option("--hmax", cli->hmax, "largest size (mm)");
+  cmd->add_option("--max-anisotropy", cli->max_aniso, "largest ratio of sizes at a point");
+  cmd->add_option("--sol-output", cli->sol_output, "write the metric at the output vertices");
+  cmd->add_option("--report", cli->report, "write a JSON report");
+  return {cmd, [cli] { run_adapt(*cli); }};
+}
+
+}  // namespace octomesh
