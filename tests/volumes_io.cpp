@@ -362,6 +362,20 @@ TEST(VolumesIo, DicomSeriesRoundTrip) {
   EXPECT_THAT(error_of(empty), StartsWith("folder '" + empty + "' holds no DICOM series"));
 }
 
+TEST(VolumesIo, DicomOutOfRangeLeavesNoFolder) {
+  const std::string dir = scratch("dicom_range") + "/series";
+  Volume v = test_volume(false);
+  v.values[5] = 40000.0f;
+  try {
+    write_dicom_series(v, dir);
+    ADD_FAILURE() << "no InputError";
+  } catch (const InputError& e) {
+    EXPECT_THAT(e.what(), StartsWith("cannot write DICOM series '" + dir + "': voxel (5, 0, 0)"));
+    EXPECT_THAT(e.what(), HasSubstr("outside the int16 range"));
+  }
+  EXPECT_FALSE(fs::exists(dir));
+}
+
 // A multi-frame DICOM file written here byte by byte (explicit VR little endian, signed 16-bit
 // samples): one file holding the whole volume, its frames the slices.
 void put_element(std::string& out, std::uint16_t group, std::uint16_t element, const char* vr,

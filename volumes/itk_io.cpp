@@ -298,12 +298,8 @@ void write_dicom(const Volume& volume, const std::string& folder) {
   Pixel* out = image->GetBufferPointer();
   const auto n = static_cast<std::size_t>(volume.geometry.sample_count());
   for (std::size_t s = 0; s < n; ++s) {
+    // In range: write_dicom_series checked it before creating the folder.
     const double v = volume.is_labels() ? volume.labels[s] : std::round(volume.values[s]);
-    if (!(v >= std::numeric_limits<Pixel>::min() && v <= std::numeric_limits<Pixel>::max())) {
-      throw InputError("cannot write DICOM series '" + folder + "': voxel " +
-                       voxel_name(volume.geometry, static_cast<std::int64_t>(s)) + " holds " +
-                       std::to_string(v) + ", outside the int16 range [-32768, 32767]");
-    }
     out[s] = static_cast<Pixel>(v);
   }
   auto io = itk::GDCMImageIO::New();

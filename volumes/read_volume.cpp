@@ -244,6 +244,17 @@ void write_volume(const Volume& volume, const std::string& path) {
 
 void write_dicom_series(const Volume& volume, const std::string& folder) {
   detail::check_writable(volume, folder);
+  // The samples are stored as int16: check them before the folder is created.
+  const auto n = static_cast<std::size_t>(volume.geometry.sample_count());
+  for (std::size_t s = 0; s < n; ++s) {
+    const double v = volume.is_labels() ? volume.labels[s] : std::round(volume.values[s]);
+    if (!(v >= std::numeric_limits<std::int16_t>::min() &&
+          v <= std::numeric_limits<std::int16_t>::max())) {
+      throw InputError("cannot write DICOM series '" + folder + "': voxel " +
+                       detail::voxel_name(volume.geometry, static_cast<std::int64_t>(s)) +
+                       " holds " + std::to_string(v) + ", outside the int16 range [-32768, 32767]");
+    }
+  }
   std::error_code ec;
   fs::create_directories(folder, ec);
   if (ec || !fs::is_directory(folder)) {

@@ -48,7 +48,8 @@ void write_volume(const Volume& volume, const std::string& path);
 /// slice_0000.dcm, ..., 16-bit signed CT-style pixels (values rounded; outside [-32768, 32767]
 /// is an InputError), with Image Position / Orientation (Patient) and Pixel Spacing from the
 /// geometry, through ITK's GDCM series writer. read_volume(folder) reads it back.
-/// Throws InputError: the folder cannot be created, or the values do not fit int16.
+/// Throws InputError: the folder cannot be created, or the values do not fit int16 (checked
+/// first: the folder is then not created).
 void write_dicom_series(const Volume& volume, const std::string& folder);
 
 /// The file extensions read_volume and write_volume know ("a DICOM series folder" aside).
