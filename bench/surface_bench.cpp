@@ -589,7 +589,8 @@ int bench_main(int argc, char** argv) {
   app.add_option("--gyroid-resolution", gyroid_resolution, "gyroid samples per axis (512)")
       ->check(CLI::Range(16, 2048));
   app.add_option("--threads", thread_counts, "thread counts (default 1 2)");
-  app.add_option("--methods", only, "only methods whose name contains this text");
+  app.add_option("--methods", only,
+                 "only methods whose name contains one of these comma-separated texts");
   CLI11_PARSE(app, argc, argv);
 
   const std::string dir = "/usr/share/mricron/templates/";
@@ -606,8 +607,18 @@ int bench_main(int argc, char** argv) {
   }
   if (quick) runs = 1;
   std::vector<Method> methods;
-  for (const Method& m : all_methods())
-    if (only.empty() || m.name.find(only) != std::string::npos) methods.push_back(m);
+  std::vector<std::string> wanted;
+  for (std::stringstream list(only); list.good();) {
+    std::string item;
+    std::getline(list, item, ',');
+    if (!item.empty()) wanted.push_back(item);
+  }
+  for (const Method& m : all_methods()) {
+    bool keep = wanted.empty();
+    for (const std::string& w : wanted) keep = keep || m.name.find(w) != std::string::npos;
+    if (keep) methods.push_back(m);
+  }
+  if (methods.empty()) throw InputError("--methods " + only + " matches no method");
   std::sort(thread_counts.begin(), thread_counts.end());
   const int most = thread_counts.back();
 
@@ -632,8 +643,12 @@ int bench_main(int argc, char** argv) {
         if (m.serial && *it != 1) continue;
         Row row{in.name, m, *it, in_child(in, m, *it, runs, !measured, breakdown), nullptr};
         measured = measured || (row.r.ok && row.r.measured);
-        std::cerr << "  done: " << in.name << ", " << m.name << ", " << *it << " thr: "
-                  << (row.r.ok ? fmt("%.3f s", row.r.seconds) : std::string(row.r.message)) << "\n";
+        // The row as soon as it is known, so that a run stopped early still leaves its rows.
+        Row shown = row;
+        shown.quality = &shown.r;
+        std::cerr << "  done:";
+        for (const std::string& c : cells(shown)) std::cerr << " | " << c;
+        std::cerr << "\n";
         rows.push_back(row);
       }
     }
