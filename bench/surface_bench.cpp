@@ -582,7 +582,8 @@ int bench_main(int argc, char** argv) {
   app.add_flag("--markdown", markdown, "print README-ready markdown tables");
   app.add_flag("--breakdown", breakdown,
                "print the intersecting pairs by shared indices and zero-area faces (stderr)");
-  app.add_option("--input", input_file, "one volume file instead of the default inputs");
+  app.add_option("--input", input_file,
+                 "one volume file (or \"gyroid\") instead of the default inputs");
   app.add_option("--iso", iso, "isovalue for --input (default 60)");
   app.add_option("--runs", runs, "timed runs per method (best is kept; default 3)")
       ->check(CLI::PositiveNumber);
@@ -595,7 +596,10 @@ int bench_main(int argc, char** argv) {
 
   const std::string dir = "/usr/share/mricron/templates/";
   std::vector<Input> inputs;
-  if (!input_file.empty()) {
+  if (input_file == "gyroid") {
+    inputs.push_back(
+        {"gyroid " + std::to_string(gyroid_resolution) + "^3", "", 0.0, gyroid_resolution});
+  } else if (!input_file.empty()) {
     inputs.push_back({input_file.substr(input_file.find_last_of('/') + 1), input_file, iso, 0});
   } else if (quick) {
     inputs.push_back({"ch2bet", dir + "ch2bet.nii.gz", 60.0, 0});
