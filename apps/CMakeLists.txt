@@ -7,19 +7,8 @@ target_link_libraries(octomesh_render
           VTK::IOImage)
 vtk_module_autoinit(TARGETS octomesh_render MODULES VTK::RenderingOpenGL2 VTK::RenderingCore)
 
-set(OCTOMESH_APP_LIBS octomesh_contour octomesh_quality octomesh_mesh_io octomesh_volume_io)
-set(OCTOMESH_APP_READY ON)
-foreach(lib ${OCTOMESH_APP_LIBS})
-  if(NOT TARGET ${lib})
-    set(OCTOMESH_APP_READY OFF)
-  endif()
-endforeach()
-if(OCTOMESH_APP_READY)
-  add_executable(octomesh
-    octomesh.cpp report.cpp input.cpp octree_cli.cpp output_frame.cpp virtual_display.cpp
-    cmd_info.cpp cmd_surface.cpp cmd_quality.cpp cmd_convert.cpp cmd_render.cpp)
-  target_link_libraries(octomesh PRIVATE octomesh_render ${OCTOMESH_APP_LIBS}
-    octomesh_warnings CLI11::CLI11 nlohmann_json::nlohmann_json)
-else()
-  message(STATUS "octomesh: the octomesh binary needs ${OCTOMESH_APP_LIBS}")
-endif()
+add_executable(octomesh
+  octomesh.cpp report.cpp input.cpp octree_cli.cpp output_frame.cpp virtual_display.cpp
+  cmd_info.cpp cmd_surface.cpp cmd_quality.cpp cmd_convert.cpp cmd_render.cpp)
+target_link_libraries(octomesh PRIVATE octomesh_render octomesh_contour octomesh_quality
+  octomesh_mesh_io octomesh_volume_io octomesh_warnings CLI11::CLI11 nlohmann_json::nlohmann_json)

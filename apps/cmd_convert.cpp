@@ -3,6 +3,7 @@
 #include <memory>
 
 #include "apps/commands.h"
+#include "apps/input.h"
 #include "common/progress.h"
 #include "mesh/mesh_io.h"
 
@@ -22,6 +23,7 @@ Command add_convert_command(CLI::App& app) {
       ->required();
   cmd->add_option("output", cli->output, "output mesh file (format from the extension)")->required();
   return {cmd, [cli] {
+            check_mesh_output(cli->output);
             const Mesh mesh = [&] {
               Progress p("read");
               return read_mesh(cli->input);

@@ -39,6 +39,8 @@ Command add_render_command(CLI::App& app) {
               throw InputError("render: output '" + cli->output + "' must end in .png");
             }
             check_output_path(cli->output);
+            // Xvfb is forked before any progress thread exists.
+            VirtualDisplay display;
             const Mesh mesh = [&] {
               Progress p("read");
               return read_mesh(cli->input);
@@ -46,7 +48,6 @@ Command add_render_command(CLI::App& app) {
             Progress p("render");
             cli->options.height = cli->options.width * 3 / 4;
             cli->options.edges = !cli->no_edges;
-            VirtualDisplay display;
             render_mesh_png(mesh, cli->output, cli->options);
           }};
 }

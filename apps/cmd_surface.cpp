@@ -31,7 +31,7 @@ struct SurfaceCli {
 
 void run_surface(SurfaceCli& cli) {
   Report report("surface");
-  check_output_path(cli.output);
+  check_mesh_output(cli.output);
   if (!cli.report.empty()) check_output_path(cli.report);
   LoadedInput input = [&] {
     PhaseTimer t(report, "read");

@@ -3,7 +3,9 @@
 #include <algorithm>
 #include <sstream>
 
+#include "common/atomic_file.h"
 #include "common/errors.h"
+#include "mesh/mesh_io.h"
 #include "volumes/implicit.h"
 #include "volumes/read_volume.h"
 
@@ -48,6 +50,18 @@ LoadedInput load_input(const InputOptions& o) {
   in.volume = read_volume(o.path, ro);
   if (!in.volume.is_labels()) in.field = std::make_unique<VolumeField>(in.volume);
   return in;
+}
+
+void check_mesh_output(const std::string& path) {
+  const std::vector<std::string> known = mesh_extensions();
+  const std::string ext = file_extension(path);
+  if (std::find(known.begin(), known.end(), ext) == known.end()) {
+    std::string list;
+    for (const auto& k : known) list += (list.empty() ? "" : " ") + k;
+    throw InputError("output '" + path + "': unknown mesh extension '" + ext +
+                     "'; known: " + list);
+  }
+  check_output_path(path);
 }
 
 void check_labels(const LoadedInput& input) {

@@ -35,6 +35,10 @@ struct LoadedInput {
 /// file, bad spec).
 LoadedInput load_input(const InputOptions& options);
 
+/// Checks a mesh output path before any work is done: a known mesh extension (the message lists
+/// them) in an existing, writable folder. Throws InputError.
+void check_mesh_output(const std::string& path);
+
 /// Throws InputError when a label input holds no label but the background 0.
 void check_labels(const LoadedInput& input);
 

@@ -40,8 +40,10 @@ int main(int argc, char** argv) {
       if (c.app->parsed()) c.run();
     }
   } catch (const CLI::ParseError& e) {
-    const int code = app.exit(e);
-    return code == 0 ? 0 : 2;
+    // --help and --version print and succeed; a usage error is one line, like every error.
+    if (e.get_exit_code() == 0) return app.exit(e);
+    std::fprintf(stderr, "octomesh: error: %s (see --help)\n", e.what());
+    return 2;
   } catch (const octomesh::InputError& e) {
     std::fprintf(stderr, "octomesh: error: %s\n", e.what());
     return 2;

@@ -25,7 +25,8 @@ void Report::write(const std::string& path) const {
     std::ofstream f(out.path());
     if (!f) throw InputError("cannot write report '" + path + "'");
     f << json_.dump(2) << "\n";
-    if (!f) throw InputError("cannot write report '" + path + "'");
+    f.close();  // a failure to flush (a full disk) shows only here
+    if (f.fail()) throw InputError("cannot write report '" + path + "'");
   }
   out.commit();
 }

@@ -18,6 +18,11 @@ VirtualDisplay::VirtualDisplay() {
   if (display != nullptr && display[0] != '\0') return;
   int fds[2];
   if (pipe(fds) != 0) throw MeshingError("cannot start Xvfb: pipe() failed");
+  // Everything the child needs is prepared before fork: it only calls async-signal-safe
+  // functions (open, dup2, close, execvp, _exit).
+  const std::string fd = std::to_string(fds[1]);
+  const char* argv[] = {"Xvfb", "-displayfd", fd.c_str(), "-screen", "0", "1600x1200x24",
+                        "-nolisten", "tcp", nullptr};
   pid_ = fork();
   if (pid_ < 0) throw MeshingError("cannot start Xvfb: fork() failed");
   if (pid_ == 0) {
@@ -27,9 +32,7 @@ VirtualDisplay::VirtualDisplay() {
       dup2(devnull, STDOUT_FILENO);
       dup2(devnull, STDERR_FILENO);
     }
-    const std::string fd = std::to_string(fds[1]);
-    execlp("Xvfb", "Xvfb", "-displayfd", fd.c_str(), "-screen", "0", "1600x1200x24",
-           "-nolisten", "tcp", static_cast<char*>(nullptr));
+    execvp(argv[0], const_cast<char* const*>(argv));
     _exit(127);
   }
   close(fds[1]);
