@@ -1,7 +1,10 @@
 #include "quality/tet_improve.h"
 
+#include <tbb/parallel_for.h>
+
 #include <algorithm>
 #include <array>
+#include <cmath>
 #include <limits>
 #include <vector>
 
@@ -24,7 +27,12 @@ std::array<Vec3, 4> corners(const Mesh& m, const Tet& t) {
 double checked_quality(const Mesh& m, const Tet& t) {
   const auto p = corners(m, t);
   if (orient3d(p[0], p[1], p[2], p[3]) <= 0) return -std::numeric_limits<double>::infinity();
-  return tet_metrics(p).mean_ratio;
+  // Joe-Liu mean ratio, as in tet_metrics: 12 (3 |V|)^(2/3) / sum of squared edge lengths.
+  const double v = std::abs(tet_volume(p[0], p[1], p[2], p[3]));
+  double l2 = 0.0;
+  for (int a = 0; a < 4; ++a)
+    for (int b = a + 1; b < 4; ++b) l2 += (p[a] - p[b]).squaredNorm();
+  return l2 > 0.0 ? 12.0 * std::cbrt(9.0 * v * v) / l2 : 0.0;
 }
 
 void global_minima(const Mesh& m, double* mean_ratio, double* dihedral) {
@@ -71,16 +79,23 @@ TetImproveStats improve_tets(Mesh& mesh, const TetImproveOptions& options) {
     for (std::int32_t v : mesh.tets.cells[t])
       incident[static_cast<size_t>(fill[static_cast<size_t>(v)]++)] = static_cast<std::int32_t>(t);
 
+  // The quality of every tet, kept up to date as vertices move.
+  std::vector<double> quality(mesh.tets.size());
+  tbb::parallel_for(size_t{0}, mesh.tets.size(),
+                    [&](size_t t) { quality[t] = checked_quality(mesh, mesh.tets.cells[t]); });
+  std::vector<double> trial;
   for (int pass = 0; pass < options.smoothing_passes; ++pass) {
     std::int64_t moved_this_pass = 0;
     for (size_t v = 0; v < n; ++v) {
       if (fixed[v] || start[v] == start[v + 1]) continue;
       double worst = std::numeric_limits<double>::infinity();
+      for (std::int64_t k = start[v]; k < start[v + 1]; ++k)
+        worst = std::min(worst, quality[static_cast<size_t>(incident[static_cast<size_t>(k)])]);
+      if (worst >= options.good_enough) continue;
       Vec3 centre = Vec3::Zero();
       double weight = 0.0;
       for (std::int64_t k = start[v]; k < start[v + 1]; ++k) {
         const Tet& t = mesh.tets.cells[static_cast<size_t>(incident[static_cast<size_t>(k)])];
-        worst = std::min(worst, checked_quality(mesh, t));
         const auto p = corners(mesh, t);
         const double vol = std::max(tet_volume(p[0], p[1], p[2], p[3]), 0.0);
         // The mass centre of the tet star: the centroid of each tet weighted by its volume.
@@ -94,15 +109,19 @@ TetImproveStats improve_tets(Mesh& mesh, const TetImproveOptions& options) {
       double step = options.step;
       for (int attempt = 0; attempt < 3 && !kept; ++attempt, step *= 0.5) {
         mesh.points[v] = old + step * (centre - old);
+        trial.clear();
         double now = std::numeric_limits<double>::infinity();
-        for (std::int64_t k = start[v]; k < start[v + 1] && now > worst; ++k)
-          now = std::min(
-              now,
-              checked_quality(
-                  mesh, mesh.tets.cells[static_cast<size_t>(incident[static_cast<size_t>(k)])]));
+        for (std::int64_t k = start[v]; k < start[v + 1] && now > worst; ++k) {
+          trial.push_back(checked_quality(
+              mesh, mesh.tets.cells[static_cast<size_t>(incident[static_cast<size_t>(k)])]));
+          now = std::min(now, trial.back());
+        }
         kept = now > worst;
       }
       if (kept) {
+        for (std::int64_t k = start[v]; k < start[v + 1]; ++k)
+          quality[static_cast<size_t>(incident[static_cast<size_t>(k)])] =
+              trial[static_cast<size_t>(k - start[v])];
         ++stats.moves;
         ++moved_this_pass;
       } else {

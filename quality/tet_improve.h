@@ -22,6 +22,9 @@ struct TetImproveOptions {
   int smoothing_passes = 4;  // sweeps over the interior vertices
   /// Fraction of the way to the mass centre tried first; halved (twice) when refused.
   double step = 1.0;
+  /// Vertices whose incident tets all have a mean ratio at or above this are left alone (the
+  /// regular interior of octree meshes: most of the work saved).
+  double good_enough = 0.5;
   /// Maps a point near the boundary back onto the modelled surface (physical, mm). Reserved for
   /// the boundary flow; may be empty.
   std::function<Vec3(const Vec3&)> project;

@@ -90,6 +90,9 @@ TEST(TetImprove, RaisesTheWorstInteriorQualityOfTheSphere) {
               s.min_mean_ratio_before, s.min_mean_ratio_after, s.min_dihedral_before,
               s.min_dihedral_after, static_cast<long long>(s.moves));
   EXPECT_GT(s.min_mean_ratio_after, s.min_mean_ratio_before);
+  // The tracker's target (aim 15 degrees): reached on the sphere by interior smoothing alone.
+  EXPECT_GE(s.min_dihedral_after, 15.0);
+  EXPECT_GE(s.min_mean_ratio_after, 0.4);
   EXPECT_EQ(check_volume(mesh).inverted, 0);
 }
 

@@ -35,7 +35,7 @@ constexpr double kSteinerFractions[] = {0.5, 0.3, 0.7, 0.15, 0.85, 0.05, 0.95};
 
 // Moving an interior vertex whose tets are not all positive: rounds, and the positions tried (as
 // fractions of the way to the centroid of its neighbours).
-constexpr int kRelocationRounds = 6;
+constexpr int kRelocationRounds = 12;
 constexpr double kRelocationFractions[] = {0.25, 0.5, 0.75, 1.0, 0.1, 0.4, 0.6, 0.9};
 
 double seconds_since(std::chrono::steady_clock::time_point t) {
@@ -816,16 +816,29 @@ void relocate_interior_vertices(TetBuilder& out, std::int32_t first_interior, Te
       c /= n;
       if (ni > 0) ci /= ni;
       const Vec3 old = out.point(v);
+      // Then steps along the axes, of a fraction of the distance to the centroid.
+      std::vector<Vec3> targets{c};
+      if (ni > 0) targets.push_back(ci);
+      const double reach = std::max((c - old).norm(), 1e-12);
+      for (double f : {0.25, 0.5})
+        for (int a = 0; a < 3; ++a)
+          for (double sign : {1.0, -1.0}) {
+            Vec3 d = Vec3::Zero();
+            d[a] = sign * f * reach;
+            targets.push_back(old + d);
+          }
       bool ok = false;
-      for (const Vec3& target : {c, ci}) {
+      for (size_t ti = 0; ti < targets.size() && !ok; ++ti) {
+        const Vec3& target = targets[ti];
+        const bool towards_centroid = ti < (ni > 0 ? 2u : 1u);
         for (double f : kRelocationFractions) {
+          if (!towards_centroid && f != 1.0) continue;
           out.points()[static_cast<size_t>(v)] = old + f * (target - old);
           ok = true;
           for (size_t k = i; k < j && ok; ++k)
             ok = out.positive(tets[static_cast<size_t>(incident[k].second)]);
           if (ok) break;
         }
-        if (ok || ni == 0) break;
       }
       if (ok) {
         ++moved;
