@@ -195,7 +195,7 @@ Volume crop(const Volume& v, const Index3& lo, const Index3& n) {
   return out;
 }
 
-TEST(Tetrahedralize, Colin27BrainAtIso60IsValid) {
+TEST(Tetrahedralize, Colin27BrainAtIso60IsConformingWithoutInvertedTets) {
   const Volume full = read_volume(std::string(OCTOMESH_MRICRON_DIR) + "/ch2bet.nii.gz");
   // A 70 x 80 x 70 block of the left hemisphere keeps the suite fast; the surface closes at the
   // block's faces.
