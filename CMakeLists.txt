@@ -45,7 +45,8 @@ find_package(ITK REQUIRED COMPONENTS ITKCommon ITKIOImageBase ITKIONIFTI ITKIOMe
 find_package(VTK REQUIRED COMPONENTS CommonCore CommonDataModel IOXML IOLegacy IOExodus
              IOImage RenderingCore RenderingOpenGL2 InteractionStyle RenderingFreeType
              FiltersCore FiltersGeneral FiltersGeometry FiltersExtraction IOImage)
-list(APPEND CMAKE_MODULE_PATH /usr/lib/x86_64-linux-gnu/cmake/OpenVDB
+# Debian ships OpenVDB's find module, not a package configuration.
+list(APPEND CMAKE_MODULE_PATH /usr/lib/${CMAKE_LIBRARY_ARCHITECTURE}/cmake/OpenVDB
      /usr/lib/cmake/OpenVDB /usr/share/cmake/OpenVDB)
 find_package(OpenVDB REQUIRED)
 find_package(CLI11 CONFIG REQUIRED)

@@ -5,4 +5,4 @@ here=$(cd "$(dirname "$0")" && pwd)
 source "$here/scripts/setup.sh"
 octomesh_build -DOCTOMESH_BUILD_TESTS=ON
 cd "$OCTOMESH_BUILD"
-ctest --output-on-failure -j "$(nproc 2>/dev/null || echo 2)" "$@"
+ctest --output-on-failure --timeout 900 -j "$(nproc 2>/dev/null || echo 2)" "$@"
