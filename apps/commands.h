@@ -17,6 +17,7 @@ Command add_info_command(CLI::App& app);
 Command add_surface_command(CLI::App& app);
 Command add_tet_command(CLI::App& app);
 Command add_hex_command(CLI::App& app);
+Command add_adapt_command(CLI::App& app);
 Command add_quality_command(CLI::App& app);
 Command add_convert_command(CLI::App& app);
 Command add_render_command(CLI::App& app);

@@ -25,6 +25,7 @@ int main(int argc, char** argv) {
   const std::vector<octomesh::Command> commands = {
       octomesh::add_info_command(app),    octomesh::add_surface_command(app),
       octomesh::add_tet_command(app),     octomesh::add_hex_command(app),
+      octomesh::add_adapt_command(app),
       octomesh::add_quality_command(app), octomesh::add_convert_command(app),
       octomesh::add_render_command(app),
   };
