@@ -3,10 +3,7 @@
 //  - an isotropic metric is one scalar per vertex, the size h (mm): M = I / h^2;
 //  - an anisotropic metric is a symmetric tensor (type 3) of 6 values per vertex in the order
 //    m11 m12 m22 m13 m23 m33 (SymTensor6 of metric.h).
-// .solb uses the layout of mesh/meshb_io.h: int32 1, int32 version, then keywords (Dimension 3,
-// SolAtVertices 62, End 54) each with the offset of the next keyword (int32 up to version 2,
-// int64 from 3); SolAtVertices holds the vertex count, the number of fields, their types, then
-// the values (float in version 1, double from 2).
+// The files are read and written by mesh/medit_sol.h; this header maps them to metric fields.
 #pragma once
 
 #include <string>
