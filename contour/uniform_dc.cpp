@@ -14,6 +14,7 @@
 #include <vector>
 
 #include "common/errors.h"
+#include "common/progress.h"
 #include "common/tolerances.h"
 #include "octree/hermite.h"
 #include "octree/qef.h"
@@ -712,10 +713,12 @@ Mesh uniform_dual_contour(const GridField& field, const SurfaceOptions& options,
   }
   const std::int64_t nblocks = g.blocks[0] * g.blocks[1] * g.blocks[2];
   std::vector<BlockData> blocks(static_cast<size_t>(nblocks));
+  progress_set_total(static_cast<std::uint64_t>(2 * nblocks));  // two passes over the blocks
   auto for_blocks = [&](auto&& body) {
     tbb::parallel_for(tbb::blocked_range<std::int64_t>(0, nblocks, 1),
                       [&](const tbb::blocked_range<std::int64_t>& r) {
                         for (std::int64_t b = r.begin(); b != r.end(); ++b) body(b);
+                        progress_advance(static_cast<std::uint64_t>(r.size()));
                       });
   };
   tbb::enumerable_thread_specific<Scratch> scratch;
