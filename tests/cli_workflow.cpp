@@ -165,6 +165,8 @@ TEST(CliWorkflow, BrainSurface) {
   EXPECT_EQ(s["boundary_edges"].get<int>(), 0);
   EXPECT_EQ(s["nonmanifold_edges"].get<int>(), 0);
   EXPECT_EQ(s["degenerate_faces"].get<int>(), 0);
+  EXPECT_EQ(s["self_intersecting_pairs"].get<int>(), 0);
+  EXPECT_TRUE(j["quality"]["valid"].get<bool>()) << j["quality"]["problems"];
   EXPECT_EQ(read_mesh(dir + "/b.stl").tris.size(), j["counts"]["triangles"].get<size_t>());
 }
 
