@@ -43,12 +43,7 @@ void run_hex(HexCli& cli) {
   if (cli.input.labels) {
     throw InputError("hex --labels (multi-material hexes) is not available yet");
   }
-  if (!cli.iso) {
-    if (!input.implicit) throw InputError("--iso is required for an image input");
-    cli.iso = 0.0;
-  }
-  check_isovalue(input, *cli.iso);
-  cli.hex.iso = *cli.iso;
+  cli.hex.iso = resolve_isovalue(input, cli.iso);
   report.json()["input"] = input.description;
   report.json()["parameters"] = {{"iso", cli.hex.iso},
                                  {"exterior", cli.hex.exterior},

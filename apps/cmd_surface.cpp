@@ -41,12 +41,7 @@ void run_surface(SurfaceCli& cli) {
     check_labels(input);
     throw InputError("surface --labels (multi-material interfaces) is not available yet");
   }
-  if (!cli.iso) {
-    if (!input.implicit) throw InputError("--iso is required for an image input");
-    cli.iso = 0.0;
-  }
-  check_isovalue(input, *cli.iso);
-  cli.surface.iso = *cli.iso;
+  cli.surface.iso = resolve_isovalue(input, cli.iso);
   finalize_octree_options(cli.octree, input.geometry());
   cli.surface.octree = cli.octree.options;
 
@@ -54,10 +49,7 @@ void run_surface(SurfaceCli& cli) {
   report.json()["parameters"] = {{"iso", cli.surface.iso},
                                  {"adaptive", cli.surface.adaptive},
                                  {"quads", cli.surface.quads},
-                                 {"error", cli.octree.error_kind},
-                                 {"error_tol", cli.octree.options.error_tol},
-                                 {"min_level", cli.octree.options.min_level},
-                                 {"max_level", cli.octree.options.max_level}};
+                                 {"octree", octree_parameters(cli.octree)}};
   Mesh mesh;
   {
     PhaseTimer t(report, "contour");

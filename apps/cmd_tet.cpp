@@ -67,22 +67,14 @@ void run_tet(TetCli& cli) {
     PhaseTimer t(report, "read");
     return load_input(cli.input);
   }();
-  if (!cli.iso) {
-    if (!input.implicit) throw InputError("--iso is required for an image input");
-    cli.iso = 0.0;
-  }
-  check_isovalue(input, *cli.iso);
-  cli.tet.iso = *cli.iso;
+  cli.tet.iso = resolve_isovalue(input, cli.iso);
   finalize_octree_options(cli.octree, input.geometry());
   cli.tet.octree = cli.octree.options;
   report.json()["input"] = input.description;
   report.json()["parameters"] = {{"iso", cli.tet.iso},
                                  {"adaptive", cli.tet.adaptive},
                                  {"improve", !cli.no_improve},
-                                 {"error", cli.octree.error_kind},
-                                 {"error_tol", cli.octree.options.error_tol},
-                                 {"min_level", cli.octree.options.min_level},
-                                 {"max_level", cli.octree.options.max_level}};
+                                 {"octree", octree_parameters(cli.octree)}};
   Mesh mesh;
   TetStats stats;
   {

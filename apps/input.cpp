@@ -72,8 +72,13 @@ void check_labels(const LoadedInput& input) {
   }
 }
 
-void check_isovalue(const LoadedInput& input, double iso) {
-  if (input.implicit || input.volume.values.empty()) return;
+double resolve_isovalue(const LoadedInput& input, const std::optional<double>& given) {
+  if (!given) {
+    if (!input.implicit) throw InputError("--iso is required for an image input");
+    return 0.0;
+  }
+  const double iso = *given;
+  if (input.implicit || input.volume.values.empty()) return iso;
   const auto [lo, hi] = std::minmax_element(input.volume.values.begin(), input.volume.values.end());
   if (iso < *lo || iso > *hi) {
     std::ostringstream s;
@@ -81,6 +86,7 @@ void check_isovalue(const LoadedInput& input, double iso) {
       << input.description << "'";
     throw InputError(s.str());
   }
+  return iso;
 }
 
 }  // namespace octomesh

@@ -42,8 +42,9 @@ void check_mesh_output(const std::string& path);
 /// Throws InputError when a label input holds no label but the background 0.
 void check_labels(const LoadedInput& input);
 
-/// Throws InputError when `iso` is outside [min, max] of the image's samples; the message gives
-/// the range. No check for implicit inputs.
-void check_isovalue(const LoadedInput& input, double iso);
+/// The isovalue to mesh at: `iso` when given (an InputError when it is outside [min, max] of the
+/// image's samples; the message gives the range), else 0 for an implicit input (its surface);
+/// an image input without --iso is an InputError.
+double resolve_isovalue(const LoadedInput& input, const std::optional<double>& iso);
 
 }  // namespace octomesh

@@ -28,6 +28,15 @@ void add_octree_options(CLI::App* cmd, OctreeCli& cli) {
       ->check(CLI::IsMember({1, 2}));
 }
 
+nlohmann::json octree_parameters(const OctreeCli& cli) {
+  return {{"error", cli.error_kind},
+          {"error_tol", cli.options.error_tol},
+          {"min_level", cli.options.min_level},
+          {"max_level", cli.options.max_level},
+          {"balance", cli.options.max_level_difference},
+          {"regions", cli.regions}};
+}
+
 RegionOfInterest parse_region(const std::string& spec) {
   const std::string usage =
       "expected box:x0,y0,z0,x1,y1,z1@LEVEL or sphere:cx,cy,cz,r@LEVEL";

@@ -4,6 +4,7 @@
 
 #include <CLI/CLI.hpp>
 #include <memory>
+#include <nlohmann/json.hpp>
 #include <string>
 #include <vector>
 
@@ -28,6 +29,9 @@ void add_octree_options(CLI::App* cmd, OctreeCli& cli);
 /// Parses --roi and --error, reads --error-field (it must have the input's dims). Throws
 /// InputError naming the bad value and the accepted form.
 void finalize_octree_options(OctreeCli& cli, const GridGeometry& input_grid);
+
+/// The adaptivity options as they go into a JSON report.
+nlohmann::json octree_parameters(const OctreeCli& cli);
 
 /// Parses one --roi value (exposed for tests).
 RegionOfInterest parse_region(const std::string& spec);
