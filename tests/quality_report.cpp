@@ -5,60 +5,15 @@
 #include <nlohmann/json.hpp>
 
 #include "quality/report.h"
+#include "tests/test_meshes.h"
 
 namespace octomesh {
 namespace {
 
-Mesh kuhn_grid(int n) {
-  Mesh m;
-  const int v = n + 1;
-  for (int k = 0; k <= n; ++k) {
-    for (int j = 0; j <= n; ++j) {
-      for (int i = 0; i <= n; ++i) m.points.emplace_back(i, j, k);
-    }
-  }
-  auto id = [v](int i, int j, int k) { return static_cast<std::int32_t>((k * v + j) * v + i); };
-  const int perms[6][3] = {{0, 1, 2}, {0, 2, 1}, {1, 0, 2}, {1, 2, 0}, {2, 0, 1}, {2, 1, 0}};
-  const bool odd[6] = {false, true, true, false, false, true};
-  for (int k = 0; k < n; ++k) {
-    for (int j = 0; j < n; ++j) {
-      for (int i = 0; i < n; ++i) {
-        for (int p = 0; p < 6; ++p) {
-          int c[3] = {i, j, k};
-          std::int32_t t[4] = {id(i, j, k), 0, 0, 0};
-          for (int s = 0; s < 3; ++s) {
-            ++c[perms[p][s]];
-            t[s + 1] = id(c[0], c[1], c[2]);
-          }
-          if (odd[p]) std::swap(t[1], t[2]);
-          m.tets.add({t[0], t[1], t[2], t[3]});
-        }
-      }
-    }
-  }
-  return m;
-}
+using test_meshes::kuhn_grid;
+using test_meshes::hex_grid;
 
-Mesh hex_grid(int n) {
-  Mesh m;
-  const int v = n + 1;
-  for (int k = 0; k <= n; ++k) {
-    for (int j = 0; j <= n; ++j) {
-      for (int i = 0; i <= n; ++i) m.points.emplace_back(i, j, k);
-    }
-  }
-  auto id = [v](int i, int j, int k) { return static_cast<std::int32_t>((k * v + j) * v + i); };
-  for (int k = 0; k < n; ++k) {
-    for (int j = 0; j < n; ++j) {
-      for (int i = 0; i < n; ++i) {
-        m.hexes.add({id(i, j, k), id(i + 1, j, k), id(i + 1, j + 1, k), id(i, j + 1, k),
-                     id(i, j, k + 1), id(i + 1, j, k + 1), id(i + 1, j + 1, k + 1),
-                     id(i, j + 1, k + 1)});
-      }
-    }
-  }
-  return m;
-}
+
 
 TEST(QualityReport, KuhnGridIsValidWithExactJson) {
   const QualityReport r = compute_quality_report(kuhn_grid(2));

@@ -10,9 +10,12 @@
 
 #include "common/errors.h"
 #include "quality/self_intersection.h"
+#include "tests/test_meshes.h"
 
 namespace octomesh {
 namespace {
+
+using test_meshes::icosphere;
 
 constexpr double kPi = 3.14159265358979323846;
 
@@ -253,44 +256,6 @@ TEST(SelfIntersection, QuadHalvesAreNumberedAfterTriangles) {
   EXPECT_EQ(r.examples[0], std::make_pair(0, 2));
 }
 
-// Icosahedron subdivided `levels` times, projected on the sphere of radius `radius`.
-Mesh icosphere(int levels, double radius) {
-  Mesh m;
-  const double t = (1.0 + std::sqrt(5.0)) / 2.0;
-  const double v[12][3] = {{-1, t, 0}, {1, t, 0}, {-1, -t, 0}, {1, -t, 0},
-                           {0, -1, t}, {0, 1, t}, {0, -1, -t}, {0, 1, -t},
-                           {t, 0, -1}, {t, 0, 1}, {-t, 0, -1}, {-t, 0, 1}};
-  for (const auto& p : v) m.points.push_back(Vec3(p[0], p[1], p[2]).normalized() * radius);
-  std::vector<std::array<std::int32_t, 3>> faces = {
-      {0, 11, 5},  {0, 5, 1},  {0, 1, 7},  {0, 7, 10}, {0, 10, 11}, {1, 5, 9}, {5, 11, 4},
-      {11, 10, 2}, {10, 7, 6}, {7, 1, 8},  {3, 9, 4},  {3, 4, 2},   {3, 2, 6}, {3, 6, 8},
-      {3, 8, 9},   {4, 9, 5},  {2, 4, 11}, {6, 2, 10}, {8, 6, 7},   {9, 8, 1}};
-  for (int l = 0; l < levels; ++l) {
-    std::map<std::pair<int, int>, int> mid;
-    auto midpoint = [&](int a, int b) {
-      const auto key = std::minmax(a, b);
-      auto it = mid.find(key);
-      if (it != mid.end()) return it->second;
-      m.points.push_back(
-          (m.points[static_cast<size_t>(a)] + m.points[static_cast<size_t>(b)]).normalized() *
-          radius);
-      const int id = static_cast<int>(m.points.size()) - 1;
-      mid.emplace(key, id);
-      return id;
-    };
-    std::vector<std::array<std::int32_t, 3>> next;
-    for (const auto& f : faces) {
-      const int ab = midpoint(f[0], f[1]), bc = midpoint(f[1], f[2]), ca = midpoint(f[2], f[0]);
-      next.push_back({f[0], ab, ca});
-      next.push_back({f[1], bc, ab});
-      next.push_back({f[2], ca, bc});
-      next.push_back({ab, bc, ca});
-    }
-    faces = std::move(next);
-  }
-  for (const auto& f : faces) m.tris.add(f);
-  return m;
-}
 
 // Torus around z: nu x nv quads (u around z, v around the tube), or each split into triangles.
 Mesh torus(int nu, int nv, double major, double minor, bool quads) {

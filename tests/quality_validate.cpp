@@ -10,9 +10,13 @@
 
 #include "common/errors.h"
 #include "quality/validate.h"
+#include "tests/test_meshes.h"
 
 namespace octomesh {
 namespace {
+
+using test_meshes::kuhn_grid;
+using test_meshes::hex_grid;
 
 using Tri = std::array<std::int32_t, 3>;
 using Quad = std::array<std::int32_t, 4>;
@@ -58,40 +62,6 @@ Mesh icosahedron() {
   return m;
 }
 
-// The Kuhn (Freudenthal) triangulation of an n^3 grid of unit cubes: each cube split into the 6
-// tets around its diagonal from (i,j,k) to (i+1,j+1,k+1), all positively oriented.
-Mesh kuhn_grid(int n) {
-  Mesh m;
-  const int v = n + 1;
-  m.points.reserve(static_cast<size_t>(v) * v * v);
-  for (int k = 0; k <= n; ++k) {
-    for (int j = 0; j <= n; ++j) {
-      for (int i = 0; i <= n; ++i) m.points.emplace_back(i, j, k);
-    }
-  }
-  auto id = [v](int i, int j, int k) { return static_cast<std::int32_t>((k * v + j) * v + i); };
-  const int perms[6][3] = {{0, 1, 2}, {0, 2, 1}, {1, 0, 2}, {1, 2, 0}, {2, 0, 1}, {2, 1, 0}};
-  const bool odd[6] = {false, true, true, false, false, true};
-  m.tets.cells.reserve(static_cast<size_t>(6) * n * n * n);
-  for (int k = 0; k < n; ++k) {
-    for (int j = 0; j < n; ++j) {
-      for (int i = 0; i < n; ++i) {
-        for (int p = 0; p < 6; ++p) {
-          int c[3] = {i, j, k};
-          std::int32_t t[4];
-          t[0] = id(c[0], c[1], c[2]);
-          for (int s = 0; s < 3; ++s) {
-            ++c[perms[p][s]];
-            t[s + 1] = id(c[0], c[1], c[2]);
-          }
-          if (odd[p]) std::swap(t[1], t[2]);
-          m.tets.add({t[0], t[1], t[2], t[3]});
-        }
-      }
-    }
-  }
-  return m;
-}
 
 // Adds the axis-aligned hex [x0, x0+sx] x [y0, y0+sy] x [z0, z0+sz] with new points.
 void add_box_hex(Mesh& m, const Vec3& lo, const Vec3& size) {
@@ -103,27 +73,6 @@ void add_box_hex(Mesh& m, const Vec3& lo, const Vec3& size) {
   m.hexes.add({base, base + 1, base + 2, base + 3, base + 4, base + 5, base + 6, base + 7});
 }
 
-// An n^3 grid of unit hexes with shared vertices.
-Mesh hex_grid(int n) {
-  Mesh m;
-  const int v = n + 1;
-  for (int k = 0; k <= n; ++k) {
-    for (int j = 0; j <= n; ++j) {
-      for (int i = 0; i <= n; ++i) m.points.emplace_back(i, j, k);
-    }
-  }
-  auto id = [v](int i, int j, int k) { return static_cast<std::int32_t>((k * v + j) * v + i); };
-  for (int k = 0; k < n; ++k) {
-    for (int j = 0; j < n; ++j) {
-      for (int i = 0; i < n; ++i) {
-        m.hexes.add({id(i, j, k), id(i + 1, j, k), id(i + 1, j + 1, k), id(i, j + 1, k),
-                     id(i, j, k + 1), id(i + 1, j, k + 1), id(i + 1, j + 1, k + 1),
-                     id(i, j + 1, k + 1)});
-      }
-    }
-  }
-  return m;
-}
 
 TEST(QualityValidate, ClosedTetSurfacePasses) {
   const SurfaceCheck s = check_surface(tet_surface());
