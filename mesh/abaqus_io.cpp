@@ -38,10 +38,7 @@ void append_elements(std::string& out, io::OutputFile& file, const CellBlock<N>&
       io::append_int(out, v + 1);
     }
     out += '\n';
-    if (out.size() > (1 << 20)) {
-      file.write(out);
-      out.clear();
-    }
+    io::flush_when_full(out, file);
   }
 }
 
@@ -167,10 +164,7 @@ void write_abaqus(const Mesh& mesh, const std::string& path) {
       io::append_double(out, mesh.points[i][k]);
     }
     out += '\n';
-    if (out.size() > (1 << 20)) {
-      file.write(out);
-      out.clear();
-    }
+    io::flush_when_full(out, file);
   }
   const long long tri0 = 1;
   const long long quad0 = tri0 + static_cast<long long>(mesh.tris.size());
@@ -191,10 +185,7 @@ void write_abaqus(const Mesh& mesh, const std::string& path) {
       io::append_int(out, ids[i]);
       const bool last = i + 1 == ids.size() || (i + 1) % kIdsPerLine == 0;
       out += last ? "\n" : ", ";
-      if (out.size() > (1 << 20)) {
-        file.write(out);
-        out.clear();
-      }
+      io::flush_when_full(out, file);
     }
   }
   file.write(out);

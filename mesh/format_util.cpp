@@ -266,4 +266,19 @@ bool host_is_little_endian() {
   return first == 1;
 }
 
+void append_xyz(std::string& out, double x, double y, double z) {
+  append_double(out, x);
+  out += ' ';
+  append_double(out, y);
+  out += ' ';
+  append_double(out, z);
+}
+
+void flush_when_full(std::string& out, OutputFile& file) {
+  if (out.size() > (std::size_t{1} << 20)) {
+    file.write(out);
+    out.clear();
+  }
+}
+
 }  // namespace octomesh::io

@@ -131,6 +131,12 @@ class OutputFile {
 /// Appends the shortest decimal form of `value` that reads back to the same double (exact).
 void append_double(std::string& out, double value);
 void append_int(std::string& out, long long value);
+/// Appends "x y z", each as append_double does (no newline).
+void append_xyz(std::string& out, double x, double y, double z);
+
+/// Writes `out` to `file` and empties it once it holds more than 1 MiB: the text writers build
+/// their output in a string and hand it over in large pieces.
+void flush_when_full(std::string& out, OutputFile& file);
 
 /// True when the host stores multi-byte numbers little-endian (checked once).
 bool host_is_little_endian();

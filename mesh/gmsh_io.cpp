@@ -477,22 +477,12 @@ void write_gmsh(const Mesh& mesh, const std::string& path) {
     for (long long i = 1; i <= n; ++i) {
       io::append_int(out, i);
       out += '\n';
-      if (out.size() > (1 << 20)) {
-        file.write(out);
-        out.clear();
-      }
+      io::flush_when_full(out, file);
     }
     for (const Vec3& p : mesh.points) {
-      io::append_double(out, p.x());
-      out += ' ';
-      io::append_double(out, p.y());
-      out += ' ';
-      io::append_double(out, p.z());
+      io::append_xyz(out, p.x(), p.y(), p.z());
       out += '\n';
-      if (out.size() > (1 << 20)) {
-        file.write(out);
-        out.clear();
-      }
+      io::flush_when_full(out, file);
     }
   }
   out += "$EndNodes\n";

@@ -29,10 +29,7 @@ void append_cells(std::string& out, io::OutputFile& file, const CellBlock<N>& bl
     }
     io::append_int(out, block.material_of(i));
     out += '\n';
-    if (out.size() > (1 << 20)) {
-      file.write(out);
-      out.clear();
-    }
+    io::flush_when_full(out, file);
   }
 }
 
@@ -105,16 +102,9 @@ void write_medit(const Mesh& mesh, const std::string& path) {
   io::append_int(out, static_cast<long long>(mesh.points.size()));
   out += '\n';
   for (const Vec3& p : mesh.points) {
-    io::append_double(out, p.x());
-    out += ' ';
-    io::append_double(out, p.y());
-    out += ' ';
-    io::append_double(out, p.z());
+    io::append_xyz(out, p.x(), p.y(), p.z());
     out += " 0\n";
-    if (out.size() > (1 << 20)) {
-      file.write(out);
-      out.clear();
-    }
+    io::flush_when_full(out, file);
   }
   append_cells(out, file, mesh.tris, "\nTriangles");
   append_cells(out, file, mesh.quads, "\nQuadrilaterals");

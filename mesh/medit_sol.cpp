@@ -54,10 +54,7 @@ void write_ascii(const VertexSolution& s, const std::string& path) {
   for (size_t i = 0; i < s.values.size(); ++i) {
     io::append_double(out, s.values[i]);
     out += (i + 1) % stride == 0 ? '\n' : ' ';
-    if (out.size() > (1 << 20)) {
-      file.write(out);
-      out.clear();
-    }
+    io::flush_when_full(out, file);
   }
   out += "\nEnd\n";
   file.write(out);
@@ -91,10 +88,7 @@ void write_binary(const VertexSolution& s, const std::string& path) {
   for (VertexSolution::Kind k : s.fields) put<std::int32_t>(out, static_cast<std::int32_t>(k));
   for (double v : s.values) {
     put<double>(out, v);
-    if (out.size() > (1 << 20)) {
-      file.write(out);
-      out.clear();
-    }
+    io::flush_when_full(out, file);
   }
   put<std::int32_t>(out, kKwdEnd);
   put<std::int32_t>(out, 0);

@@ -28,10 +28,7 @@ void append_faces(std::string& out, io::OutputFile& file, const CellBlock<N>& bl
       io::append_int(out, v + 1);
     }
     out += '\n';
-    if (out.size() > (1 << 20)) {
-      file.write(out);
-      out.clear();
-    }
+    io::flush_when_full(out, file);
   }
 }
 
@@ -82,16 +79,9 @@ void write_obj_surface(const Mesh& mesh, const std::string& path) {
                     std::to_string(mesh.quads.size()) + " quads\n";
   for (const Vec3& p : mesh.points) {
     out += "v ";
-    io::append_double(out, p.x());
-    out += ' ';
-    io::append_double(out, p.y());
-    out += ' ';
-    io::append_double(out, p.z());
+    io::append_xyz(out, p.x(), p.y(), p.z());
     out += '\n';
-    if (out.size() > (1 << 20)) {
-      file.write(out);
-      out.clear();
-    }
+    io::flush_when_full(out, file);
   }
   bool with_materials = false;
   for (size_t i = 0; i < mesh.tris.size() && !with_materials; ++i) {

@@ -19,10 +19,7 @@ void append_faces(std::string& out, io::OutputFile& file, const CellBlock<N>& bl
       io::append_int(out, v);
     }
     out += '\n';
-    if (out.size() > (1 << 20)) {
-      file.write(out);
-      out.clear();
-    }
+    io::flush_when_full(out, file);
   }
 }
 
@@ -38,16 +35,9 @@ void write_off_surface(const Mesh& mesh, const std::string& path) {
   std::string out = "OFF\n" + std::to_string(mesh.points.size()) + " " +
                     std::to_string(mesh.tris.size() + mesh.quads.size()) + " 0\n";
   for (const Vec3& p : mesh.points) {
-    io::append_double(out, p.x());
-    out += ' ';
-    io::append_double(out, p.y());
-    out += ' ';
-    io::append_double(out, p.z());
+    io::append_xyz(out, p.x(), p.y(), p.z());
     out += '\n';
-    if (out.size() > (1 << 20)) {
-      file.write(out);
-      out.clear();
-    }
+    io::flush_when_full(out, file);
   }
   append_faces(out, file, mesh.tris);
   append_faces(out, file, mesh.quads);

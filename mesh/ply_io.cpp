@@ -111,10 +111,7 @@ void put_faces(std::string& out, io::OutputFile& file, const CellBlock<N>& block
     put<std::uint8_t>(out, N);
     for (std::int32_t v : block.cells[i]) put<std::int32_t>(out, v);
     put<std::int32_t>(out, block.material_of(i));
-    if (out.size() > (1 << 20)) {
-      file.write(out);
-      out.clear();
-    }
+    io::flush_when_full(out, file);
   }
 }
 
@@ -137,10 +134,7 @@ void write_ply_surface(const Mesh& mesh, const std::string& path) {
     put<double>(out, p.x());
     put<double>(out, p.y());
     put<double>(out, p.z());
-    if (out.size() > (1 << 20)) {
-      file.write(out);
-      out.clear();
-    }
+    io::flush_when_full(out, file);
   }
   put_faces(out, file, mesh.tris);
   put_faces(out, file, mesh.quads);

@@ -161,18 +161,12 @@ void write_stl_surface(const Mesh& mesh, const std::string& path) {
   out.append(reinterpret_cast<const char*>(&n), 4);
   for (const auto& t : mesh.tris.cells) {
     put_triangle(out, mesh, t[0], t[1], t[2]);
-    if (out.size() > (1 << 20)) {
-      file.write(out);
-      out.clear();
-    }
+    io::flush_when_full(out, file);
   }
   for (const auto& q : mesh.quads.cells) {
     put_triangle(out, mesh, q[0], q[1], q[2]);
     put_triangle(out, mesh, q[0], q[2], q[3]);
-    if (out.size() > (1 << 20)) {
-      file.write(out);
-      out.clear();
-    }
+    io::flush_when_full(out, file);
   }
   file.write(out);
   file.close();
