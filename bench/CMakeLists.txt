@@ -15,3 +15,11 @@ foreach(lib octomesh_contour octomesh_quality octomesh_volume_io)
     target_compile_definitions(surface_bench PRIVATE HAVE_${flag}=1)
   endif()
 endforeach()
+
+# adaptive_sweep: octomesh's adaptive surface of one input over a range of error tolerances
+# (triangles, topology, self-intersections, geometric error).
+if(TARGET octomesh_contour AND TARGET octomesh_quality AND TARGET octomesh_volume_io)
+  add_executable(adaptive_sweep adaptive_sweep.cpp)
+  target_link_libraries(adaptive_sweep PRIVATE octomesh_contour octomesh_quality octomesh_volume_io
+                        octomesh_volumes octomesh_warnings CLI11::CLI11)
+endif()

@@ -129,9 +129,9 @@ TEST(SurfaceError, SphereMeshOffsetOutwardsFromAnExactField) {
 }
 
 TEST(SurfaceError, SphereMeshOnItsSampledField) {
-  // The same sphere sampled on the grid: trilinear interpolation of the distance adds an error
-  // below (1/8) h^2 * trace|Hessian| <= (1/8) h^2 * 2 / 9.5 mm, i.e. below 0.0066 mm = 0.013
-  // voxel here; the gradient of the interpolant differs from 1 by a few percent at most.
+  // The same sphere sampled on the grid: trilinear interpolation of the distance moves the
+  // surface by less than (1/8) h^2 * trace|Hessian| <= (1/8) h^2 * 2 / 9.5 mm, i.e. 0.013 voxel
+  // here; the face centroids lie up to the icosphere's sag (0.022 voxel) deeper than its points.
   const double radius = 10.0, offset = -0.5, h = 0.5;  // 1 voxel inside
   GridGeometry g;
   g.dims = {51, 51, 51};
@@ -141,12 +141,59 @@ TEST(SurfaceError, SphereMeshOnItsSampledField) {
   const VolumeField field(vol);
   const Mesh m = icosphere(4, radius + offset);
   const SurfaceErrorStats s = surface_error(m, field, 0.0);
-  EXPECT_NEAR(s.median, 1.0, 0.015);  // measured 1.005
+  EXPECT_EQ(s.beyond_search, 0u);
+  EXPECT_GT(s.median, 1.0);  // measured 1.0078
+  EXPECT_LT(s.median, 1.013);
   EXPECT_GT(s.max, 1.0);
-  EXPECT_LT(s.max, 1.06);  // measured 1.049 (the interpolant's gradient is shorter than 1)
+  EXPECT_LT(s.max, 1.0 + 0.013 + 0.022);  // measured 1.0184
 }
 
-TEST(SurfaceError, FlatFieldGivesInfiniteError) {
+// f = R^2 - |x|^2: the first-order estimate |f - iso| / |grad f| is wrong away from the surface
+// (at |x| = R + d it gives d (2 R + d) / (2 (R + d))), the distance along the gradient line is
+// exactly d, inside and outside.
+class SphereSquared final : public ImplicitFunction {
+ public:
+  explicit SphereSquared(double r) : r_(r) {}
+  double value(const Vec3& x) const override { return r_ * r_ - x.squaredNorm(); }
+  Vec3 gradient(const Vec3& x) const override { return -2.0 * x; }
+  std::pair<Vec3, Vec3> bounds() const override {
+    return {Vec3::Constant(-r_), Vec3::Constant(r_)};
+  }
+
+ private:
+  double r_;
+};
+
+TEST(SurfaceError, DistanceAlongTheGradientNotFirstOrder) {
+  GridGeometry g;
+  g.dims = {41, 41, 41};
+  g.spacing = Vec3::Constant(0.5);  // 1 voxel = 0.5 mm
+  g.origin = Vec3::Constant(-10.0);
+  const ImplicitField field(std::make_shared<SphereSquared>(4.0), g);
+  const Vec3 dir = Vec3(1.0, 2.0, -2.0) / 3.0;
+  // 2 voxels outside, 1.5 voxels inside, 0.3 voxel outside (physical radius 4 + d / 2).
+  Mesh m;
+  for (double d : {2.0, -1.5, 0.3}) m.points.push_back((4.0 + 0.5 * d) * dir);
+  m.tris.add({0, 1, 2});
+  const Vec3 c = g.to_index((m.points[0] + m.points[1] + m.points[2]) / 3.0);
+  // The corners lie on one ray, so the centroid does too, at radius 4.1333 mm: 0.2667 voxel.
+  const double c_distance = 2.0 * (g.to_physical(c).norm() - 4.0);
+  ASSERT_NEAR(c_distance, 0.8 / 3.0, 1e-9);
+  const SurfaceErrorStats s = surface_error(m, field, 0.0);
+  EXPECT_EQ(s.samples, 4u);
+  EXPECT_NEAR(s.max, 2.0, 1e-6);
+  EXPECT_NEAR(s.median, 0.3, 1e-6);  // of 2, 1.5, 0.3 and 0.2667
+  EXPECT_NEAR(distance_to_isosurface(field, 0.0, c), c_distance, 1e-6);
+  EXPECT_NEAR(distance_to_isosurface(field, 0.0, g.to_index(m.points[2])), 0.3, 1e-6);
+  // The first-order estimate at the first point: f = 16 - 25 mm^2, |grad f| = 10 / mm = 5 per
+  // voxel, so 1.8 voxels instead of 2.
+  const Vec3 p0 = g.to_index(m.points[0]);
+  EXPECT_NEAR(std::fabs(field.value(p0)) / field.gradient(p0).norm(), 1.8, 1e-9);
+}
+
+TEST(SurfaceError, FlatFieldIsClosedHalfAVoxelPastTheGrid) {
+  // A constant field inside everywhere: the surface is where the octree closes it, half a voxel
+  // beyond the outermost samples (index -0.5 and dims - 0.5).
   GridGeometry g;
   g.dims = {4, 4, 4};
   Volume vol;
@@ -154,14 +201,23 @@ TEST(SurfaceError, FlatFieldGivesInfiniteError) {
   vol.values.assign(64, 5.0f);
   const VolumeField field(vol);
   Mesh m;
-  m.points = {Vec3(1, 1, 1), Vec3(2, 1, 1), Vec3(1, 2, 1)};
+  m.points = {Vec3(1, 1, 1), Vec3(2, 1, 1), Vec3(1, 2, 1), Vec3(1, 1, 2.75)};
   m.tris.add({0, 1, 2});
-  const SurfaceErrorStats off = surface_error(m, field, 4.0);
-  EXPECT_EQ(off.zero_gradient, 4u);
-  EXPECT_EQ(off.max, std::numeric_limits<double>::infinity());
+  m.tris.add({0, 1, 3});
+  const SurfaceErrorStats in = surface_error(m, field, 4.0);
+  EXPECT_EQ(in.samples, 6u);
+  EXPECT_EQ(in.zero_gradient, 6u);
+  EXPECT_EQ(in.beyond_search, 0u);
+  EXPECT_NEAR(in.max, 1.5, 1e-6);     // the first three points and both centroids
+  EXPECT_NEAR(in.median, 1.5, 1e-6);  // the fourth point is 0.75 from the face z = 3.5
+  EXPECT_NEAR(distance_to_isosurface(field, 4.0, Vec3(1, 1, 2.75)), 0.75, 1e-6);
+  // On the isovalue: zero error.
   const SurfaceErrorStats on = surface_error(m, field, 5.0);
-  EXPECT_EQ(on.zero_gradient, 4u);
   EXPECT_EQ(on.max, 0.0);
+  // Above every sample: no surface at all, reported as beyond the search radius.
+  const SurfaceErrorStats none = surface_error(m, field, 6.0);
+  EXPECT_EQ(none.beyond_search, 6u);
+  EXPECT_EQ(none.max, std::numeric_limits<double>::infinity());
 }
 
 TEST(SurfaceError, BadInputThrows) {

@@ -1,0 +1,137 @@
+// adaptive_sweep: octomesh's adaptive surface of one input over a range of --error-tol values,
+// against its uniform surface: triangles (and the ratio), Euler characteristic, components,
+// self-intersecting pairs, geometric error (median / max, voxels), seconds, and the octree's
+// leaf counts. One process; for memory use `octomesh surface` under /usr/bin/time.
+//   adaptive_sweep FILE|gyroid --iso V --tol 1,4,16 [--error feature|qef] [--resolution N]
+#include <CLI/CLI.hpp>
+#include <chrono>
+#include <cmath>
+#include <cstdio>
+#include <cstdlib>
+#include <iostream>
+#include <memory>
+#include <sstream>
+#include <string>
+#include <vector>
+
+#include "contour/adaptive_dc.h"
+#include "contour/surface.h"
+#include "contour/surface_error.h"
+#include "quality/self_intersection.h"
+#include "quality/validate.h"
+#include "volumes/grid_field.h"
+#include "volumes/implicit.h"
+#include "volumes/read_volume.h"
+
+namespace octomesh {
+namespace {
+
+using Clock = std::chrono::steady_clock;
+
+void report(const char* name, const Mesh& m, const GridField& truth, double iso, double secs,
+            std::size_t uniform_tris, const AdaptiveStats* st) {
+  const SurfaceCheck c = check_surface(m);
+  const SelfIntersection si = find_self_intersections(m);
+  const SurfaceErrorStats e = surface_error(m, truth, iso);
+  const std::size_t tris = m.tris.size() + 2 * m.quads.size();
+  std::printf("%-14s %9zu %6.3f chi %6lld comp %4lld manifold %d self %4zu err %.4f / %.4f  %.2f s",
+              name, tris, uniform_tris ? double(tris) / double(uniform_tris) : 1.0,
+              static_cast<long long>(c.euler_characteristic),
+              static_cast<long long>(c.components), c.closed_manifold() && c.oriented() ? 1 : 0,
+              si.pairs, e.median, e.max, secs);
+  if (st != nullptr)
+    std::printf("  leaves %lld repair %d/%lld reverted %lld", static_cast<long long>(st->leaves),
+                st->repair_rounds, static_cast<long long>(st->repaired_leaves),
+                static_cast<long long>(st->reverted_vertices));
+  std::printf("\n");
+  if (std::getenv("SWEEP_WORST") != nullptr) {
+    double worst = 0;
+    Vec3 at = Vec3::Zero();
+    for (const Vec3& x : m.points) {
+      const Vec3 p = truth.geometry().to_index(x);
+      const double d = distance_to_isosurface(truth, iso, p);
+      if (d > worst) {
+        worst = d;
+        at = p;
+      }
+    }
+    std::printf("  worst vertex %.4f at %.3f %.3f %.3f, value %.2f\n", worst, at.x(), at.y(),
+                at.z(), truth.value(at));
+    const Index3 b{static_cast<std::int64_t>(std::floor(at.x())),
+                   static_cast<std::int64_t>(std::floor(at.y())),
+                   static_cast<std::int64_t>(std::floor(at.z()))};
+    for (int k = 0; k < 8; ++k)
+      std::printf("   corner %d: %.1f\n", k,
+                  truth.value(Vec3(double(b[0] + (k & 1)), double(b[1] + (k >> 1 & 1)),
+                                   double(b[2] + (k >> 2 & 1)))));
+  }
+  std::fflush(stdout);
+}
+
+}  // namespace
+}  // namespace octomesh
+
+int main(int argc, char** argv) {
+  using namespace octomesh;
+  CLI::App app("adaptive dual contouring over a range of error tolerances");
+  std::string input, tols = "1,4,16", kind = "feature";
+  double iso = 0.0;
+  int resolution = 128, balance = 1;
+  bool implicit = false, no_uniform = false;
+  app.add_option("input", input)->required();
+  app.add_option("--iso", iso);
+  app.add_option("--tol", tols);
+  app.add_option("--error", kind);
+  app.add_option("--resolution", resolution);
+  app.add_option("--balance", balance);
+  app.add_flag("--implicit", implicit, "mesh the implicit function itself (not its samples)");
+  app.add_flag("--no-uniform", no_uniform);
+  CLI11_PARSE(app, argc, argv);
+  try {
+    Volume vol;
+    std::unique_ptr<GridField> field, truth;
+    if (input.find('.') == std::string::npos) {
+      const ImplicitPtr f = parse_implicit(input);
+      const GridGeometry g = grid_for(*f, resolution);
+      truth = std::make_unique<ImplicitField>(f, g);
+      if (implicit) {
+        field = std::make_unique<ImplicitField>(f, g);
+      } else {
+        vol = sample_implicit(*f, g);
+        field = std::make_unique<VolumeField>(vol);
+      }
+    } else {
+      vol = read_volume(input);
+      field = std::make_unique<VolumeField>(vol);
+    }
+    const GridField& t = truth ? *truth : *field;
+    std::size_t uniform_tris = 0;
+    if (!no_uniform) {
+      const auto t0 = Clock::now();
+      const Mesh u = extract_surface(*field, SurfaceOptions{iso, false, false, OctreeOptions()});
+      const double s = std::chrono::duration<double>(Clock::now() - t0).count();
+      uniform_tris = u.tris.size() + 2 * u.quads.size();
+      report("uniform", u, t, iso, s, 0, nullptr);
+    }
+    std::stringstream list(tols);
+    std::string item;
+    while (std::getline(list, item, ',')) {
+      SurfaceOptions o;
+      o.iso = iso;
+      o.adaptive = true;
+      o.octree.error_tol = std::stod(item);
+      o.octree.max_level_difference = balance;
+      o.octree.error = kind == "qef" ? OctreeOptions::Error::kQefResidual
+                                     : OctreeOptions::Error::kFeatureSensitive;
+      AdaptiveStats st;
+      const auto t0 = Clock::now();
+      const Mesh m = adaptive_dual_contour(*field, o, &st);
+      const double s = std::chrono::duration<double>(Clock::now() - t0).count();
+      report(("tol " + item).c_str(), m, t, iso, s, uniform_tris, &st);
+    }
+  } catch (const std::exception& e) {
+    std::cerr << "adaptive_sweep: " << e.what() << "\n";
+    return 1;
+  }
+  return 0;
+}
