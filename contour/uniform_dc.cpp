@@ -10,8 +10,14 @@
 #include <chrono>
 #include <cmath>
 #include <limits>
+#include <memory>
 #include <sstream>
+#include <utility>
 #include <vector>
+
+#if defined(__SSE2__)
+#include <emmintrin.h>
+#endif
 
 #include "common/errors.h"
 #include "common/progress.h"
@@ -251,7 +257,7 @@ inline int cell_config(const float* corner0, double iso) {
 
 // Asymptotic decisions (bit f: inside corners connected across ambiguous face f) and the mask of
 // ambiguous faces, from the cell's corner values.
-void face_decisions(const float* corner0, int config, double iso, int* decisions, int* ambiguous) {
+void face_decisions(const float value[8], int config, double iso, int* decisions, int* ambiguous) {
   const TopologyTable& topo = topology();
   *decisions = 0;
   *ambiguous = 0;
@@ -261,10 +267,8 @@ void face_decisions(const float* corner0, int config, double iso, int* decisions
     const int i2 = (config >> fl.corner[2]) & 1, i3 = (config >> fl.corner[3]) & 1;
     if (!(i0 == i2 && i1 == i3 && i0 != i1)) continue;
     *ambiguous |= 1 << f;
-    const double a0 = corner0[kCornerOffset[fl.corner[0]]];
-    const double a1 = corner0[kCornerOffset[fl.corner[1]]];
-    const double a2 = corner0[kCornerOffset[fl.corner[2]]];
-    const double a3 = corner0[kCornerOffset[fl.corner[3]]];
+    const double a0 = value[fl.corner[0]], a1 = value[fl.corner[1]];
+    const double a2 = value[fl.corner[2]], a3 = value[fl.corner[3]];
     const double saddle = (a0 * a2 - a1 * a3) / (a0 + a2 - a1 - a3);
     if (is_inside(saddle, iso)) *decisions |= 1 << f;
   }
@@ -398,7 +402,9 @@ void classify_block(const Grid& g, std::int64_t b, Scratch& s, BlockData& out) {
         if (config == 0 || config == 255) continue;
         const int cell = i + kB * (j + kB * k);
         int decisions = 0, ambiguous = 0;
-        face_decisions(c0, config, g.iso, &decisions, &ambiguous);
+        float value[8];
+        for (int c = 0; c < 8; ++c) value[c] = c0[kCornerOffset[c]];
+        face_decisions(value, config, g.iso, &decisions, &ambiguous);
         out.config[static_cast<size_t>(cell)] = static_cast<std::uint8_t>(config);
         out.ambiguous[static_cast<size_t>(cell)] = static_cast<std::uint8_t>(ambiguous);
         out.decisions[static_cast<size_t>(cell)] = static_cast<std::uint8_t>(decisions);
@@ -413,28 +419,40 @@ void classify_block(const Grid& g, std::int64_t b, Scratch& s, BlockData& out) {
 // other way separates the segments on both sides (on each side, the corners that were connected
 // around the face can then not be: the cube's other five faces form a disc). A flip changes only
 // the two cells of the face, so the faces of those cells are checked again, until none is bad.
+// A cell is (block, local cell index); an ambiguous face is named by its lower cell and axis.
+struct FixCell {
+  std::int64_t block;
+  int cell;
+};
+struct FixFace {
+  std::int64_t block;
+  int cell;  // the lower cell, local index in its block
+  int axis;
+};
+
+// Store: where the cells' data live; it provides config(c), ambiguous(c) and a reference
+// decisions(c) for every surface cell c. The work list holds every ambiguous face once (upper
+// faces of the cells, in block order, then cell order, then axis); the result depends on that
+// order only, so both contouring paths pass the same order.
+template <class Store>
 class FaceFixer {
  public:
-  FaceFixer(const Grid& g, std::vector<BlockData>& blocks) : g_(g), blocks_(blocks) {}
+  FaceFixer(const Grid& g, Store& store) : g_(g), store_(store) {}
 
   struct Result {
     std::int64_t ambiguous = 0, flipped = 0, unresolved = 0;
   };
 
-  Result run() {
-    std::vector<Face> work;
-    for (std::int64_t b = 0; b < static_cast<std::int64_t>(blocks_.size()); ++b)
-      for (std::uint32_t f : blocks_[static_cast<size_t>(b)].faces)
-        work.push_back({b, static_cast<int>(f / 4), static_cast<int>(f % 4)});
+  Result run(std::vector<FixFace> work) {
     Result r;
     r.ambiguous = static_cast<std::int64_t>(work.size());
     std::vector<int> initial;
     initial.reserve(work.size());
-    for (const Face& f : work) initial.push_back(decision(f));
-    const std::vector<Face> all = work;
+    for (const FixFace& f : work) initial.push_back(decision(f));
+    const std::vector<FixFace> all = work;
     const size_t cap = 16 * work.size() + 64;
     for (size_t next = 0; next < work.size() && next < cap; ++next) {
-      const Face f = work[next];
+      const FixFace f = work[next];
       if (!bad(f)) continue;
       flip(f);
       push_faces_of(lower(f), work);
@@ -448,17 +466,7 @@ class FaceFixer {
   }
 
  private:
-  struct Face {
-    std::int64_t block;
-    int cell;  // the lower cell, local index in its block
-    int axis;
-  };
-  struct Cell {
-    std::int64_t block;
-    int cell;
-  };
-
-  Cell neighbour(const Cell& c, int axis, int delta) const {
+  FixCell neighbour(const FixCell& c, int axis, int delta) const {
     std::int64_t origin[3];
     block_origin(g_, c.block, origin);
     std::int64_t x[3] = {origin[0] + c.cell % kB, origin[1] + (c.cell / kB) % kB,
@@ -467,41 +475,45 @@ class FaceFixer {
     const std::int64_t b = x[0] / kB + g_.blocks[0] * (x[1] / kB + g_.blocks[1] * (x[2] / kB));
     return {b, static_cast<int>(x[0] % kB + kB * ((x[1] % kB) + kB * (x[2] % kB)))};
   }
-  Cell lower(const Face& f) const { return {f.block, f.cell}; }
-  Cell upper(const Face& f) const { return neighbour(lower(f), f.axis, 1); }
-  BlockData& data(const Cell& c) const { return blocks_[static_cast<size_t>(c.block)]; }
-  bool joins(const Cell& c, int face) const {
-    const BlockData& d = data(c);
-    const size_t i = static_cast<size_t>(c.cell);
-    const int decisions = d.decisions[i] & d.ambiguous[i];
-    return (topology().get(d.config[i], decisions).joined_faces >> face) & 1;
+  FixCell lower(const FixFace& f) const { return {f.block, f.cell}; }
+  FixCell upper(const FixFace& f) const { return neighbour(lower(f), f.axis, 1); }
+  bool joins(const FixCell& c, int face) const {
+    const int decisions = store_.decisions(c) & store_.ambiguous(c);
+    return (topology().get(store_.config(c), decisions).joined_faces >> face) & 1;
   }
-  bool bad(const Face& f) const {
+  bool bad(const FixFace& f) const {
     return joins(lower(f), 2 * f.axis + 1) && joins(upper(f), 2 * f.axis);
   }
-  int decision(const Face& f) const {
-    const Cell c = lower(f);
-    return (data(c).decisions[static_cast<size_t>(c.cell)] >> (2 * f.axis + 1)) & 1;
+  int decision(const FixFace& f) const {
+    return (store_.decisions(lower(f)) >> (2 * f.axis + 1)) & 1;
   }
-  void flip(const Face& f) {
-    const Cell lo = lower(f), up = upper(f);
-    data(lo).decisions[static_cast<size_t>(lo.cell)] ^=
-        static_cast<std::uint8_t>(1 << (2 * f.axis + 1));
-    data(up).decisions[static_cast<size_t>(up.cell)] ^=
-        static_cast<std::uint8_t>(1 << (2 * f.axis));
+  void flip(const FixFace& f) {
+    store_.decisions(lower(f)) ^= static_cast<std::uint8_t>(1 << (2 * f.axis + 1));
+    store_.decisions(upper(f)) ^= static_cast<std::uint8_t>(1 << (2 * f.axis));
   }
-  void push_faces_of(const Cell& c, std::vector<Face>& work) const {
-    const int ambiguous = data(c).ambiguous[static_cast<size_t>(c.cell)];
+  void push_faces_of(const FixCell& c, std::vector<FixFace>& work) const {
+    const int ambiguous = store_.ambiguous(c);
     for (int face = 0; face < 6; ++face) {
       if (!((ambiguous >> face) & 1)) continue;
       const int axis = face / 2;
-      const Cell lo = face % 2 ? c : neighbour(c, axis, -1);
+      const FixCell lo = face % 2 ? c : neighbour(c, axis, -1);
       work.push_back({lo.block, lo.cell, axis});
     }
   }
 
   const Grid& g_;
-  std::vector<BlockData>& blocks_;
+  Store& store_;
+};
+
+// The block path's cell data, for the fixer.
+struct BlockStore {
+  std::vector<BlockData>& blocks;
+  BlockData& data(const FixCell& c) const { return blocks[static_cast<size_t>(c.block)]; }
+  int config(const FixCell& c) const { return data(c).config[static_cast<size_t>(c.cell)]; }
+  int ambiguous(const FixCell& c) const { return data(c).ambiguous[static_cast<size_t>(c.cell)]; }
+  std::uint8_t& decisions(const FixCell& c) const {
+    return data(c).decisions[static_cast<size_t>(c.cell)];
+  }
 };
 
 // Phase 3: Hermite data and one QEF vertex per sheet of every surface cell.
@@ -652,6 +664,450 @@ int facing_diagonals(const std::vector<Vec3>& pos, const std::array<std::int32_t
          (facing(a, b, e) && facing(b, c, e) ? 2 : 0);
 }
 
+// Writes face `out` of the mesh from quad q (outward direction dir, index space): the quad, or
+// its two triangles split along the diagonal facing_diagonals allows (both or neither: the
+// better one, measured in physical space). mirror reverses the orientation.
+void write_face(const std::vector<Vec3>& pos, Mesh& mesh, const std::array<std::int32_t, 4>& q,
+                std::uint8_t dir, bool quads, bool mirror, std::int64_t out) {
+  if (quads) {
+    mesh.quads.cells[static_cast<size_t>(out)] =
+        mirror ? std::array<std::int32_t, 4>{q[3], q[2], q[1], q[0]} : q;
+    return;
+  }
+  const int facing = facing_diagonals(pos, q, dir);
+  int diagonal = 0;
+  if (facing == 1 || facing == 2) {
+    diagonal = facing - 1;
+  } else {
+    diagonal = better_diagonal(
+        mesh.points[static_cast<size_t>(q[0])], mesh.points[static_cast<size_t>(q[1])],
+        mesh.points[static_cast<size_t>(q[2])], mesh.points[static_cast<size_t>(q[3])]);
+  }
+  std::array<std::int32_t, 3> ta, tb;
+  if (diagonal == 0) {
+    ta = {q[0], q[1], q[2]};
+    tb = {q[0], q[2], q[3]};
+  } else {
+    ta = {q[0], q[1], q[3]};
+    tb = {q[1], q[2], q[3]};
+  }
+  if (mirror) {
+    std::swap(ta[1], ta[2]);
+    std::swap(tb[1], tb[2]);
+  }
+  mesh.tris.cells[static_cast<size_t>(2 * out)] = ta;
+  mesh.tris.cells[static_cast<size_t>(2 * out + 1)] = tb;
+}
+
+// ---- stored fields: the bit-mask fast path ----------------------------------------------------
+// The same surface as the block path above, vertex for vertex and face for face in the same order
+// (tests compare the two exactly), with the work reduced to what the surface needs:
+// 1. one streaming pass turns every sample into an inside bit (x-rows of 64-bit words over the
+//    extended grid, the virtual outside layer included as zero bits);
+// 2. per block of 8^3 cells, the surface cells (corners on both sides) and the sign-change edges
+//    at the cells' corner 0 (one quad each) come from a few word operations on those rows, so a
+//    block the surface does not cross costs 64 row look-ups and is never read again;
+// 3. surface cells get flat records (sign configuration, ambiguous faces, asymptotic decisions)
+//    at offsets from prefix sums over the blocks; only cells with an ambiguous face read their
+//    corner values for the decider, and only those faces go through the manifold fixpoint;
+// 4. vertices (mass points of the crossings) and faces are written straight into the mesh's
+//    preallocated arrays, at offsets from prefix sums; a cell's vertex id is its block's offset
+//    plus a rank counted in the block's surface-cell mask: no maps, no per-block allocation.
+
+// Smallest float t with t >= iso: for a float v, v >= t exactly when double(v) >= iso, so the
+// float comparison gives is_inside (NaN is outside in both).
+float inside_threshold(double iso) {
+  float t = static_cast<float>(iso);
+  if (static_cast<double>(t) < iso) t = std::nextafter(t, std::numeric_limits<float>::infinity());
+  return t;
+}
+
+inline int popcount64(std::uint64_t x) {
+  x = x - ((x >> 1) & 0x5555555555555555ull);
+  x = (x & 0x3333333333333333ull) + ((x >> 2) & 0x3333333333333333ull);
+  x = (x + (x >> 4)) & 0x0F0F0F0F0F0F0F0Full;
+  return static_cast<int>((x * 0x0101010101010101ull) >> 56);
+}
+
+inline int lowest_bit(std::uint64_t x) { return __builtin_ctzll(x); }
+
+// Inside bits of the extended grid: row (j', k') holds bit i' for extended sample (i', j', k');
+// bits beyond the image (the virtual layer and the blocks' overhang) are zero.
+struct SignBits {
+  std::int64_t words = 0;   // per row, with one spare word for 9-bit windows
+  std::int64_t rows_y = 0;  // rows per z layer
+  std::int64_t rows_z = 0;
+  std::unique_ptr<std::uint64_t[]> bits;
+  const std::uint64_t* row(std::int64_t j, std::int64_t k) const {
+    return bits.get() + (j + rows_y * k) * words;
+  }
+};
+
+// Bits i' = x0 .. x0 + 8 of a row (x0 a multiple of 8).
+inline std::uint32_t window9(const std::uint64_t* row, std::int64_t x0) {
+  const std::int64_t w = x0 >> 6;
+  const int shift = static_cast<int>(x0 & 63);
+  std::uint64_t v = row[w] >> shift;
+  if (shift > 55) v |= row[w + 1] << (64 - shift);
+  return static_cast<std::uint32_t>(v & 0x1FFu);
+}
+
+// Sets bit s + 1 of out (zeroed) for every sample v[s] >= t.
+void fill_row_bits(const float* v, std::int64_t n, float t, std::uint64_t* out) {
+  std::int64_t s = 0;
+#if defined(__SSE2__)
+  const __m128 tt = _mm_set1_ps(t);
+  for (; s + 16 <= n; s += 16) {
+    const std::uint64_t m =
+        static_cast<std::uint64_t>(_mm_movemask_ps(_mm_cmpge_ps(_mm_loadu_ps(v + s), tt))) |
+        static_cast<std::uint64_t>(_mm_movemask_ps(_mm_cmpge_ps(_mm_loadu_ps(v + s + 4), tt)))
+            << 4 |
+        static_cast<std::uint64_t>(_mm_movemask_ps(_mm_cmpge_ps(_mm_loadu_ps(v + s + 8), tt)))
+            << 8 |
+        static_cast<std::uint64_t>(_mm_movemask_ps(_mm_cmpge_ps(_mm_loadu_ps(v + s + 12), tt)))
+            << 12;
+    const std::int64_t b = s + 1;
+    const int shift = static_cast<int>(b & 63);
+    out[b >> 6] |= m << shift;
+    if (shift > 48) out[(b >> 6) + 1] |= m >> (64 - shift);
+  }
+#endif
+  for (; s < n; ++s)
+    if (v[s] >= t) out[(s + 1) >> 6] |= std::uint64_t{1} << ((s + 1) & 63);
+}
+
+SignBits sign_bits(const Grid& g) {
+  SignBits sb;
+  sb.words = (kB * g.blocks[0] + 2 + 63) / 64 + 1;
+  sb.rows_y = kB * g.blocks[1] + 1;
+  sb.rows_z = kB * g.blocks[2] + 1;
+  sb.bits.reset(new std::uint64_t[static_cast<size_t>(sb.words * sb.rows_y * sb.rows_z)]);
+  const float t = inside_threshold(g.iso);
+  tbb::parallel_for(tbb::blocked_range<std::int64_t>(0, sb.rows_z, 1),
+                    [&](const tbb::blocked_range<std::int64_t>& r) {
+                      for (std::int64_t k = r.begin(); k != r.end(); ++k)
+                        for (std::int64_t j = 0; j < sb.rows_y; ++j) {
+                          std::uint64_t* out = sb.bits.get() + (j + sb.rows_y * k) * sb.words;
+                          std::fill(out, out + sb.words, std::uint64_t{0});
+                          if (j < 1 || j > g.n[1] || k < 1 || k > g.n[2]) continue;
+                          fill_row_bits(g.dense + g.n[0] * ((j - 1) + g.n[1] * (k - 1)), g.n[0], t,
+                                        out);
+                        }
+                    });
+  return sb;
+}
+
+// What the fast path keeps per block (every block: about 130 bytes).
+struct BlockMask {
+  std::uint64_t surface[kB] = {};  // word k, bit i + 8 j: cell (i, j, k) is a surface cell
+  std::int32_t below[kB] = {};     // surface cells of the words before k
+  std::int32_t surface_count = 0, quad_count = 0, upper_ambiguous = 0;
+  std::int32_t vertex_count = 0, multi_sheet = 0;
+  std::int64_t first_surface = 0, first_quad = 0, first_vertex = 0;
+};
+
+// Tables over the 256 sign configurations.
+struct ConfigTable {
+  std::uint8_t ambiguous[256];  // faces with diagonal signs
+  std::uint16_t crossing[256];  // sign-change edges (bit e)
+  ConfigTable() {
+    for (int config = 0; config < 256; ++config) {
+      ambiguous[config] = 0;
+      for (int f = 0; f < 6; ++f) {
+        const FaceLayout fl = face_layout(f);
+        const int i0 = (config >> fl.corner[0]) & 1, i1 = (config >> fl.corner[1]) & 1;
+        const int i2 = (config >> fl.corner[2]) & 1, i3 = (config >> fl.corner[3]) & 1;
+        if (i0 == i2 && i1 == i3 && i0 != i1)
+          ambiguous[config] |= static_cast<std::uint8_t>(1 << f);
+      }
+      crossing[config] = 0;
+      for (int e = 0; e < 12; ++e) {
+        const int c0 = edge_lower_corner(e), c1 = c0 | (1 << (e / 4));
+        if (((config >> c0) & 1) != ((config >> c1) & 1))
+          crossing[config] |= static_cast<std::uint16_t>(1 << e);
+      }
+    }
+  }
+};
+
+const ConfigTable& config_table() {
+  static const ConfigTable table;
+  return table;
+}
+
+// The 4 rows of cell row (j, k) of a block at extended origin o: bits o[0] .. o[0] + 8 of the
+// sample rows (j, k), (j + 1, k), (j, k + 1), (j + 1, k + 1).
+struct CellRow {
+  std::uint32_t a, b, c, d;
+};
+
+inline CellRow cell_row(const SignBits& sb, const std::int64_t o[3], int j, int k) {
+  const std::int64_t y = o[1] + j, z = o[2] + k;
+  return {window9(sb.row(y, z), o[0]), window9(sb.row(y + 1, z), o[0]),
+          window9(sb.row(y, z + 1), o[0]), window9(sb.row(y + 1, z + 1), o[0])};
+}
+
+inline std::uint32_t surface_bits(const CellRow& r) {
+  const std::uint32_t any = r.a | r.b | r.c | r.d, all = r.a & r.b & r.c & r.d;
+  return (any | any >> 1) & ~(all & all >> 1) & 0xFFu;
+}
+
+inline int row_config(const CellRow& r, int i) {
+  return static_cast<int>(((r.a >> i) & 3u) | ((r.b >> i) & 3u) << 2 | ((r.c >> i) & 3u) << 4 |
+                          ((r.d >> i) & 3u) << 6);
+}
+
+// The flat records of the surface cells, indexed by BlockMask::first_surface + rank.
+struct SurfaceCells {
+  std::unique_ptr<std::uint8_t[]> config, ambiguous, decisions;
+  std::unique_ptr<std::uint32_t[]> components;  // edge -> component bits
+  std::unique_ptr<std::int32_t[]> first_vertex;
+};
+
+struct DenseContext {
+  const Grid& g;
+  const SignBits& bits;
+  std::vector<BlockMask>& masks;
+  SurfaceCells& cells;
+
+  // The surface-cell index of extended cell x. \pre x is a surface cell.
+  std::int64_t surface_index(const std::int64_t x[3]) const {
+    const std::int64_t b = (x[0] >> 3) + g.blocks[0] * ((x[1] >> 3) + g.blocks[1] * (x[2] >> 3));
+    const BlockMask& m = masks[static_cast<size_t>(b)];
+    const int k = static_cast<int>(x[2] & 7), bit = static_cast<int>((x[0] & 7) + 8 * (x[1] & 7));
+    return m.first_surface + m.below[k] +
+           popcount64(m.surface[k] & ((std::uint64_t{1} << bit) - 1));
+  }
+  std::int64_t surface_index(const FixCell& c) const {
+    const BlockMask& m = masks[static_cast<size_t>(c.block)];
+    const int k = c.cell >> 6, bit = c.cell & 63;
+    return m.first_surface + m.below[k] +
+           popcount64(m.surface[k] & ((std::uint64_t{1} << bit) - 1));
+  }
+  // Fixer store interface.
+  int config(const FixCell& c) const { return cells.config[static_cast<size_t>(surface_index(c))]; }
+  int ambiguous(const FixCell& c) const {
+    return cells.ambiguous[static_cast<size_t>(surface_index(c))];
+  }
+  std::uint8_t& decisions(const FixCell& c) const {
+    return cells.decisions[static_cast<size_t>(surface_index(c))];
+  }
+  // Value of extended sample (x, y, z): NaN outside the image.
+  float value(std::int64_t x, std::int64_t y, std::int64_t z) const {
+    if (x < 1 || y < 1 || z < 1 || x > g.n[0] || y > g.n[1] || z > g.n[2]) return g.nan;
+    return g.dense[(x - 1) + g.n[0] * ((y - 1) + g.n[1] * (z - 1))];
+  }
+  // The 8 corner values of extended cell (x, y, z), corner b at (b & 1, b >> 1 & 1, b >> 2 & 1).
+  void corner_values(std::int64_t x, std::int64_t y, std::int64_t z, float v[8]) const {
+    if (x >= 1 && y >= 1 && z >= 1 && x < g.n[0] && y < g.n[1] && z < g.n[2]) {
+      const float* p = g.dense + (x - 1) + g.n[0] * ((y - 1) + g.n[1] * (z - 1));
+      const std::int64_t sy = g.n[0], sz = g.n[0] * g.n[1];
+      v[0] = p[0];
+      v[1] = p[1];
+      v[2] = p[sy];
+      v[3] = p[sy + 1];
+      v[4] = p[sz];
+      v[5] = p[sz + 1];
+      v[6] = p[sz + sy];
+      v[7] = p[sz + sy + 1];
+      return;
+    }
+    for (int b = 0; b < 8; ++b) v[b] = value(x + (b & 1), y + ((b >> 1) & 1), z + ((b >> 2) & 1));
+  }
+};
+
+// Pass 2: surface cells and corner-0 sign-change edges of block b.
+void dense_block_mask(const Grid& g, const SignBits& sb, std::int64_t b, BlockMask& m) {
+  std::int64_t o[3];
+  block_origin(g, b, o);
+  for (int k = 0; k < kB; ++k) {
+    std::uint64_t word = 0;
+    for (int j = 0; j < kB; ++j) {
+      const CellRow r = cell_row(sb, o, j, k);
+      const std::uint32_t s = surface_bits(r);
+      if (s == 0) continue;
+      word |= static_cast<std::uint64_t>(s) << (8 * j);
+      m.quad_count += popcount64((r.a ^ r.a >> 1) & 0xFFu) + popcount64((r.a ^ r.b) & 0xFFu) +
+                      popcount64((r.a ^ r.c) & 0xFFu);
+    }
+    m.surface[k] = word;
+    m.below[k] = m.surface_count;
+    m.surface_count += popcount64(word);
+  }
+}
+
+// Pass 3: the records of block b's surface cells: configuration, ambiguous faces, asymptotic
+// decisions.
+void dense_block_records(const DenseContext& ctx, std::int64_t b) {
+  BlockMask& m = ctx.masks[static_cast<size_t>(b)];
+  const ConfigTable& table = config_table();
+  std::int64_t o[3];
+  block_origin(ctx.g, b, o);
+  std::int64_t idx = m.first_surface;
+  for (int k = 0; k < kB; ++k) {
+    if (m.surface[k] == 0) continue;
+    for (int j = 0; j < kB; ++j) {
+      std::uint32_t s = static_cast<std::uint32_t>(m.surface[k] >> (8 * j)) & 0xFFu;
+      if (s == 0) continue;
+      const CellRow r = cell_row(ctx.bits, o, j, k);
+      for (; s != 0; s &= s - 1, ++idx) {
+        const int i = lowest_bit(s);
+        const int config = row_config(r, i);
+        const int ambiguous = table.ambiguous[config];
+        int decisions = 0;
+        if (ambiguous != 0) {
+          float v[8];
+          ctx.corner_values(o[0] + i, o[1] + j, o[2] + k, v);
+          int check = 0;
+          face_decisions(v, config, ctx.g.iso, &decisions, &check);
+          m.upper_ambiguous +=
+              ((ambiguous >> 1) & 1) + ((ambiguous >> 3) & 1) + ((ambiguous >> 5) & 1);
+        }
+        ctx.cells.config[static_cast<size_t>(idx)] = static_cast<std::uint8_t>(config);
+        ctx.cells.ambiguous[static_cast<size_t>(idx)] = static_cast<std::uint8_t>(ambiguous);
+        ctx.cells.decisions[static_cast<size_t>(idx)] = static_cast<std::uint8_t>(decisions);
+      }
+    }
+  }
+}
+
+// The fixer's work list: the ambiguous upper faces, in block order, then cell order, then axis.
+std::vector<FixFace> dense_ambiguous_faces(const DenseContext& ctx) {
+  std::vector<FixFace> work;
+  for (std::int64_t b = 0; b < static_cast<std::int64_t>(ctx.masks.size()); ++b) {
+    const BlockMask& m = ctx.masks[static_cast<size_t>(b)];
+    if (m.upper_ambiguous == 0) continue;
+    std::int64_t idx = m.first_surface;
+    for (int k = 0; k < kB; ++k)
+      for (std::uint64_t s = m.surface[k]; s != 0; s &= s - 1, ++idx) {
+        const int ambiguous = ctx.cells.ambiguous[static_cast<size_t>(idx)];
+        const int cell = 64 * k + lowest_bit(s);
+        for (int a = 0; a < 3; ++a)
+          if ((ambiguous >> (2 * a + 1)) & 1) work.push_back({b, cell, a});
+      }
+  }
+  return work;
+}
+
+// Pass 4: block b's vertex count (sheet components of its surface cells).
+void dense_block_vertex_count(const DenseContext& ctx, std::int64_t b) {
+  BlockMask& m = ctx.masks[static_cast<size_t>(b)];
+  const TopologyTable& topo = topology();
+  const SurfaceCells& c = ctx.cells;
+  int count = 0, multi = 0;
+  for (std::int64_t idx = m.first_surface; idx < m.first_surface + m.surface_count; ++idx) {
+    const size_t x = static_cast<size_t>(idx);
+    const int components = topo.get(c.config[x], c.decisions[x] & c.ambiguous[x]).components;
+    count += components;
+    multi += components > 1;
+  }
+  m.vertex_count = count;
+  m.multi_sheet = multi;
+}
+
+// Pass 5: block b's vertices: the mass point of each sheet's crossings, in index coordinates
+// (pos) and physical ones (points); the cells' first vertex and edge components.
+void dense_block_vertices(const DenseContext& ctx, const GridGeometry& geo, std::int64_t b,
+                          std::vector<Vec3>& pos, std::vector<Vec3>& points) {
+  const BlockMask& m = ctx.masks[static_cast<size_t>(b)];
+  const TopologyTable& topo = topology();
+  const ConfigTable& table = config_table();
+  const Grid& g = ctx.g;
+  SurfaceCells& cells = ctx.cells;
+  std::int64_t o[3];
+  block_origin(g, b, o);
+  std::int64_t idx = m.first_surface, vertex = m.first_vertex;
+  for (int k = 0; k < kB; ++k)
+    for (std::uint64_t s = m.surface[k]; s != 0; s &= s - 1, ++idx) {
+      const int bit = lowest_bit(s);
+      const int i = bit & 7, j = bit >> 3;
+      const size_t x = static_cast<size_t>(idx);
+      const int config = cells.config[x];
+      const CellTopology& t = topo.get(config, cells.decisions[x] & cells.ambiguous[x]);
+      cells.first_vertex[x] = static_cast<std::int32_t>(vertex);
+      cells.components[x] = t.edge_component;
+      float v[8];
+      const std::int64_t cx = o[0] + i, cy = o[1] + j, cz = o[2] + k;
+      ctx.corner_values(cx, cy, cz, v);
+      double sum[4][3] = {{0, 0, 0}, {0, 0, 0}, {0, 0, 0}, {0, 0, 0}};
+      int count[4] = {0, 0, 0, 0};
+      // Image index of the cell's corner 0.
+      const double base[3] = {static_cast<double>(cx - 1), static_cast<double>(cy - 1),
+                              static_cast<double>(cz - 1)};
+      for (unsigned edges = table.crossing[config]; edges != 0; edges &= edges - 1) {
+        const int e = lowest_bit(edges);
+        const int a = e / 4, lc = edge_lower_corner(e), c1 = lc | (1 << a);
+        const double f0 = v[lc], f1 = v[c1];
+        double p[3] = {base[0] + corner_bit(lc, 0), base[1] + corner_bit(lc, 1),
+                       base[2] + corner_bit(lc, 2)};
+        if (std::isnan(f0) || std::isnan(f1)) {
+          if (!is_inside(f0, g.iso)) p[a] += 1.0;
+        } else {
+          p[a] += linear_crossing(f0, f1, g.iso);
+        }
+        const int comp = edge_component(t.edge_component, e);
+        sum[comp][0] += p[0];
+        sum[comp][1] += p[1];
+        sum[comp][2] += p[2];
+        ++count[comp];
+      }
+      for (int c = 0; c < t.components; ++c, ++vertex) {
+        Vec3 q;
+        for (int a = 0; a < 3; ++a) {
+          const double lo = base[a] + tol::kDcCellMargin;
+          const double hi = lo + (1.0 - 2.0 * tol::kDcCellMargin);
+          q[a] = std::min(std::max(sum[c][a] / static_cast<double>(count[c]), lo), hi);
+        }
+        pos[static_cast<size_t>(vertex)] = q;
+        points[static_cast<size_t>(vertex)] = geo.to_physical(q);
+      }
+    }
+}
+
+// Pass 6: block b's faces: one quad per sign-change edge at a surface cell's corner 0, split
+// along its better diagonal unless quads are asked for; written at the block's offset.
+void dense_block_faces(const DenseContext& ctx, std::int64_t b, const std::vector<Vec3>& pos,
+                       bool quads, bool mirror, Mesh& mesh) {
+  const BlockMask& m = ctx.masks[static_cast<size_t>(b)];
+  const SurfaceCells& cells = ctx.cells;
+  std::int64_t o[3];
+  block_origin(ctx.g, b, o);
+  std::int64_t out = m.first_quad;
+  for (int k = 0; k < kB; ++k) {
+    if (m.surface[k] == 0) continue;
+    for (int j = 0; j < kB; ++j) {
+      if (((m.surface[k] >> (8 * j)) & 0xFFu) == 0) continue;
+      const CellRow r = cell_row(ctx.bits, o, j, k);
+      const std::uint32_t edge[3] = {(r.a ^ r.a >> 1) & 0xFFu, (r.a ^ r.b) & 0xFFu,
+                                     (r.a ^ r.c) & 0xFFu};
+      for (std::uint32_t any = edge[0] | edge[1] | edge[2]; any != 0; any &= any - 1) {
+        const int i = lowest_bit(any);
+        const std::int64_t c[3] = {o[0] + i, o[1] + j, o[2] + k};
+        const bool in0 = (r.a >> i) & 1u;
+        for (int a = 0; a < 3; ++a) {
+          if (!((edge[a] >> i) & 1u)) continue;
+          const int p = (a + 1) % 3, q = (a + 2) % 3;
+          std::array<std::int32_t, 4> ids;
+          const int du[4] = {1, 0, 0, 1}, dv[4] = {1, 1, 0, 0};
+          for (int n = 0; n < 4; ++n) {
+            std::int64_t x[3] = {c[0], c[1], c[2]};
+            x[p] -= du[n];
+            x[q] -= dv[n];
+            const size_t sc = static_cast<size_t>(ctx.surface_index(x));
+            ids[static_cast<size_t>(n)] =
+                cells.first_vertex[sc] +
+                edge_component(cells.components[sc], 4 * a + du[n] + 2 * dv[n]);
+          }
+          // Counter-clockwise around +a; the outward normal is +a when corner 0 is inside.
+          if (!in0) ids = {ids[3], ids[2], ids[1], ids[0]};
+          const std::uint8_t dir = static_cast<std::uint8_t>(2 * a + (in0 ? 0 : 1));
+          write_face(pos, mesh, ids, dir, quads, mirror, out++);
+        }
+      }
+    }
+  }
+}
+
 }  // namespace
 
 int better_diagonal(const Vec3& a, const Vec3& b, const Vec3& c, const Vec3& d) {
@@ -686,11 +1142,9 @@ int better_diagonal(const Vec3& a, const Vec3& b, const Vec3& c, const Vec3& d) 
   return cot1 < cot0 ? 1 : 0;
 }
 
-Mesh uniform_dual_contour(const GridField& field, const SurfaceOptions& options,
-                          SurfaceStats* stats) {
-  using Clock = std::chrono::steady_clock;
-  const auto t0 = Clock::now();
-  const GridGeometry& geo = field.geometry();
+namespace {
+
+void check_input(const GridGeometry& geo, const SurfaceOptions& options) {
   if (!std::isfinite(options.iso)) {
     std::ostringstream msg;
     msg << "--iso: " << options.iso << " is not a finite number";
@@ -703,14 +1157,142 @@ Mesh uniform_dual_contour(const GridField& field, const SurfaceOptions& options,
           << geo.dims[2] << " samples; at least 2 per axis are needed";
       throw InputError(msg.str());
     }
+}
+
+Grid make_grid(const GridField& field, double iso) {
   Grid g;
   g.field = &field;
   g.dense = field.dense();
-  g.iso = options.iso;
+  g.iso = iso;
   for (int a = 0; a < 3; ++a) {
-    g.n[a] = geo.dims[static_cast<size_t>(a)];
+    g.n[a] = field.geometry().dims[static_cast<size_t>(a)];
     g.blocks[a] = (g.n[a] + 1 + kB - 1) / kB;  // extended cells 0 .. n
   }
+  return g;
+}
+
+void throw_if_unusable(std::int64_t total_vertices, std::int64_t unresolved, double iso) {
+  if (total_vertices == 0) {
+    std::ostringstream msg;
+    msg << "surface extraction: the isovalue " << iso
+        << " is above every sample: nothing is inside";
+    throw MeshingError(msg.str());
+  }
+  if (unresolved > 0) {
+    std::ostringstream msg;
+    msg << "surface extraction: " << unresolved
+        << " ambiguous faces could not be decided manifold (iso " << iso << ")";
+    throw MeshingError(msg.str());
+  }
+  if (total_vertices > std::numeric_limits<std::int32_t>::max()) {
+    throw MeshingError("surface extraction: more than 2^31 vertices; use --adaptive");
+  }
+}
+
+// The stored-field fast path (see "stored fields: the bit-mask fast path" above).
+Mesh dense_dual_contour(const GridField& field, const SurfaceOptions& options,
+                        SurfaceStats* stats) {
+  using Clock = std::chrono::steady_clock;
+  const auto t0 = Clock::now();
+  const GridGeometry& geo = field.geometry();
+  const Grid g = make_grid(field, options.iso);
+  const std::int64_t nblocks = g.blocks[0] * g.blocks[1] * g.blocks[2];
+  progress_set_total(static_cast<std::uint64_t>(2 * nblocks));
+  const SignBits bits = sign_bits(g);
+  std::vector<BlockMask> masks(static_cast<size_t>(nblocks));
+  tbb::parallel_for(tbb::blocked_range<std::int64_t>(0, nblocks, 16),
+                    [&](const tbb::blocked_range<std::int64_t>& r) {
+                      for (std::int64_t b = r.begin(); b != r.end(); ++b)
+                        dense_block_mask(g, bits, b, masks[static_cast<size_t>(b)]);
+                      progress_advance(static_cast<std::uint64_t>(r.size()));
+                    });
+  std::vector<std::int64_t> active;
+  std::int64_t nsurface = 0, nquads = 0;
+  for (std::int64_t b = 0; b < nblocks; ++b) {
+    BlockMask& m = masks[static_cast<size_t>(b)];
+    m.first_surface = nsurface;
+    m.first_quad = nquads;
+    nsurface += m.surface_count;
+    nquads += m.quad_count;
+    if (m.surface_count > 0) active.push_back(b);
+  }
+  SurfaceCells cells;
+  const size_t ns = static_cast<size_t>(nsurface);
+  cells.config.reset(new std::uint8_t[ns]);
+  cells.ambiguous.reset(new std::uint8_t[ns]);
+  cells.decisions.reset(new std::uint8_t[ns]);
+  cells.components.reset(new std::uint32_t[ns]);
+  cells.first_vertex.reset(new std::int32_t[ns]);
+  const DenseContext ctx{g, bits, masks, cells};
+  auto for_active = [&](auto&& body) {
+    tbb::parallel_for(tbb::blocked_range<size_t>(0, active.size(), 4),
+                      [&](const tbb::blocked_range<size_t>& r) {
+                        for (size_t i = r.begin(); i != r.end(); ++i) body(active[i]);
+                      });
+  };
+  for_active([&](std::int64_t b) { dense_block_records(ctx, b); });
+  const auto faces = FaceFixer<const DenseContext>(g, ctx).run(dense_ambiguous_faces(ctx));
+  for_active([&](std::int64_t b) { dense_block_vertex_count(ctx, b); });
+  SurfaceStats st;
+  st.blocks = nblocks;
+  st.active_blocks = static_cast<std::int64_t>(active.size());
+  st.surface_cells = nsurface;
+  st.ambiguous_faces = faces.ambiguous;
+  st.flipped_faces = faces.flipped;
+  std::int64_t total_vertices = 0;
+  for (std::int64_t b : active) {
+    BlockMask& m = masks[static_cast<size_t>(b)];
+    m.first_vertex = total_vertices;
+    total_vertices += m.vertex_count;
+    st.multi_sheet_cells += m.multi_sheet;
+  }
+  throw_if_unusable(total_vertices, faces.unresolved, options.iso);
+  Mesh mesh;
+  std::vector<Vec3> pos(static_cast<size_t>(total_vertices));
+  mesh.points.resize(pos.size());
+  for_active([&](std::int64_t b) { dense_block_vertices(ctx, geo, b, pos, mesh.points); });
+  const auto t1 = Clock::now();
+
+  if (options.quads) {
+    mesh.quads.cells.resize(static_cast<size_t>(nquads));
+  } else {
+    mesh.tris.cells.resize(static_cast<size_t>(2 * nquads));
+  }
+  // A direction matrix with negative determinant mirrors index space: reverse every face.
+  const bool mirror = geo.direction.determinant() < 0.0;
+  for_active([&](std::int64_t b) { dense_block_faces(ctx, b, pos, options.quads, mirror, mesh); });
+  progress_advance(static_cast<std::uint64_t>(nblocks));
+  const auto t2 = Clock::now();
+  if (stats != nullptr) {
+    st.crossings = nquads;
+    st.vertices = total_vertices;
+    st.quads = options.quads ? nquads : 0;
+    st.triangles = options.quads ? 0 : 2 * nquads;
+    st.seconds_vertices = std::chrono::duration<double>(t1 - t0).count();
+    st.seconds_faces = std::chrono::duration<double>(t2 - t1).count();
+    st.seconds_assembly = 0.0;  // faces are written into the mesh directly
+    st.seconds_total = std::chrono::duration<double>(t2 - t0).count();
+    *stats = st;
+  }
+  return mesh;
+}
+
+}  // namespace
+
+Mesh uniform_dual_contour(const GridField& field, const SurfaceOptions& options,
+                          SurfaceStats* stats) {
+  check_input(field.geometry(), options);
+  if (field.dense() != nullptr) return dense_dual_contour(field, options, stats);
+  return uniform_dual_contour_blocks(field, options, stats);
+}
+
+Mesh uniform_dual_contour_blocks(const GridField& field, const SurfaceOptions& options,
+                                 SurfaceStats* stats) {
+  using Clock = std::chrono::steady_clock;
+  const auto t0 = Clock::now();
+  const GridGeometry& geo = field.geometry();
+  check_input(geo, options);
+  const Grid g = make_grid(field, options.iso);
   const std::int64_t nblocks = g.blocks[0] * g.blocks[1] * g.blocks[2];
   std::vector<BlockData> blocks(static_cast<size_t>(nblocks));
   progress_set_total(static_cast<std::uint64_t>(2 * nblocks));  // two passes over the blocks
@@ -725,8 +1307,12 @@ Mesh uniform_dual_contour(const GridField& field, const SurfaceOptions& options,
   for_blocks([&](std::int64_t b) {
     classify_block(g, b, scratch.local(), blocks[static_cast<size_t>(b)]);
   });
-  FaceFixer fixer(g, blocks);
-  const FaceFixer::Result faces = fixer.run();
+  std::vector<FixFace> work;
+  for (std::int64_t b = 0; b < nblocks; ++b)
+    for (std::uint32_t f : blocks[static_cast<size_t>(b)].faces)
+      work.push_back({b, static_cast<int>(f / 4), static_cast<int>(f % 4)});
+  BlockStore store{blocks};
+  const auto faces = FaceFixer<BlockStore>(g, store).run(std::move(work));
   for_blocks([&](std::int64_t b) {
     BlockData& d = blocks[static_cast<size_t>(b)];
     if (d.active) block_vertices(g, b, scratch.local(), d);
@@ -744,21 +1330,7 @@ Mesh uniform_dual_contour(const GridField& field, const SurfaceOptions& options,
     st.multi_sheet_cells += d.multi_sheet_cells;
     st.mass_point_vertices += d.qef_rejected;
   }
-  if (total_vertices == 0) {
-    std::ostringstream msg;
-    msg << "surface extraction: the isovalue " << options.iso
-        << " is above every sample: nothing is inside";
-    throw MeshingError(msg.str());
-  }
-  if (faces.unresolved > 0) {
-    std::ostringstream msg;
-    msg << "surface extraction: " << faces.unresolved
-        << " ambiguous faces could not be decided manifold (iso " << options.iso << ")";
-    throw MeshingError(msg.str());
-  }
-  if (total_vertices > std::numeric_limits<std::int32_t>::max()) {
-    throw MeshingError("surface extraction: more than 2^31 vertices; use --adaptive");
-  }
+  throw_if_unusable(total_vertices, faces.unresolved, options.iso);
   const auto t1 = Clock::now();
 
   for_blocks([&](std::int64_t b) {
@@ -821,37 +1393,8 @@ Mesh uniform_dual_contour(const GridField& field, const SurfaceOptions& options,
   for_blocks([&](std::int64_t b) {
     const BlockData& d = blocks[static_cast<size_t>(b)];
     std::int64_t out = quad_offset[static_cast<size_t>(b)];
-    for (size_t i = 0; i < d.quads.size(); ++i, ++out) {
-      const auto& q = d.quads[i];
-      if (options.quads) {
-        mesh.quads.cells[static_cast<size_t>(out)] =
-            mirror ? std::array<std::int32_t, 4>{q[3], q[2], q[1], q[0]} : q;
-        continue;
-      }
-      const int facing = facing_diagonals(pos, q, d.quad_dir[i]);
-      int diagonal = 0;
-      if (facing == 1 || facing == 2) {
-        diagonal = facing - 1;
-      } else {
-        diagonal = better_diagonal(
-            mesh.points[static_cast<size_t>(q[0])], mesh.points[static_cast<size_t>(q[1])],
-            mesh.points[static_cast<size_t>(q[2])], mesh.points[static_cast<size_t>(q[3])]);
-      }
-      std::array<std::int32_t, 3> ta, tb;
-      if (diagonal == 0) {
-        ta = {q[0], q[1], q[2]};
-        tb = {q[0], q[2], q[3]};
-      } else {
-        ta = {q[0], q[1], q[3]};
-        tb = {q[1], q[2], q[3]};
-      }
-      if (mirror) {
-        std::swap(ta[1], ta[2]);
-        std::swap(tb[1], tb[2]);
-      }
-      mesh.tris.cells[static_cast<size_t>(2 * out)] = ta;
-      mesh.tris.cells[static_cast<size_t>(2 * out + 1)] = tb;
-    }
+    for (size_t i = 0; i < d.quads.size(); ++i, ++out)
+      write_face(pos, mesh, d.quads[i], d.quad_dir[i], options.quads, mirror, out);
   });
   const auto t3 = Clock::now();
   if (stats != nullptr) {

@@ -7,8 +7,19 @@ namespace octomesh {
 
 /// Uniform dual contouring of {value = iso}; the contract is extract_surface's (contour/surface.h)
 /// with options.adaptive ignored. `stats` may be null.
+/// Stored fields (field.dense() != nullptr) take the bit-mask fast path: inside bits of every
+/// sample in one streaming pass, surface cells and sign-change edges found by word operations on
+/// x-rows of those bits, corner values read only in surface cells, output written in place.
+/// Computed fields take uniform_dual_contour_blocks. Both give the same mesh for stored fields
+/// (same vertices, faces and order, bit for bit).
 Mesh uniform_dual_contour(const GridField& field, const SurfaceOptions& options,
                           SurfaceStats* stats);
+
+/// The general path: the grid sampled block by block (8^3 cells), per-block outputs merged.
+/// Computed fields always take it; for stored fields it is the reference the fast path is tested
+/// against. Same contract as uniform_dual_contour.
+Mesh uniform_dual_contour_blocks(const GridField& field, const SurfaceOptions& options,
+                                 SurfaceStats* stats);
 
 /// The diagonal to split the quad (a, b, c, d) along: 0 for a-c (triangles abc, acd), 1 for b-d
 /// (triangles abd, bcd). A diagonal whose two triangles fold (normals at more than 90 degrees) is
