@@ -14,6 +14,7 @@
 #include "common/atomic_file.h"
 #include "common/errors.h"
 #include "common/progress.h"
+#include "hexmesh/hexahedralize.h"
 #include "mesh/mesh_io.h"
 #include "quality/report.h"
 #include "quality/tet_improve.h"
@@ -100,8 +101,18 @@ void run_tet(TetCli& cli) {
                                      {"non_positive_tets", stats.non_positive_tets}};
   if (!cli.no_improve) {
     PhaseTimer t(report, "improve");
-    const TetImproveStats s = improve_tets(mesh);
+    TetImproveOptions improve;
+    // Boundary vertices move along the isosurface (Newton steps on the interpolant).
+    improve.project = isosurface_projector(*input.field, cli.tet.iso);
+    const TetImproveStats s = improve_tets(mesh, improve);
     report.json()["improve"] = {{"moves", s.moves},
+                                {"boundary_moves", s.boundary_moves},
+                                {"edge_removals", s.edge_removals},
+                                {"face_swaps", s.face_swaps},
+                                {"contractions", s.contractions},
+                                {"rounds", s.rounds},
+                                {"bad_before", s.bad_before},
+                                {"bad_after", s.bad_after},
                                 {"refused", s.refused},
                                 {"min_mean_ratio_before", s.min_mean_ratio_before},
                                 {"min_mean_ratio_after", s.min_mean_ratio_after},

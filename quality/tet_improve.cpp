@@ -1,14 +1,17 @@
 #include "quality/tet_improve.h"
 
+#include <Eigen/Geometry>
 #include <tbb/parallel_for.h>
 
 #include <algorithm>
 #include <array>
 #include <cmath>
 #include <limits>
+#include <string>
+#include <utility>
 #include <vector>
 
-#include "quality/metrics.h"
+#include "common/errors.h"
 #include "quality/predicates.h"
 #include "quality/validate.h"
 
@@ -17,121 +20,709 @@ namespace octomesh {
 namespace {
 
 using Tet = std::array<std::int32_t, 4>;
+constexpr double kInf = std::numeric_limits<double>::infinity();
+constexpr double kPi = 3.14159265358979323846;
 
-std::array<Vec3, 4> corners(const Mesh& m, const Tet& t) {
-  return {m.points[static_cast<size_t>(t[0])], m.points[static_cast<size_t>(t[1])],
-          m.points[static_cast<size_t>(t[2])], m.points[static_cast<size_t>(t[3])]};
-}
+// The chosen measure (min dihedral, degrees) and the guard (mean ratio) of one tet.
+struct Quality {
+  double dihedral = -kInf;
+  double mean_ratio = -kInf;
+};
 
-// Mean ratio of a tet, or -infinity when it is not strictly positive (exact).
-double checked_quality(const Mesh& m, const Tet& t) {
-  const auto p = corners(m, t);
-  if (orient3d(p[0], p[1], p[2], p[3]) <= 0) return -std::numeric_limits<double>::infinity();
-  // Joe-Liu mean ratio, as in tet_metrics: 12 (3 |V|)^(2/3) / sum of squared edge lengths.
-  const double v = std::abs(tet_volume(p[0], p[1], p[2], p[3]));
+Quality tet_quality(const Vec3& a, const Vec3& b, const Vec3& c, const Vec3& d) {
+  Quality q;
+  if (orient3d(a, b, c, d) <= 0) return q;
+  const std::array<const Vec3*, 4> p = {&a, &b, &c, &d};
+  // Outward area vectors of the faces opposite each corner (kTetFaces order is per face; here
+  // face k is the one opposite corner k).
+  std::array<Vec3, 4> n;
+  n[0] = (c - b).cross(d - b);
+  n[1] = (d - a).cross(c - a);
+  n[2] = (b - a).cross(d - a);
+  n[3] = (c - a).cross(b - a);
+  std::array<double, 4> len;
+  for (int k = 0; k < 4; ++k) len[static_cast<size_t>(k)] = n[static_cast<size_t>(k)].norm();
+  double worst_cos = -1.0;
+  for (int k = 0; k < 4; ++k)
+    for (int l = k + 1; l < 4; ++l) {
+      const double den = len[static_cast<size_t>(k)] * len[static_cast<size_t>(l)];
+      const double cs =
+          den > 0.0 ? -n[static_cast<size_t>(k)].dot(n[static_cast<size_t>(l)]) / den : 1.0;
+      worst_cos = std::max(worst_cos, cs);
+    }
+  q.dihedral = std::acos(std::clamp(worst_cos, -1.0, 1.0)) * (180.0 / kPi);
+  const double v = (b - a).cross(c - a).dot(d - a) / 6.0;
   double l2 = 0.0;
-  for (int a = 0; a < 4; ++a)
-    for (int b = a + 1; b < 4; ++b) l2 += (p[a] - p[b]).squaredNorm();
-  return l2 > 0.0 ? 12.0 * std::cbrt(9.0 * v * v) / l2 : 0.0;
+  for (int i = 0; i < 4; ++i)
+    for (int j = i + 1; j < 4; ++j)
+      l2 += (*p[static_cast<size_t>(i)] - *p[static_cast<size_t>(j)]).squaredNorm();
+  q.mean_ratio = l2 > 0.0 ? 12.0 * std::cbrt(9.0 * v * v) / l2 : 0.0;
+  if (v <= 0.0) q.mean_ratio = 0.0;  // exactly positive but rounded to zero volume
+  return q;
 }
 
-void global_minima(const Mesh& m, double* mean_ratio, double* dihedral) {
-  *mean_ratio = std::numeric_limits<double>::infinity();
-  *dihedral = 180.0;
-  for (const Tet& t : m.tets.cells) {
-    const TetMetrics q = tet_metrics(corners(m, t));
-    *mean_ratio = std::min(*mean_ratio, q.mean_ratio);
-    *dihedral = std::min(*dihedral, q.min_dihedral);
+// The parity of the permutation that takes (0, 1, 2, 3) to (i0, i1, i2, i3): true when even.
+bool even_permutation(std::array<int, 4> p) {
+  int swaps = 0;
+  for (int i = 0; i < 4; ++i)
+    while (p[static_cast<size_t>(i)] != i) {
+      std::swap(p[static_cast<size_t>(i)], p[static_cast<size_t>(p[static_cast<size_t>(i)])]);
+      ++swaps;
+    }
+  return swaps % 2 == 0;
+}
+
+int index_in(const Tet& t, std::int32_t v) {
+  for (int k = 0; k < 4; ++k)
+    if (t[static_cast<size_t>(k)] == v) return k;
+  return -1;
+}
+
+// The other two vertices (x, y) of tet t containing a and b, ordered so that (a, b, x, y) has the
+// orientation of t.
+std::pair<std::int32_t, std::int32_t> opposite_edge(const Tet& t, std::int32_t a, std::int32_t b) {
+  const int ia = index_in(t, a), ib = index_in(t, b);
+  std::array<int, 4> perm = {ia, ib, -1, -1};
+  int k = 2;
+  for (int i = 0; i < 4; ++i)
+    if (i != ia && i != ib) perm[static_cast<size_t>(k++)] = i;
+  if (!even_permutation(perm)) std::swap(perm[2], perm[3]);
+  return {t[static_cast<size_t>(perm[2])], t[static_cast<size_t>(perm[3])]};
+}
+
+// The sub-mesh: the star of the active vertices, copied out of the mesh.
+class Work {
+ public:
+  // `original`: the positions of the mesh's points before improvement (boundary triangles are
+  // compared with their original normals).
+  Work(const TetImproveOptions& o, TetImproveStats& s, const std::vector<Vec3>& original)
+      : opt_(o), stats_(s), original_(original) {}
+
+  std::vector<std::int32_t> gid;  // local vertex -> global
+  std::vector<Vec3> P;
+  std::vector<char> active, boundary, fixed, removed;
+  std::vector<Tet> T;
+  std::vector<std::int32_t> mat;
+  std::vector<char> alive;
+  std::vector<Quality> q;
+  std::vector<std::vector<std::int32_t>> vt;  // vertex -> alive tets
+
+  std::int32_t add_vertex(std::int32_t global, const Vec3& p) {
+    gid.push_back(global);
+    P.push_back(p);
+    active.push_back(0);
+    boundary.push_back(0);
+    fixed.push_back(0);
+    removed.push_back(0);
+    vt.emplace_back();
+    return static_cast<std::int32_t>(P.size() - 1);
   }
-  if (m.tets.empty()) *mean_ratio = 0.0;
-}
 
-// Vertices on a boundary face of the tets (faces in one tet), plus tagged ones: never moved.
-std::vector<char> fixed_vertices(const Mesh& mesh) {
-  std::vector<char> fixed(mesh.points.size(), 0);
-  Mesh tets_only;
-  tets_only.points = mesh.points;
-  tets_only.tets = mesh.tets;
-  const Mesh boundary = boundary_surface(tets_only);
-  for (const auto& f : boundary.tris.cells)
-    for (std::int32_t v : f) fixed[static_cast<size_t>(v)] = 1;
-  for (size_t v = 0; v < mesh.point_tags.size() && v < fixed.size(); ++v)
-    if (mesh.point_tags[v] & (kTagBoundary | kTagInterface | kTagFeature)) fixed[v] = 1;
-  return fixed;
+  std::int32_t add_tet(const Tet& t, std::int32_t m, const Quality& qt) {
+    const auto id = static_cast<std::int32_t>(T.size());
+    T.push_back(t);
+    mat.push_back(m);
+    alive.push_back(1);
+    q.push_back(qt);
+    for (std::int32_t v : t) vt[static_cast<size_t>(v)].push_back(id);
+    return id;
+  }
+
+  void kill_tet(std::int32_t id) {
+    alive[static_cast<size_t>(id)] = 0;
+    for (std::int32_t v : T[static_cast<size_t>(id)]) {
+      auto& l = vt[static_cast<size_t>(v)];
+      l.erase(std::find(l.begin(), l.end(), id));
+    }
+  }
+
+  Quality quality_of(const Tet& t) const {
+    return tet_quality(P[static_cast<size_t>(t[0])], P[static_cast<size_t>(t[1])],
+                       P[static_cast<size_t>(t[2])], P[static_cast<size_t>(t[3])]);
+  }
+
+  // Boundary flags of the active vertices: on a face that only one tet of the star has (the star
+  // of an active vertex is complete, so such a face is on the mesh boundary).
+  void find_boundary() {
+    for (size_t v = 0; v < P.size(); ++v) {
+      if (!active[v]) continue;
+      for (std::int32_t t : vt[v]) {
+        for (const auto& f : kTetFaces) {
+          const Tet& tt = T[static_cast<size_t>(t)];
+          const std::int32_t a = tt[static_cast<size_t>(f[0])], b = tt[static_cast<size_t>(f[1])],
+                             c = tt[static_cast<size_t>(f[2])];
+          if (a != static_cast<std::int32_t>(v) && b != static_cast<std::int32_t>(v) &&
+              c != static_cast<std::int32_t>(v))
+            continue;
+          if (face_tets(a, b, c, t) < 0) boundary[v] = 1;
+        }
+      }
+    }
+  }
+
+  // The tet other than `except` that has face {a, b, c}, or -1. Searched in the star of an
+  // active corner when there is one (complete); otherwise a tet outside the sub-mesh may be
+  // missed, which only makes a face look like a boundary face (and operations skip it).
+  std::int32_t face_tets(std::int32_t a, std::int32_t b, std::int32_t c, std::int32_t except) const {
+    const std::int32_t s = active[static_cast<size_t>(a)]   ? a
+                           : active[static_cast<size_t>(b)] ? b
+                                                            : c;
+    for (std::int32_t t : vt[static_cast<size_t>(s)]) {
+      if (t == except) continue;
+      const Tet& tt = T[static_cast<size_t>(t)];
+      if (index_in(tt, a) >= 0 && index_in(tt, b) >= 0 && index_in(tt, c) >= 0) return t;
+    }
+    return -1;
+  }
+
+  bool one_material(const std::vector<std::int32_t>& tets) const {
+    for (std::int32_t t : tets)
+      if (mat[static_cast<size_t>(t)] != mat[static_cast<size_t>(tets[0])]) return false;
+    return true;
+  }
+
+  static void worst_of(const Quality& x, Quality* w) {
+    w->dihedral = std::min(w->dihedral, x.dihedral);
+    w->mean_ratio = std::min(w->mean_ratio, x.mean_ratio);
+  }
+  // Neither measure drops and one of them rises.
+  static bool better(const Quality& now, const Quality& old) {
+    return now.dihedral >= old.dihedral && now.mean_ratio >= old.mean_ratio &&
+           (now.dihedral > old.dihedral || now.mean_ratio > old.mean_ratio);
+  }
+  bool bad(const Quality& x) const {
+    return x.dihedral < opt_.target_dihedral || x.mean_ratio < opt_.target_mean_ratio;
+  }
+
+  // Edge removal of (a, b): false when not applicable or refused.
+  bool remove_edge(std::int32_t a, std::int32_t b) {
+    if (!active[static_cast<size_t>(a)] && !active[static_cast<size_t>(b)]) return false;
+    std::vector<std::int32_t> ring_tets;
+    const std::int32_t s = active[static_cast<size_t>(a)] ? a : b;
+    for (std::int32_t t : vt[static_cast<size_t>(s)])
+      if (index_in(T[static_cast<size_t>(t)], a) >= 0 && index_in(T[static_cast<size_t>(t)], b) >= 0)
+        ring_tets.push_back(t);
+    const int n = static_cast<int>(ring_tets.size());
+    if (n < 3 || n > opt_.max_ring || !one_material(ring_tets)) return false;
+    std::vector<std::pair<std::int32_t, std::int32_t>> link;
+    Quality old{kInf, kInf};
+    for (std::int32_t t : ring_tets) {
+      link.push_back(opposite_edge(T[static_cast<size_t>(t)], a, b));
+      worst_of(q[static_cast<size_t>(t)], &old);
+    }
+    // Chain the ring: x -> y, closed over all n tets (else the edge is on the boundary).
+    std::vector<std::int32_t> ring;
+    ring.push_back(link[0].first);
+    std::int32_t cur = link[0].second;
+    while (static_cast<int>(ring.size()) < n) {
+      if (cur == ring[0]) return false;
+      ring.push_back(cur);
+      bool found = false;
+      for (const auto& e : link)
+        if (e.first == cur) {
+          cur = e.second;
+          found = true;
+          break;
+        }
+      if (!found) return false;
+    }
+    if (cur != ring[0]) return false;
+    // Best triangulation of the ring polygon: best[i][j] over the sub-polygon i..j.
+    const auto tri_quality = [&](int i, int k, int j) {
+      Quality w{kInf, kInf};
+      const std::int32_t ri = ring[static_cast<size_t>(i)], rk = ring[static_cast<size_t>(k)],
+                         rj = ring[static_cast<size_t>(j)];
+      worst_of(quality_of({ri, rk, rj, b}), &w);
+      worst_of(quality_of({ri, rj, rk, a}), &w);
+      return w;
+    };
+    constexpr int kMax = 16;
+    std::array<std::array<Quality, kMax>, kMax> best;
+    std::array<std::array<int, kMax>, kMax> split;
+    for (int len = 2; len < n; ++len)
+      for (int i = 0; i + len < n; ++i) {
+        const int j = i + len;
+        Quality bq{-kInf, -kInf};
+        int bk = -1;
+        for (int k = i + 1; k < j; ++k) {
+          Quality w = tri_quality(i, k, j);
+          if (k - i >= 2) worst_of(best[static_cast<size_t>(i)][static_cast<size_t>(k)], &w);
+          if (j - k >= 2) worst_of(best[static_cast<size_t>(k)][static_cast<size_t>(j)], &w);
+          if (bk < 0 || w.dihedral > bq.dihedral) {
+            bq = w;
+            bk = k;
+          }
+        }
+        best[static_cast<size_t>(i)][static_cast<size_t>(j)] = bq;
+        split[static_cast<size_t>(i)][static_cast<size_t>(j)] = bk;
+      }
+    const Quality now = best[0][static_cast<size_t>(n - 1)];
+    if (!better(now, old)) return false;
+    const std::int32_t m = mat[static_cast<size_t>(ring_tets[0])];
+    for (std::int32_t t : ring_tets) kill_tet(t);
+    std::vector<std::array<int, 2>> stack = {{0, n - 1}};
+    while (!stack.empty()) {
+      const auto [i, j] = stack.back();
+      stack.pop_back();
+      if (j - i < 2) continue;
+      const int k = split[static_cast<size_t>(i)][static_cast<size_t>(j)];
+      const std::int32_t ri = ring[static_cast<size_t>(i)], rk = ring[static_cast<size_t>(k)],
+                         rj = ring[static_cast<size_t>(j)];
+      const Tet t1 = {ri, rk, rj, b}, t2 = {ri, rj, rk, a};
+      add_tet(t1, m, quality_of(t1));
+      add_tet(t2, m, quality_of(t2));
+      stack.push_back({i, k});
+      stack.push_back({k, j});
+    }
+    ++stats_.edge_removals;
+    return true;
+  }
+
+  // 2-3 swap of face `f` (kTetFaces index) of tet t.
+  bool swap_face(std::int32_t t, int f) {
+    const Tet& tt = T[static_cast<size_t>(t)];
+    // (a, b, c, d) with the orientation of t: face (a, b, c) seen from d counter-clockwise means
+    // the kTetFaces face reversed.
+    const auto& face = kTetFaces[static_cast<size_t>(f)];
+    const std::int32_t a = tt[static_cast<size_t>(face[0])], b = tt[static_cast<size_t>(face[2])],
+                       c = tt[static_cast<size_t>(face[1])];
+    std::int32_t d = -1;
+    for (std::int32_t v : tt)
+      if (v != a && v != b && v != c) d = v;
+    const std::int32_t other = face_tets(a, b, c, t);
+    if (other < 0 || mat[static_cast<size_t>(other)] != mat[static_cast<size_t>(t)]) return false;
+    std::int32_t e = -1;
+    for (std::int32_t v : T[static_cast<size_t>(other)])
+      if (v != a && v != b && v != c) e = v;
+    Quality old = q[static_cast<size_t>(t)];
+    worst_of(q[static_cast<size_t>(other)], &old);
+    const std::array<Tet, 3> nt = {{{a, b, e, d}, {b, c, e, d}, {c, a, e, d}}};
+    std::array<Quality, 3> nq;
+    Quality now{kInf, kInf};
+    for (size_t k = 0; k < 3; ++k) {
+      nq[k] = quality_of(nt[k]);
+      worst_of(nq[k], &now);
+      if (!better(now, old)) return false;
+    }
+    const std::int32_t m = mat[static_cast<size_t>(t)];
+    kill_tet(t);
+    kill_tet(other);
+    for (size_t k = 0; k < 3; ++k) add_tet(nt[k], m, nq[k]);
+    ++stats_.face_swaps;
+    return true;
+  }
+
+  // Contraction of the interior vertex u into its neighbour v (v keeps its position).
+  bool contract(std::int32_t u, std::int32_t v) {
+    const auto us = static_cast<size_t>(u), vs = static_cast<size_t>(v);
+    if (!active[us] || !active[vs] || boundary[us] || fixed[us] || removed[us]) return false;
+    const std::vector<std::int32_t>& su = vt[us];
+    if (su.empty() || !one_material(su)) return false;
+    // Link condition. Vertices and edges of the links.
+    std::vector<std::int32_t> nu, nv, luv;
+    std::vector<std::pair<std::int32_t, std::int32_t>> eu, ev, euv;
+    const auto pairs_of = [](const Tet& t, std::int32_t x,
+                             std::vector<std::pair<std::int32_t, std::int32_t>>* out,
+                             std::vector<std::int32_t>* verts) {
+      std::array<std::int32_t, 3> o;
+      int k = 0;
+      for (std::int32_t w : t)
+        if (w != x) o[static_cast<size_t>(k++)] = w;
+      for (int i = 0; i < 3; ++i) {
+        verts->push_back(o[static_cast<size_t>(i)]);
+        for (int j = i + 1; j < 3; ++j)
+          out->push_back(std::minmax(o[static_cast<size_t>(i)], o[static_cast<size_t>(j)]));
+      }
+    };
+    bool shares = false;
+    for (std::int32_t t : su) {
+      const Tet& tt = T[static_cast<size_t>(t)];
+      if (index_in(tt, v) >= 0) {
+        shares = true;
+        const auto [x, y] = opposite_edge(tt, u, v);
+        luv.push_back(x);
+        luv.push_back(y);
+        euv.push_back(std::minmax(x, y));
+      }
+      pairs_of(tt, u, &eu, &nu);
+    }
+    if (!shares) return false;
+    for (std::int32_t t : vt[vs]) pairs_of(T[static_cast<size_t>(t)], v, &ev, &nv);
+    const auto uniq = [](auto& x) {
+      std::sort(x.begin(), x.end());
+      x.erase(std::unique(x.begin(), x.end()), x.end());
+    };
+    uniq(nu);
+    uniq(nv);
+    uniq(luv);
+    uniq(eu);
+    uniq(ev);
+    uniq(euv);
+    std::vector<std::int32_t> common;
+    std::set_intersection(nu.begin(), nu.end(), nv.begin(), nv.end(), std::back_inserter(common));
+    for (std::int32_t w : common)
+      if (w != u && w != v && !std::binary_search(luv.begin(), luv.end(), w)) return false;
+    std::vector<std::pair<std::int32_t, std::int32_t>> ecommon;
+    std::set_intersection(eu.begin(), eu.end(), ev.begin(), ev.end(), std::back_inserter(ecommon));
+    for (const auto& e : ecommon) {
+      if (e.first == u || e.second == u || e.first == v || e.second == v) continue;
+      if (!std::binary_search(euv.begin(), euv.end(), e)) return false;
+    }
+    // Geometry and quality.
+    Quality old{kInf, kInf}, now{kInf, kInf};
+    std::vector<Tet> nt;
+    std::vector<Quality> nq;
+    for (std::int32_t t : su) {
+      worst_of(q[static_cast<size_t>(t)], &old);
+      Tet tt = T[static_cast<size_t>(t)];
+      if (index_in(tt, v) >= 0) continue;
+      tt[static_cast<size_t>(index_in(tt, u))] = v;
+      nt.push_back(tt);
+    }
+    for (const Tet& t : nt) {
+      nq.push_back(quality_of(t));
+      worst_of(nq.back(), &now);
+      if (!better(now, old)) return false;
+    }
+    const std::int32_t m = mat[static_cast<size_t>(su[0])];
+    const std::vector<std::int32_t> dead = su;
+    for (std::int32_t t : dead) kill_tet(t);
+    for (size_t k = 0; k < nt.size(); ++k) add_tet(nt[k], m, nq[k]);
+    removed[us] = 1;
+    ++stats_.contractions;
+    return true;
+  }
+
+  // Checks the star of v at the position P[v]: the worst quality, stopping early below `old`.
+  Quality star_quality(std::int32_t v, const Quality& old, std::vector<Quality>* trial) const {
+    Quality now{kInf, kInf};
+    trial->clear();
+    for (std::int32_t t : vt[static_cast<size_t>(v)]) {
+      trial->push_back(quality_of(T[static_cast<size_t>(t)]));
+      worst_of(trial->back(), &now);
+      if (!better(now, old)) break;
+    }
+    return now;
+  }
+
+  // The boundary faces of v, outward (counter-clockwise seen from outside).
+  void boundary_faces(std::int32_t v, std::vector<std::array<std::int32_t, 3>>* out) const {
+    out->clear();
+    for (std::int32_t t : vt[static_cast<size_t>(v)]) {
+      const Tet& tt = T[static_cast<size_t>(t)];
+      for (const auto& f : kTetFaces) {
+        const std::array<std::int32_t, 3> fc = {tt[static_cast<size_t>(f[0])],
+                                                tt[static_cast<size_t>(f[1])],
+                                                tt[static_cast<size_t>(f[2])]};
+        if (fc[0] != v && fc[1] != v && fc[2] != v) continue;
+        if (face_tets(fc[0], fc[1], fc[2], t) < 0) out->push_back(fc);
+      }
+    }
+  }
+
+  Vec3 normal(const std::array<std::int32_t, 3>& f) const {
+    const Vec3& a = P[static_cast<size_t>(f[0])];
+    return (P[static_cast<size_t>(f[1])] - a).cross(P[static_cast<size_t>(f[2])] - a);
+  }
+  Vec3 original_normal(const std::array<std::int32_t, 3>& f) const {
+    const auto at = [&](int k) -> const Vec3& {
+      return original_[static_cast<size_t>(gid[static_cast<size_t>(f[static_cast<size_t>(k)])])];
+    };
+    return (at(1) - at(0)).cross(at(2) - at(0));
+  }
+
+  // One smoothing attempt of vertex v; true when a move was committed.
+  bool smooth(std::int32_t v) {
+    const auto vs = static_cast<size_t>(v);
+    if (!active[vs] || fixed[vs] || removed[vs] || vt[vs].empty()) return false;
+    if (!one_material(vt[vs])) return false;
+    const bool on_boundary = boundary[vs];
+    if (on_boundary && !opt_.project) return false;
+    Quality old{kInf, kInf};
+    for (std::int32_t t : vt[vs]) worst_of(q[static_cast<size_t>(t)], &old);
+    if (!bad(old)) return false;
+    const Vec3 start = P[vs];
+    Vec3 target = Vec3::Zero();
+    std::vector<std::array<std::int32_t, 3>> faces;
+    std::vector<Vec3> normals;
+    if (!on_boundary) {
+      double weight = 0.0;
+      for (std::int32_t t : vt[vs]) {
+        const Tet& tt = T[static_cast<size_t>(t)];
+        const Vec3 &p0 = P[static_cast<size_t>(tt[0])], &p1 = P[static_cast<size_t>(tt[1])],
+                   &p2 = P[static_cast<size_t>(tt[2])], &p3 = P[static_cast<size_t>(tt[3])];
+        const double vol = std::max((p1 - p0).cross(p2 - p0).dot(p3 - p0), 0.0);
+        target += vol * 0.25 * (p0 + p1 + p2 + p3);
+        weight += vol;
+      }
+      if (!(weight > 0.0)) return false;
+      target /= weight;
+    } else {
+      boundary_faces(v, &faces);
+      if (faces.empty()) return false;
+      Vec3 centre = Vec3::Zero(), nsum = Vec3::Zero();
+      double area = 0.0;
+      for (const auto& f : faces) {
+        const Vec3 n = normal(f);
+        normals.push_back(original_normal(f));
+        const double a = n.norm();
+        centre += a * (P[static_cast<size_t>(f[0])] + P[static_cast<size_t>(f[1])] +
+                       P[static_cast<size_t>(f[2])]) /
+                  3.0;
+        area += a;
+        nsum += n;
+      }
+      if (!(area > 0.0) || !(nsum.norm() > 0.0)) return false;
+      centre /= area;
+      const Vec3 nn = nsum.normalized();
+      Vec3 d = centre - start;
+      d -= d.dot(nn) * nn;  // tangential part of the Laplace-Beltrami step
+      target = start + d;
+    }
+    const double cos_turn = std::cos(opt_.max_normal_turn * kPi / 180.0);
+    std::vector<Quality> trial;
+    double step = opt_.step;
+    for (int attempt = 0; attempt < 3; ++attempt, step *= 0.5) {
+      Vec3 p = start + step * (target - start);
+      if (on_boundary) {
+        const Vec3 flat = p;
+        p = opt_.project(flat);
+        if (p == flat) continue;  // the projection did not reach the surface
+      }
+      if (!p.allFinite() || p == start) continue;
+      P[vs] = p;
+      bool ok = true;
+      for (size_t k = 0; k < faces.size() && ok; ++k) {
+        const Vec3 n = normal(faces[k]);
+        const double den = n.norm() * normals[k].norm();
+        ok = den > 0.0 && n.dot(normals[k]) > cos_turn * den;
+      }
+      if (ok && better(star_quality(v, old, &trial), old)) {
+        const auto& st = vt[vs];
+        for (size_t k = 0; k < st.size(); ++k) q[static_cast<size_t>(st[k])] = trial[k];
+        if (on_boundary)
+          ++stats_.boundary_moves;
+        else
+          ++stats_.moves;
+        return true;
+      }
+      P[vs] = start;
+    }
+    ++stats_.refused;
+    return false;
+  }
+
+  // One round on the sub-mesh.
+  void run() {
+    find_boundary();
+    if (opt_.swaps) {
+      for (size_t t = 0; t < T.size(); ++t) {
+        if (!alive[t] || !bad(q[t])) continue;
+        bool done = false;
+        for (int e = 0; e < 6 && !done; ++e) {
+          static constexpr int kEdge[6][2] = {{0, 1}, {0, 2}, {0, 3}, {1, 2}, {1, 3}, {2, 3}};
+          const Tet tt = T[t];
+          done = remove_edge(tt[static_cast<size_t>(kEdge[e][0])], tt[static_cast<size_t>(kEdge[e][1])]);
+        }
+        for (int f = 0; f < 4 && !done; ++f) done = swap_face(static_cast<std::int32_t>(t), f);
+      }
+    }
+    if (opt_.contraction) {
+      for (size_t t = 0; t < T.size(); ++t) {
+        if (!alive[t] || !bad(q[t])) continue;
+        // Shortest edges first.
+        std::array<std::pair<double, int>, 6> edges;
+        static constexpr int kEdge[6][2] = {{0, 1}, {0, 2}, {0, 3}, {1, 2}, {1, 3}, {2, 3}};
+        const Tet tt = T[t];
+        for (int e = 0; e < 6; ++e)
+          edges[static_cast<size_t>(e)] = {
+              (P[static_cast<size_t>(tt[static_cast<size_t>(kEdge[e][0])])] -
+               P[static_cast<size_t>(tt[static_cast<size_t>(kEdge[e][1])])])
+                  .squaredNorm(),
+              e};
+        std::sort(edges.begin(), edges.end());
+        for (const auto& [len, e] : edges) {
+          const std::int32_t a = tt[static_cast<size_t>(kEdge[e][0])],
+                             b = tt[static_cast<size_t>(kEdge[e][1])];
+          if (contract(a, b) || contract(b, a)) break;
+        }
+      }
+    }
+    if (opt_.smoothing) {
+      for (int pass = 0; pass < opt_.smoothing_passes; ++pass) {
+        std::int64_t moved = 0;
+        for (size_t v = 0; v < P.size(); ++v) moved += smooth(static_cast<std::int32_t>(v));
+        if (moved == 0) break;
+      }
+    }
+  }
+
+ private:
+  const TetImproveOptions& opt_;
+  TetImproveStats& stats_;
+  const std::vector<Vec3>& original_;
+};
+
+void check_options(const TetImproveOptions& o) {
+  const auto fail = [](const std::string& what) { throw InputError("improve_tets: " + what); };
+  if (!(o.target_dihedral > 0.0 && o.target_dihedral <= 70.5))
+    fail("target_dihedral must be in (0, 70.5] degrees");
+  if (!(o.target_mean_ratio >= 0.0 && o.target_mean_ratio <= 1.0))
+    fail("target_mean_ratio must be in [0, 1]");
+  if (o.rounds < 0 || o.smoothing_passes < 0) fail("rounds and smoothing_passes must be >= 0");
+  if (!(o.step > 0.0 && o.step <= 1.0)) fail("step must be in (0, 1]");
+  if (o.max_ring < 3 || o.max_ring > 12) fail("max_ring must be in [3, 12]");
+  if (!(o.max_normal_turn > 0.0 && o.max_normal_turn < 90.0))
+    fail("max_normal_turn must be in (0, 90) degrees");
 }
 
 }  // namespace
 
+double tet_min_dihedral_checked(const Vec3& a, const Vec3& b, const Vec3& c, const Vec3& d) {
+  return tet_quality(a, b, c, d).dihedral;
+}
+
 TetImproveStats improve_tets(Mesh& mesh, const TetImproveOptions& options) {
   check_vertex_ids(mesh);
+  check_options(options);
   TetImproveStats stats;
-  global_minima(mesh, &stats.min_mean_ratio_before, &stats.min_dihedral_before);
-  const std::vector<char> fixed = fixed_vertices(mesh);
-  // Vertex -> incident tets (CSR).
-  const size_t n = mesh.points.size();
-  std::vector<std::int64_t> start(n + 1, 0);
-  for (const Tet& t : mesh.tets.cells)
-    for (std::int32_t v : t) ++start[static_cast<size_t>(v) + 1];
-  for (size_t v = 0; v < n; ++v) start[v + 1] += start[v];
-  std::vector<std::int32_t> incident(static_cast<size_t>(start[n]));
-  std::vector<std::int64_t> fill(start.begin(), start.end() - 1);
-  for (size_t t = 0; t < mesh.tets.size(); ++t)
-    for (std::int32_t v : mesh.tets.cells[t])
-      incident[static_cast<size_t>(fill[static_cast<size_t>(v)]++)] = static_cast<std::int32_t>(t);
-
-  // The quality of every tet, kept up to date as vertices move.
-  std::vector<double> quality(mesh.tets.size());
-  tbb::parallel_for(size_t{0}, mesh.tets.size(),
-                    [&](size_t t) { quality[t] = checked_quality(mesh, mesh.tets.cells[t]); });
-  std::vector<double> trial;
-  for (int pass = 0; pass < options.smoothing_passes; ++pass) {
-    std::int64_t moved_this_pass = 0;
-    for (size_t v = 0; v < n; ++v) {
-      if (fixed[v] || start[v] == start[v + 1]) continue;
-      double worst = std::numeric_limits<double>::infinity();
-      for (std::int64_t k = start[v]; k < start[v + 1]; ++k)
-        worst = std::min(worst, quality[static_cast<size_t>(incident[static_cast<size_t>(k)])]);
-      if (worst >= options.good_enough) continue;
-      Vec3 centre = Vec3::Zero();
-      double weight = 0.0;
-      for (std::int64_t k = start[v]; k < start[v + 1]; ++k) {
-        const Tet& t = mesh.tets.cells[static_cast<size_t>(incident[static_cast<size_t>(k)])];
-        const auto p = corners(mesh, t);
-        const double vol = std::max(tet_volume(p[0], p[1], p[2], p[3]), 0.0);
-        // The mass centre of the tet star: the centroid of each tet weighted by its volume.
-        centre += vol * 0.25 * (p[0] + p[1] + p[2] + p[3]);
-        weight += vol;
-      }
-      if (weight <= 0.0) continue;
-      centre /= weight;
-      const Vec3 old = mesh.points[v];
-      bool kept = false;
-      double step = options.step;
-      for (int attempt = 0; attempt < 3 && !kept; ++attempt, step *= 0.5) {
-        mesh.points[v] = old + step * (centre - old);
-        trial.clear();
-        double now = std::numeric_limits<double>::infinity();
-        for (std::int64_t k = start[v]; k < start[v + 1] && now > worst; ++k) {
-          trial.push_back(checked_quality(
-              mesh, mesh.tets.cells[static_cast<size_t>(incident[static_cast<size_t>(k)])]));
-          now = std::min(now, trial.back());
-        }
-        kept = now > worst;
-      }
-      if (kept) {
-        for (std::int64_t k = start[v]; k < start[v + 1]; ++k)
-          quality[static_cast<size_t>(incident[static_cast<size_t>(k)])] =
-              trial[static_cast<size_t>(k - start[v])];
-        ++stats.moves;
-        ++moved_this_pass;
-      } else {
-        mesh.points[v] = old;
-        ++stats.refused;
-      }
+  auto& cells = mesh.tets.cells;
+  stats.tets_before = static_cast<std::int64_t>(cells.size());
+  const auto quality_of = [&](const Tet& t) {
+    return tet_quality(mesh.points[static_cast<size_t>(t[0])], mesh.points[static_cast<size_t>(t[1])],
+                       mesh.points[static_cast<size_t>(t[2])], mesh.points[static_cast<size_t>(t[3])]);
+  };
+  const auto is_bad = [&](const Quality& x) {
+    return x.dihedral < options.target_dihedral || x.mean_ratio < options.target_mean_ratio;
+  };
+  std::vector<Quality> quality(cells.size());
+  tbb::parallel_for(size_t{0}, cells.size(), [&](size_t t) { quality[t] = quality_of(cells[t]); });
+  const auto minima = [&](double* mr, double* dih, std::int64_t* bad) {
+    *mr = kInf;
+    *dih = 180.0;
+    *bad = 0;
+    for (const Quality& qq : quality) {
+      *mr = std::min(*mr, qq.mean_ratio);
+      *dih = std::min(*dih, qq.dihedral);
+      *bad += is_bad(qq);
     }
-    if (moved_this_pass == 0) break;
+    if (quality.empty()) *mr = 0.0;
+  };
+  minima(&stats.min_mean_ratio_before, &stats.min_dihedral_before, &stats.bad_before);
+  const size_t n = mesh.points.size();
+  std::vector<char> fixed(n, 0), removed(n, 0);
+  for (size_t v = 0; v < mesh.point_tags.size() && v < n; ++v)
+    if (mesh.point_tags[v] & (kTagFeature | kTagInterface)) fixed[v] = 1;
+  const bool has_material = !mesh.tets.material.empty();
+  // Boundary triangles keep their ids (boundary vertices are never removed): their original
+  // normals bound the turn of every boundary move.
+  const std::vector<Vec3> original = options.project ? mesh.points : std::vector<Vec3>{};
+  std::vector<char> in_a(n, 0);
+  std::vector<std::int32_t> local(n, -1);
+  std::int64_t bad_prev = stats.bad_before;
+  for (int round = 0; round < options.rounds && bad_prev > 0; ++round) {
+    ++stats.rounds;
+    std::fill(in_a.begin(), in_a.end(), 0);
+    for (size_t t = 0; t < cells.size(); ++t)
+      if (is_bad(quality[t]))
+        for (std::int32_t v : cells[t]) in_a[static_cast<size_t>(v)] = 1;
+    Work w(options, stats, original);
+    std::vector<size_t> slots;  // global tets copied out
+    for (size_t t = 0; t < cells.size(); ++t) {
+      const Tet& c = cells[t];
+      if (!(in_a[static_cast<size_t>(c[0])] || in_a[static_cast<size_t>(c[1])] ||
+            in_a[static_cast<size_t>(c[2])] || in_a[static_cast<size_t>(c[3])]))
+        continue;
+      slots.push_back(t);
+      Tet lt;
+      for (size_t k = 0; k < 4; ++k) {
+        const auto g = static_cast<size_t>(c[k]);
+        if (local[g] < 0) {
+          local[g] = w.add_vertex(c[k], mesh.points[g]);
+          w.active.back() = in_a[g];
+          w.fixed.back() = fixed[g];
+        }
+        lt[k] = local[g];
+      }
+      w.add_tet(lt, has_material ? mesh.tets.material[t] : 0, quality[t]);
+    }
+    w.run();
+    // Write back: positions, removed vertices, and the alive tets into the slots (then appended,
+    // or the unused slots dropped).
+    for (size_t v = 0; v < w.P.size(); ++v) {
+      const auto g = static_cast<size_t>(w.gid[v]);
+      mesh.points[g] = w.P[v];
+      if (w.removed[v]) removed[g] = 1;
+      local[g] = -1;
+    }
+    std::vector<std::pair<Tet, std::int32_t>> out;
+    std::vector<Quality> out_q;
+    for (size_t t = 0; t < w.T.size(); ++t) {
+      if (!w.alive[t]) continue;
+      Tet g;
+      for (size_t k = 0; k < 4; ++k) g[k] = w.gid[static_cast<size_t>(w.T[t][k])];
+      out.push_back({g, w.mat[t]});
+      out_q.push_back(w.q[t]);
+    }
+    // A moved vertex changes the quality of tets outside the sub-mesh only if it is not active;
+    // only active vertices move, and their stars are all in the sub-mesh, so `quality` stays
+    // exact for the tets left in place.
+    std::vector<char> drop;
+    const size_t common = std::min(out.size(), slots.size());
+    for (size_t k = 0; k < common; ++k) {
+      cells[slots[k]] = out[k].first;
+      if (has_material) mesh.tets.material[slots[k]] = out[k].second;
+      quality[slots[k]] = out_q[k];
+    }
+    for (size_t k = common; k < out.size(); ++k) {
+      cells.push_back(out[k].first);
+      if (has_material) mesh.tets.material.push_back(out[k].second);
+      quality.push_back(out_q[k]);
+    }
+    if (slots.size() > out.size()) {
+      drop.assign(cells.size(), 0);
+      for (size_t k = common; k < slots.size(); ++k) drop[slots[k]] = 1;
+      size_t j = 0;
+      for (size_t t = 0; t < cells.size(); ++t) {
+        if (drop[t]) continue;
+        cells[j] = cells[t];
+        if (has_material) mesh.tets.material[j] = mesh.tets.material[t];
+        quality[j] = quality[t];
+        ++j;
+      }
+      cells.resize(j);
+      if (has_material) mesh.tets.material.resize(j);
+      quality.resize(j);
+    }
+    std::int64_t bad = 0;
+    for (const Quality& qq : quality) bad += is_bad(qq);
+    if (bad >= bad_prev && round > 0) {
+      bad_prev = bad;
+      break;
+    }
+    bad_prev = bad;
   }
-  global_minima(mesh, &stats.min_mean_ratio_after, &stats.min_dihedral_after);
+  // Remove the contracted vertices (order kept).
+  if (std::find(removed.begin(), removed.end(), 1) != removed.end()) {
+    std::vector<std::int32_t> map(n, -1);
+    std::int32_t next = 0;
+    for (size_t v = 0; v < n; ++v) {
+      if (removed[v]) continue;
+      map[v] = next;
+      mesh.points[static_cast<size_t>(next)] = mesh.points[v];
+      if (v < mesh.point_tags.size())
+        mesh.point_tags[static_cast<size_t>(next)] = mesh.point_tags[v];
+      ++next;
+    }
+    mesh.points.resize(static_cast<size_t>(next));
+    if (mesh.point_tags.size() > static_cast<size_t>(next))
+      mesh.point_tags.resize(static_cast<size_t>(next));
+    for (Tet& t : cells)
+      for (std::int32_t& v : t) v = map[static_cast<size_t>(v)];
+    stats.point_map = std::move(map);
+  }
+  stats.tets_after = static_cast<std::int64_t>(cells.size());
+  minima(&stats.min_mean_ratio_after, &stats.min_dihedral_after, &stats.bad_after);
   return stats;
 }
 

@@ -1,45 +1,89 @@
-// Quality improvement of any tetrahedral mesh by vertex smoothing, every move checked before it is
-// committed (seeds/003, "Quality Improvement": interior vertices to the mass centre of their
-// neighbourhood).
+// Quality improvement of any tetrahedral mesh (seeds/003, "Quality Improvement" and
+// "Edge-Contraction and Smoothing"): topological operations and vertex smoothing, every change
+// checked before it is committed.
 //
-// What is done: interior vertices (not on the boundary faces, not tagged kTagBoundary or
-// kTagInterface) are moved towards the volume-weighted mass centre of their incident tets; a move
-// is kept only when every incident tet stays positive (exact orient3d) and the worst mean ratio
-// (Joe-Liu) of the incident tets gets strictly better. So the mesh's minimum quality never
-// drops, no tet is inverted, the connectivity and the boundary (positions and faces) are kept.
-// NOT YET DONE (tracker #4, item 2): edge contraction, 2-3 / 3-2 swaps, and the boundary flow
-// (Laplace-Beltrami + projection through `project`, which is accepted but unused).
+// The measures are the minimum dihedral angle of a tet and its Joe-Liu mean ratio. Work is local:
+// only the tets whose minimum dihedral angle is below `target_dihedral` or whose mean ratio is
+// below `target_mean_ratio` are worked on, through the star of their vertices (a sub-mesh copied out,
+// changed, and written back); a round is repeated while it helps. In each round, on each bad tet:
+//  1. edge removal (3-2, 4-4, 5-6, 6-8, 7-10: the ring of tets around an interior edge replaced
+//     by the best triangulation of the ring polygon joined to the edge's two ends, dynamic
+//     programming) and 2-3 face swaps;
+//  2. contraction of its edges into one end: an interior vertex is merged into a neighbour (which
+//     keeps its position), when the link condition holds (Lk(u) n Lk(v) = Lk(uv), vertices and
+//     edges); boundary vertices are never removed, so the boundary triangles are kept;
+//  3. smoothing of its vertices: interior vertices towards the volume-weighted mass centre of
+//     their star; boundary vertices (when `project` is given) by one step of the discrete
+//     Laplace-Beltrami flow (area-weighted centroid of their boundary triangles, tangential part
+//     only), then mapped back onto the modelled surface by `project`; a move of a boundary vertex
+//     is refused when one of its boundary triangles would have turned by more than
+//     `max_normal_turn` degrees from its normal before improvement, or degenerates (no fold).
+//     Step 1, 1/2, 1/4 of the way are tried.
+// A change is committed only when every new tet is positive (exact orient3d), and neither the
+// minimum dihedral angle nor the minimum mean ratio of the new tets is smaller than that of the
+// tets they replace, one of them being strictly larger. So neither the mesh's minimum dihedral angle nor its minimum
+// mean ratio ever drops, no tet is inverted, the boundary triangles stay (boundary vertices only
+// move along the surface), and the mesh stays conforming. Vertices tagged kTagFeature or
+// kTagInterface never move, and no topological change touches tets of two materials, so
+// material interfaces are kept. Contracted vertices are removed from mesh.points (ids are
+// compacted, order kept; boundary vertices are never removed).
+// NOT YET DONE: contraction of boundary edges (boundary vertices are only moved).
+// Deterministic (serial local work; per-tet quality evaluated in parallel).
 #pragma once
 
 #include <cstdint>
 #include <functional>
+#include <vector>
 
 #include "mesh/mesh.h"
 
 namespace octomesh {
 
 struct TetImproveOptions {
-  int smoothing_passes = 4;  // sweeps over the interior vertices
-  /// Fraction of the way to the mass centre tried first; halved (twice) when refused.
-  double step = 1.0;
-  /// Vertices whose incident tets all have a mean ratio at or above this are left alone (the
-  /// regular interior of octree meshes: most of the work saved).
-  double good_enough = 0.5;
-  /// Maps a point near the boundary back onto the modelled surface (physical, mm). Reserved for
-  /// the boundary flow; may be empty.
+  /// Tets with a smaller minimum dihedral angle (degrees) are worked on.
+  double target_dihedral = 30.0;
+  /// ... or a smaller mean ratio.
+  double target_mean_ratio = 0.5;
+  int rounds = 4;            // rounds of (swaps, contractions, smoothing) over the bad tets
+  int smoothing_passes = 3;  // smoothing sweeps per round
+  double step = 1.0;         // fraction of the way to the smoothing target tried first
+  bool swaps = true;         // edge removal and 2-3 face swaps
+  bool contraction = true;   // interior edge contraction
+  bool smoothing = true;     // interior (and, with `project`, boundary) smoothing
+  int max_ring = 7;          // largest ring of tets around an edge that edge removal tries
+  /// The largest turn (degrees) of a boundary triangle's normal from its normal before
+  /// improvement.
+  double max_normal_turn = 30.0;
+  /// Maps a point near the boundary back onto the modelled surface (physical, mm). Empty:
+  /// boundary vertices never move.
   std::function<Vec3(const Vec3&)> project;
 };
 
 struct TetImproveStats {
-  std::int64_t moves = 0;    // vertex moves committed
-  std::int64_t refused = 0;  // moves tried and refused (all step sizes)
+  std::int64_t moves = 0;           // interior vertex moves committed
+  std::int64_t boundary_moves = 0;  // boundary vertex moves committed
+  std::int64_t refused = 0;         // moves tried and refused (all step sizes)
+  std::int64_t edge_removals = 0;   // edge removals committed (3-2 included)
+  std::int64_t face_swaps = 0;      // 2-3 swaps committed
+  std::int64_t contractions = 0;    // edges contracted (one vertex removed each)
+  std::int64_t tets_before = 0, tets_after = 0;
+  std::int64_t bad_before = 0, bad_after = 0;  // tets under a target
+  int rounds = 0;                              // rounds run
   double min_mean_ratio_before = 0.0, min_mean_ratio_after = 0.0;
   double min_dihedral_before = 0.0, min_dihedral_after = 0.0;  // degrees
+  /// Old point id -> new point id (-1 for a contracted point); empty when no point was removed.
+  std::vector<std::int32_t> point_map;
 };
 
-/// Improves `mesh.tets` in place as described above; other cell blocks are left alone.
+/// Improves `mesh.tets` in place as described above; other cell blocks are left alone (they keep
+/// referring to the same points only when no vertex is contracted: use a mesh of tets only).
 /// \pre every tet positive (inverted tets are never made worse, but not repaired either).
-/// Throws InputError when a tet references a vertex outside the points.
+/// Throws InputError when a tet references a vertex outside the points or an option is out of
+/// range.
 TetImproveStats improve_tets(Mesh& mesh, const TetImproveOptions& options = {});
+
+/// Minimum dihedral angle (degrees) of the tet (a, b, c, d), or -infinity when it is not strictly
+/// positive (exact orient3d). Used as the quality measure above.
+double tet_min_dihedral_checked(const Vec3& a, const Vec3& b, const Vec3& c, const Vec3& d);
 
 }  // namespace octomesh

@@ -1,9 +1,12 @@
 // improve_tets (quality/tet_improve.h) on meshes from tetrahedralize: a property test over random
-// volumes (the minimum quality never drops, no tet is inverted, the boundary never moves) and the
-// gain on a sphere.
+// volumes (the minimum quality never drops, no tet is inverted, the boundary triangles are kept
+// and their vertices stay on the isosurface) and the gain on implicit shapes.
 #include <gtest/gtest.h>
 
+#include <algorithm>
+#include <array>
 #include <cmath>
+#include <functional>
 #include <cstdio>
 #include <random>
 #include <vector>
@@ -44,8 +47,55 @@ Volume random_blobs(unsigned seed, int n) {
   return v;
 }
 
-TEST(TetImprove, NeverLowersTheMinimumQualityNorInvertsNorMovesTheBoundary) {
+// Newton steps along the gradient onto value = iso (index coordinates inside), or the point
+// itself when the walk does not converge.
+std::function<Vec3(const Vec3&)> onto_isosurface(const GridField& f, double iso) {
+  return [&f, iso](const Vec3& x) {
+    Vec3 p = f.geometry().to_index(x);
+    for (int it = 0; it < 20; ++it) {
+      const double r = f.value(p) - iso;
+      const Vec3 g = f.gradient(p);
+      const double gg = g.squaredNorm();
+      if (!(gg > 0.0)) break;
+      if (std::abs(r) < 1e-7 * std::sqrt(gg)) return f.geometry().to_physical(p);
+      p -= r * g / gg;
+    }
+    return x;
+  };
+}
+
+// Distance (voxels, first order) of a point to the isosurface.
+double iso_distance(const GridField& f, double iso, const Vec3& x) {
+  const Vec3 p = f.geometry().to_index(x);
+  return std::abs(f.value(p) - iso) / std::max(f.gradient(p).norm(), 1e-12);
+}
+
+double verdict_min_dihedral(const Mesh& m) {
+  double d = 180.0;
+  for (const auto& t : m.tets.cells)
+    d = std::min(d, tet_metrics({m.points[static_cast<size_t>(t[0])],
+                                 m.points[static_cast<size_t>(t[1])],
+                                 m.points[static_cast<size_t>(t[2])],
+                                 m.points[static_cast<size_t>(t[3])]})
+                        .min_dihedral);
+  return d;
+}
+
+// The oriented boundary triangles, each rotated to start at its smallest id, sorted.
+std::vector<std::array<std::int32_t, 3>> sorted_boundary(const Mesh& m) {
+  std::vector<std::array<std::int32_t, 3>> f = boundary_surface(m).tris.cells;
+  for (auto& t : f) std::rotate(t.begin(), std::min_element(t.begin(), t.end()), t.end());
+  std::sort(f.begin(), f.end());
+  return f;
+}
+
+// The property test: on random volumes (uniform and adaptive), with the boundary flow on, the
+// minimum dihedral angle and mean ratio never drop, no tet is inverted, the mesh stays
+// conforming with the same boundary triangles (same vertex ids), boundary vertices that moved lie
+// on the isosurface, the others did not move.
+TEST(TetImprove, NeverLowersTheMinimumQualityNorInvertsAndKeepsTheBoundaryOnTheSurface) {
   int meshed = 0;
+  std::int64_t removals = 0, contractions = 0, boundary_moves = 0, moves = 0;
   for (unsigned seed = 1; seed <= 12; ++seed) {
     const Volume volume = random_blobs(seed, 22);
     const VolumeField field(volume);
@@ -61,39 +111,145 @@ TEST(TetImprove, NeverLowersTheMinimumQualityNorInvertsNorMovesTheBoundary) {
     ++meshed;
     const VolumeCheck before = check_volume(mesh);
     const Mesh original = mesh;
-    const TetImproveStats s = improve_tets(mesh);
+    TetImproveOptions io;
+    io.project = onto_isosurface(field, o.iso);
+    const TetImproveStats s = improve_tets(mesh, io);
     const VolumeCheck after = check_volume(mesh);
     EXPECT_GE(s.min_mean_ratio_after, s.min_mean_ratio_before) << "seed " << seed;
+    EXPECT_GE(s.min_dihedral_after, s.min_dihedral_before) << "seed " << seed;
+    EXPECT_GE(verdict_min_dihedral(mesh), verdict_min_dihedral(original) - 1e-9) << seed;
+    EXPECT_LE(s.bad_after, s.bad_before) << "seed " << seed;
     EXPECT_LE(after.inverted, before.inverted) << "seed " << seed;
+    if (!o.adaptive) {
+      EXPECT_EQ(after.inverted, 0) << "seed " << seed;
+    }
+    EXPECT_EQ(after.conforming(), before.conforming()) << "seed " << seed;
+    EXPECT_EQ(after.boundary.closed_manifold(), before.boundary.closed_manifold()) << seed;
     EXPECT_EQ(after.boundary_faces, before.boundary_faces);
-    EXPECT_NEAR(after.total_volume, before.total_volume, 1e-9 * before.total_volume);
-    EXPECT_GT(s.moves, 0);
-    EXPECT_TRUE(mesh.tets.cells == original.tets.cells);
+    // Boundary vertices move from the dual-contouring points onto the interpolant's isosurface.
+    EXPECT_NEAR(after.total_volume, before.total_volume, 0.03 * before.total_volume);
+    EXPECT_EQ(static_cast<std::int64_t>(original.points.size() - mesh.points.size()),
+              s.contractions);
+    // The original boundary triangles with the ids after contraction: none was removed.
+    std::vector<std::array<std::int32_t, 3>> renamed = sorted_boundary(original);
+    if (!s.point_map.empty()) {
+      for (auto& t : renamed)
+        for (std::int32_t& v : t) v = s.point_map[static_cast<size_t>(v)];
+    }
+    for (auto& t : renamed) std::rotate(t.begin(), std::min_element(t.begin(), t.end()), t.end());
+    std::sort(renamed.begin(), renamed.end());
+    EXPECT_TRUE(sorted_boundary(mesh) == renamed) << "seed " << seed;
     const Mesh boundary = boundary_surface(original);
-    bool still = true;
+    std::vector<char> on(original.points.size(), 0);
     for (const auto& f : boundary.tris.cells)
-      for (std::int32_t v : f)
-        still =
-            still && mesh.points[static_cast<size_t>(v)] == original.points[static_cast<size_t>(v)];
+      for (std::int32_t v : f) on[static_cast<size_t>(v)] = 1;
+    int off = 0;
+    for (size_t v = 0; v < on.size(); ++v) {
+      if (!on[v]) continue;
+      const Vec3& now =
+          mesh.points[s.point_map.empty() ? v : static_cast<size_t>(s.point_map[v])];
+      if (now != original.points[v] && iso_distance(field, o.iso, now) > 1e-5) ++off;
+    }
+    EXPECT_EQ(off, 0) << "seed " << seed;
+    // Without a projection the boundary vertices stay where they are: same volume.
+    Mesh fixed = original;
+    const TetImproveStats sf = improve_tets(fixed);
+    EXPECT_EQ(sf.boundary_moves, 0);
+    EXPECT_GE(sf.min_dihedral_after, sf.min_dihedral_before) << "seed " << seed;
+    EXPECT_GE(sf.min_mean_ratio_after, sf.min_mean_ratio_before) << "seed " << seed;
+    EXPECT_NEAR(check_volume(fixed).total_volume, before.total_volume,
+                1e-9 * before.total_volume);
+    bool still = true;
+    for (size_t v = 0; v < on.size(); ++v)
+      still = still && (!on[v] || fixed.points[sf.point_map.empty()
+                                                     ? v
+                                                     : static_cast<size_t>(sf.point_map[v])] ==
+                                          original.points[v]);
     EXPECT_TRUE(still) << "seed " << seed;
+    removals += s.edge_removals + s.face_swaps;
+    contractions += s.contractions;
+    boundary_moves += s.boundary_moves;
+    moves += s.moves;
   }
   EXPECT_GE(meshed, 8);
+  // Every operator was used somewhere.
+  EXPECT_GT(removals, 0);
+  EXPECT_GT(contractions, 0);
+  EXPECT_GT(boundary_moves, 0);
+  EXPECT_GT(moves, 0);
 }
 
-TEST(TetImprove, RaisesTheWorstInteriorQualityOfTheSphere) {
+TEST(TetImprove, RaisesTheWorstQualityOfTheSphere) {
   const auto sphere = make_sphere(Vec3::Zero(), 20.0);
   const ImplicitField field(sphere, grid_for(*sphere, 48));
   TetOptions o;
   Mesh mesh = tetrahedralize(field, o);
-  const TetImproveStats s = improve_tets(mesh);
+  Mesh fixed = mesh;
+  TetImproveOptions io;
+  io.project = onto_isosurface(field, 0.0);
+  const TetImproveStats s = improve_tets(mesh, io);
   std::printf("sphere: mean ratio %.4f -> %.4f, min dihedral %.3f -> %.3f, %lld moves\n",
               s.min_mean_ratio_before, s.min_mean_ratio_after, s.min_dihedral_before,
               s.min_dihedral_after, static_cast<long long>(s.moves));
   EXPECT_GT(s.min_mean_ratio_after, s.min_mean_ratio_before);
-  // The tracker's target (aim 15 degrees): reached on the sphere by interior smoothing alone.
+  // The tracker's target (aim 15 degrees).
   EXPECT_GE(s.min_dihedral_after, 15.0);
   EXPECT_GE(s.min_mean_ratio_after, 0.4);
   EXPECT_EQ(check_volume(mesh).inverted, 0);
+  EXPECT_NEAR(check_volume(mesh).total_volume, 4.0 / 3.0 * M_PI * 20.0 * 20.0 * 20.0,
+              0.01 * 4.0 / 3.0 * M_PI * 20.0 * 20.0 * 20.0);
+  // With the boundary fixed (no projection) the slivers between surface vertices remain, but the
+  // aim is still reached.
+  const TetImproveStats sf = improve_tets(fixed);
+  std::printf("sphere, boundary fixed: mean ratio %.4f -> %.4f, min dihedral %.3f -> %.3f\n",
+              sf.min_mean_ratio_before, sf.min_mean_ratio_after, sf.min_dihedral_before,
+              sf.min_dihedral_after);
+  EXPECT_GE(sf.min_dihedral_after, 15.0);
+  EXPECT_GT(sf.min_mean_ratio_after, 0.35);
+}
+
+// With the boundary flow: the worst tets of octree meshes lie at the surface (slivers between
+// dual-contouring vertices). Sphere and torus at 48^3, uniform and adaptive.
+struct Shape {
+  const char* name;
+  ImplicitPtr f;
+  bool adaptive;
+};
+
+TEST(TetImprove, ImplicitShapesWithTheBoundaryFlowReachTheTarget) {
+  const std::vector<Shape> shapes = {
+      {"sphere", make_sphere(Vec3::Zero(), 20.0), false},
+      {"torus", make_torus(Vec3::Zero(), 14.0, 6.0), false},
+      {"sphere adaptive", make_sphere(Vec3::Zero(), 20.0), true},
+      {"torus adaptive", make_torus(Vec3::Zero(), 14.0, 6.0), true}};
+  for (const Shape& sh : shapes) {
+    const ImplicitField field(sh.f, grid_for(*sh.f, 48));
+    TetOptions o;
+    o.adaptive = sh.adaptive;
+    Mesh mesh = tetrahedralize(field, o);
+    TetImproveOptions io;
+    io.project = onto_isosurface(field, 0.0);
+    const TetImproveStats s = improve_tets(mesh, io);
+    double far = 0.0;
+    for (const auto& f : boundary_surface(mesh).tris.cells)
+      for (std::int32_t v : f)
+        far = std::max(far, iso_distance(field, 0.0, mesh.points[static_cast<size_t>(v)]));
+    std::printf(
+        "%s: %lld -> %lld tets, min dihedral %.2f -> %.2f, mean ratio %.3f -> %.3f, bad %lld -> "
+        "%lld, %lld moves, %lld boundary moves, %lld removals, %lld swaps, %lld contractions, "
+        "boundary within %.3f voxel\n",
+        sh.name, static_cast<long long>(s.tets_before), static_cast<long long>(s.tets_after),
+        s.min_dihedral_before, s.min_dihedral_after, s.min_mean_ratio_before,
+        s.min_mean_ratio_after, static_cast<long long>(s.bad_before),
+        static_cast<long long>(s.bad_after), static_cast<long long>(s.moves),
+        static_cast<long long>(s.boundary_moves), static_cast<long long>(s.edge_removals),
+        static_cast<long long>(s.face_swaps), static_cast<long long>(s.contractions), far);
+    EXPECT_GE(s.min_dihedral_after, 15.0) << sh.name;  // the tracker's aim
+    EXPECT_LT(far, 0.5) << sh.name;
+    const VolumeCheck vc = check_volume(mesh);
+    EXPECT_EQ(vc.inverted, 0) << sh.name;
+    EXPECT_TRUE(vc.valid()) << sh.name;
+  }
 }
 
 }  // namespace
