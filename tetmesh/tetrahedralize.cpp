@@ -671,12 +671,147 @@ void tetrahedralize_adaptive(const GridField& field, const TetOptions& options, 
 
 // ---- repairs that keep the boundary -----------------------------------------------------------
 
+// Fills a gap that no fan from one of its vertices fills: the gap together with the tets around
+// its interior (non-surface) vertices is one region, fanned from one point (an interior vertex of
+// the gap where it stands, or moved towards the centroid of the region's boundary, or the
+// centroid), when every tet of the fan is positive; the region's tets are then replaced. The
+// rest is fanned from an added interior point, when one sees every face of the gap.
+void refill_around_cavities(TetBuilder& out, std::vector<std::vector<Tri>>& cavities,
+                            std::int32_t first_interior, TetStats& stats) {
+  if (cavities.empty()) return;
+  std::vector<Tet>& tets = out.tets();
+  const size_t np = out.points().size();
+  // Tets around the interior vertices of the gaps.
+  std::vector<char> wanted(np, 0);
+  for (const auto& cavity : cavities)
+    for (const Tri& f : cavity)
+      for (std::int32_t v : f)
+        if (v >= first_interior) wanted[static_cast<size_t>(v)] = 1;
+  std::unordered_map<std::int32_t, std::vector<std::int32_t>> star;
+  for (size_t t = 0; t < tets.size(); ++t)
+    for (std::int32_t v : tets[t])
+      if (wanted[static_cast<size_t>(v)]) star[v].push_back(static_cast<std::int32_t>(t));
+  std::vector<char> removed(tets.size(), 0);
+  std::vector<Tet> added;
+  for (auto& cavity : cavities) {
+    std::vector<std::int32_t> inner;
+    for (const Tri& f : cavity)
+      for (std::int32_t v : f)
+        if (v >= first_interior) inner.push_back(v);
+    std::sort(inner.begin(), inner.end());
+    inner.erase(std::unique(inner.begin(), inner.end()), inner.end());
+    std::vector<std::int32_t> region;
+    for (std::int32_t v : inner) {
+      const auto it = star.find(v);
+      if (it != star.end()) region.insert(region.end(), it->second.begin(), it->second.end());
+    }
+    std::sort(region.begin(), region.end());
+    region.erase(std::unique(region.begin(), region.end()), region.end());
+    bool taken = false;
+    for (std::int32_t t : region) taken = taken || removed[static_cast<size_t>(t)];
+    bool done = false;
+    if (!inner.empty() && !taken) {
+      // The region's boundary: the gap's faces (as they are: the gap is on their positive side)
+      // and the region tets' faces reversed, without the faces that occur twice.
+      std::vector<std::pair<TriKey, Tri>> all;
+      for (const Tri& f : cavity) all.push_back({tri_key(f[0], f[1], f[2]), f});
+      for (std::int32_t t : region) {
+        const Tet& tt = tets[static_cast<size_t>(t)];
+        for (const auto& f : kTetFaces) {
+          const Tri tri{tt[f[0]], tt[f[2]], tt[f[1]]};
+          all.push_back({tri_key(tri[0], tri[1], tri[2]), tri});
+        }
+      }
+      std::sort(all.begin(), all.end(),
+                [](const auto& a, const auto& b) { return a.first < b.first; });
+      std::vector<Tri> boundary;
+      bool closed = true;
+      for (size_t i = 0; i < all.size();) {
+        size_t j = i;
+        while (j < all.size() && all[i].first == all[j].first) ++j;
+        if (j - i == 1) boundary.push_back(all[i].second);
+        if (j - i > 2) closed = false;
+        i = j;
+      }
+      Vec3 centre = Vec3::Zero();
+      size_t nb = 0;
+      for (const Tri& f : boundary)
+        for (std::int32_t v : f) {
+          centre += out.point(v);
+          ++nb;
+        }
+      if (nb > 0) centre /= static_cast<double>(nb);
+      const bool inner_on_boundary = [&] {
+        for (const Tri& f : boundary)
+          for (std::int32_t v : f)
+            if (std::binary_search(inner.begin(), inner.end(), v)) return true;
+        return false;
+      }();
+      if (closed && !inner_on_boundary) {
+        for (std::int32_t x : inner) {
+          const Vec3 old = out.point(x);
+          for (double f : {0.0, 0.25, 0.5, 0.75, 1.0}) {
+            out.points()[static_cast<size_t>(x)] = old + f * (centre - old);
+            std::vector<Tet> split;
+            for (const Tri& b : boundary) split.push_back({b[0], b[1], b[2], x});
+            bool ok = true;
+            for (const Tet& t : split) ok = ok && out.positive(t);
+            if (ok) {
+              for (std::int32_t t : region) removed[static_cast<size_t>(t)] = 1;
+              added.insert(added.end(), split.begin(), split.end());
+              done = true;
+              break;
+            }
+          }
+          if (done) break;
+          out.points()[static_cast<size_t>(x)] = old;
+        }
+      }
+    }
+    if (!done) {
+      std::vector<std::int32_t> corners;
+      for (const Tri& f : cavity) corners.insert(corners.end(), f.begin(), f.end());
+      std::sort(corners.begin(), corners.end());
+      corners.erase(std::unique(corners.begin(), corners.end()), corners.end());
+      Vec3 c = Vec3::Zero();
+      for (std::int32_t v : corners) c += out.point(v);
+      c /= static_cast<double>(corners.size());
+      std::vector<Vec3> candidates{c};
+      for (std::int32_t v : corners) candidates.push_back(0.5 * (c + out.point(v)));
+      const std::int32_t x = out.add_point(c);
+      std::vector<Tet> split;
+      for (const Tri& f : cavity) split.push_back({f[0], f[1], f[2], x});
+      for (const Vec3& at : candidates) {
+        out.points().back() = at;
+        bool ok = true;
+        for (const Tet& t : split) ok = ok && out.positive(t);
+        if (ok) {
+          added.insert(added.end(), split.begin(), split.end());
+          done = true;
+          break;
+        }
+      }
+      if (done) {
+        ++stats.steiner_points;
+      } else {
+        out.points().pop_back();
+        ++stats.unresolved_cavities;
+      }
+    }
+  }
+  size_t kept = 0;
+  for (size_t t = 0; t < tets.size(); ++t)
+    if (!removed[t]) tets[kept++] = tets[t];
+  tets.resize(kept);
+  tets.insert(tets.end(), added.begin(), added.end());
+}
+
 // Where one inside corner of a cell touches two surface sheets (the inside is connected across an
 // ambiguous face), the pyramids on either sheet leave a closed gap between them. Its faces are
 // the faces in one tet that are not surface triangles; each gap is filled by a fan from one of its
-// vertices or from an added interior point, whichever makes every tet positive.
+// vertices when that makes every tet positive, else by refill_around_cavities.
 void close_cavities(TetBuilder& out, const Mesh& surface, std::vector<std::int32_t> marked,
-                    TetStats& stats) {
+                    std::int32_t first_interior, TetStats& stats) {
   if (marked.empty()) return;
   std::vector<char> is_marked(out.points().size(), 0);
   for (std::int32_t v : marked) is_marked[static_cast<size_t>(v)] = 1;
@@ -725,6 +860,7 @@ void close_cavities(TetBuilder& out, const Mesh& surface, std::vector<std::int32
   std::vector<std::pair<size_t, size_t>> by_component;
   for (size_t f = 0; f < gap.size(); ++f) by_component.push_back({find(f), f});
   std::sort(by_component.begin(), by_component.end());
+  std::vector<std::vector<Tri>> pending;
   for (size_t i = 0; i < by_component.size();) {
     size_t j = i;
     while (j < by_component.size() && by_component[j].first == by_component[i].first) ++j;
@@ -747,31 +883,10 @@ void close_cavities(TetBuilder& out, const Mesh& surface, std::vector<std::int32
         break;
       }
     }
-    if (!done) {
-      Vec3 c = Vec3::Zero();
-      for (std::int32_t v : corners) c += out.point(v);
-      c /= static_cast<double>(corners.size());
-      std::vector<Vec3> candidates{c};
-      for (std::int32_t v : corners) candidates.push_back(0.5 * (c + out.point(v)));
-      const std::int32_t x = out.add_point(c);
-      std::vector<Tet> split;
-      for (const Tri& f : cavity) split.push_back({f[0], f[1], f[2], x});
-      for (const Vec3& at : candidates) {
-        out.points().back() = at;
-        if (out.add_if_positive(split)) {
-          done = true;
-          break;
-        }
-      }
-      if (done) {
-        ++stats.steiner_points;
-      } else {
-        out.points().pop_back();
-        ++stats.unresolved_cavities;
-      }
-    }
+    if (!done) pending.push_back(std::move(cavity));
     i = j;
   }
+  refill_around_cavities(out, pending, first_interior, stats);
 }
 
 // An interior vertex (a grid / octree vertex, a cell centre or an added point: its position is
@@ -884,7 +999,7 @@ Mesh tetrahedralize(const GridField& field, const TetOptions& options, TetStats*
   }
   const auto first_interior = static_cast<std::int32_t>(surface.points.size());
   relocate_interior_vertices(builder, first_interior, local);
-  close_cavities(builder, surface, marked, local);
+  close_cavities(builder, surface, marked, first_interior, local);
   relocate_interior_vertices(builder, first_interior, local);
   Mesh mesh;
   mesh.points = std::move(builder.points());
