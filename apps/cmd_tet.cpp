@@ -1,4 +1,5 @@
-// octomesh tet: tetrahedral meshes of the region inside an isosurface (tetmesh/tetrahedralize.h),
+// octomesh tet: tetrahedral meshes of the region inside an isosurface, outside it (--exterior) or
+// between two isosurfaces (--interval LO HI) (tetmesh/tetrahedralize.h),
 // then quality improvement (quality/tet_improve.h) unless --no-improve.
 #include <cstdio>
 #include <memory>
@@ -37,7 +38,13 @@ struct TetCli {
   OutputFrame frame = OutputFrame::kLps;
 };
 
-void check_region_options(const TetCli& cli) {
+void check_region_options(TetCli& cli) {
+  if (cli.input.labels) {
+    throw InputError("tet --labels (multi-material tets) is not available yet");
+  }
+  if (cli.exterior && !cli.interval.empty()) {
+    throw InputError("--exterior and --interval: choose one region");
+  }
   if (!cli.interval.empty()) {
     if (cli.interval.size() != 2 || !(cli.interval[0] < cli.interval[1])) {
       std::ostringstream msg;
@@ -45,17 +52,12 @@ void check_region_options(const TetCli& cli) {
       for (double v : cli.interval) msg << ' ' << v;
       throw InputError(msg.str());
     }
-    throw InputError("--interval " + std::to_string(cli.interval[0]) + " " +
-                     std::to_string(cli.interval[1]) +
-                     ": interval volumes are not available yet; mesh the inside of one isosurface "
-                     "(--iso V)");
-  }
-  if (cli.exterior) {
-    throw InputError(
-        "--exterior: the region between the isosurface and the image box is not available yet");
-  }
-  if (cli.input.labels) {
-    throw InputError("tet --labels (multi-material tets) is not available yet");
+    if (cli.iso) throw InputError("--interval LO HI replaces --iso: give one of them");
+    cli.tet.region = TetRegion::kInterval;
+    cli.tet.interval_lo = cli.interval[0];
+    cli.tet.interval_hi = cli.interval[1];
+  } else if (cli.exterior) {
+    cli.tet.region = TetRegion::kExterior;
   }
 }
 
@@ -68,11 +70,16 @@ void run_tet(TetCli& cli) {
     PhaseTimer t(report, "read");
     return load_input(cli.input);
   }();
-  cli.tet.iso = resolve_isovalue(input, cli.iso);
+  if (cli.tet.region != TetRegion::kInterval) cli.tet.iso = resolve_isovalue(input, cli.iso);
   finalize_octree_options(cli.octree, input.geometry());
   cli.tet.octree = cli.octree.options;
   report.json()["input"] = input.description;
-  report.json()["parameters"] = {{"iso", cli.tet.iso},
+  const char* region = cli.tet.region == TetRegion::kInside     ? "inside"
+                       : cli.tet.region == TetRegion::kExterior ? "exterior"
+                                                                : "interval";
+  report.json()["parameters"] = {{"region", region},
+                                 {"iso", cli.tet.iso},
+                                 {"interval", cli.interval},
                                  {"adaptive", cli.tet.adaptive},
                                  {"improve", !cli.no_improve},
                                  {"octree", octree_parameters(cli.octree)}};
@@ -82,10 +89,10 @@ void run_tet(TetCli& cli) {
     PhaseTimer t(report, "tetrahedralize");
     try {
       mesh = tetrahedralize(*input.field, cli.tet, &stats);
-    } catch (const MeshingError&) {
-      // An isovalue inside the range but above every sample that counts: nothing inside.
-      throw InputError("--iso " + std::to_string(cli.tet.iso) + ": the region value >= iso of '" +
-                       input.description + "' is empty; choose a lower isovalue");
+    } catch (const EmptyRegionError& e) {
+      // An isovalue or interval inside the data range that no sample reaches: nothing to mesh.
+      throw InputError(std::string(e.what()) + " in '" + input.description +
+                       "': nothing to mesh; choose another isovalue or interval");
     }
   }
   report.json()["tetrahedralize"] = {{"tets", stats.tets},
@@ -142,16 +149,16 @@ void run_tet(TetCli& cli) {
 
 Command add_tet_command(CLI::App& app) {
   auto cli = std::make_shared<TetCli>();
-  CLI::App* cmd = app.add_subcommand("tet", "tetrahedral mesh of the region value >= iso");
+  CLI::App* cmd = app.add_subcommand("tet", "tetrahedral mesh of value >= iso, its exterior or an interval volume");
   add_input_options(cmd, cli->input, true);
   cmd->add_option("--iso", cli->iso, "isovalue: the solid is where value >= iso");
   cmd->add_option("-o,--output", cli->output, "output mesh: .vtu .msh .mesh .meshb .inp .exo")
       ->required();
   cmd->add_flag("--adaptive", cli->tet.adaptive, "adaptive octree (see --error-tol)");
   cmd->add_flag("--exterior", cli->exterior,
-                "the region between the isosurface and the image box (not available yet)");
+                "the region value <= iso, between the isosurface and the image box");
   cmd->add_option("--interval", cli->interval,
-                  "LO HI: the region between two isosurfaces (not available yet)")
+                  "LO HI: the interval volume LO <= value <= HI between two isosurfaces (instead of --iso)")
       ->expected(2);
   cmd->add_flag("--no-improve", cli->no_improve, "skip the quality improvement");
   add_octree_options(cmd, cli->octree);

@@ -20,6 +20,8 @@
 
 namespace octomesh {
 
+bool any_sample_inside(const GridField& field, double iso);
+
 namespace {
 
 using Tet = std::array<std::int32_t, 4>;
@@ -970,9 +972,9 @@ void relocate_interior_vertices(TetBuilder& out, std::int32_t first_interior, Te
   stats.non_positive_tets = left;
 }
 
-}  // namespace
 
-Mesh tetrahedralize(const GridField& field, const TetOptions& options, TetStats* stats) {
+Mesh tetrahedralize_inside(const GridField& field, const TetOptions& options, TetStats* stats,
+                          const std::string& region_name) {
   if (!std::isfinite(options.iso)) {
     std::ostringstream msg;
     msg << "--iso: " << options.iso << " is not a finite number";
@@ -980,14 +982,16 @@ Mesh tetrahedralize(const GridField& field, const TetOptions& options, TetStats*
   }
   const auto start = std::chrono::steady_clock::now();
   TetStats local;
-  Mesh surface = extract_surface(field, surface_options(options));
+  Mesh surface;
+  try {
+    surface = extract_surface(field, surface_options(options));
+  } catch (const MeshingError&) {
+    if (!any_sample_inside(field, options.iso)) throw EmptyRegionError(region_name + " is empty");
+    throw;
+  }
   local.seconds_surface = seconds_since(start);
   const auto tets_start = std::chrono::steady_clock::now();
-  if (surface.tris.empty()) {
-    std::ostringstream msg;
-    msg << "tetrahedralize: the isosurface at iso " << options.iso << " is empty";
-    throw MeshingError(msg.str());
-  }
+  if (surface.tris.empty()) throw EmptyRegionError(region_name + " is empty");
   local.boundary_points = static_cast<std::int64_t>(surface.points.size());
   local.boundary_triangles = static_cast<std::int64_t>(surface.tris.size());
   TetBuilder builder(surface.points, grid_flips_orientation(field.geometry()), &local);
@@ -1011,6 +1015,103 @@ Mesh tetrahedralize(const GridField& field, const TetOptions& options, TetStats*
   local.seconds_tets = seconds_since(tets_start);
   if (stats != nullptr) *stats = local;
   return mesh;
+}
+
+// ---- the region: the inside of the field or of a derived field ---------------------------------
+
+// value -> sign * value + offset, or min(value - lo, hi - value).
+struct Derivation {
+  bool interval = false;
+  double sign = 1.0, offset = 0.0;  // !interval
+  double lo = 0.0, hi = 0.0;        // interval
+  double operator()(double v) const { return interval ? std::min(v - lo, hi - v) : sign * v + offset; }
+  double slope(double v) const { return interval ? (v - lo <= hi - v ? 1.0 : -1.0) : sign; }
+};
+
+// A computed field seen through a Derivation: exact values, and the gradient of the active branch.
+class DerivedField final : public GridField {
+ public:
+  DerivedField(const GridField& base, const Derivation& d) : base_(base), d_(d) {}
+  const GridGeometry& geometry() const override { return base_.geometry(); }
+  float sample(std::int64_t i, std::int64_t j, std::int64_t k) const override {
+    return static_cast<float>(d_(static_cast<double>(base_.sample(i, j, k))));
+  }
+  void sample_block(const Index3& lo, const Index3& n, float* out) const override {
+    base_.sample_block(lo, n, out);
+    const std::int64_t count = n[0] * n[1] * n[2];
+    for (std::int64_t t = 0; t < count; ++t)
+      out[t] = static_cast<float>(d_(static_cast<double>(out[t])));
+  }
+  double value(const Vec3& p) const override { return d_(base_.value(p)); }
+  Vec3 gradient(const Vec3& p) const override {
+    return d_.slope(base_.value(p)) * base_.gradient(p);
+  }
+
+ private:
+  const GridField& base_;
+  Derivation d_;
+};
+
+}  // namespace
+
+bool any_sample_inside(const GridField& field, double iso) {
+  const Index3 n = field.geometry().dims;
+  std::vector<float> slice(static_cast<size_t>(n[0] * n[1]));
+  for (std::int64_t k = 0; k < n[2]; ++k) {
+    field.sample_block({0, 0, k}, {n[0], n[1], 1}, slice.data());
+    for (float v : slice)
+      if (v >= iso) return true;
+  }
+  return false;
+}
+
+Mesh tetrahedralize(const GridField& field, const TetOptions& options, TetStats* stats) {
+  auto number = [](double v) {
+    std::ostringstream s;
+    s << v;
+    return s.str();
+  };
+  if (options.region == TetRegion::kInside) {
+    return tetrahedralize_inside(field, options, stats,
+                                 "the region value >= " + number(options.iso));
+  }
+  Derivation d;
+  TetOptions derived = options;
+  derived.region = TetRegion::kInside;
+  std::string name;
+  if (options.region == TetRegion::kExterior) {
+    if (!std::isfinite(options.iso)) {
+      throw InputError("--iso: " + number(options.iso) + " is not a finite number");
+    }
+    d.sign = -1.0;
+    derived.iso = -options.iso;
+    name = "the region value <= " + number(options.iso);
+  } else {
+    if (!std::isfinite(options.interval_lo) || !std::isfinite(options.interval_hi) ||
+        !(options.interval_lo < options.interval_hi)) {
+      throw InputError("--interval: need finite LO < HI, got " + number(options.interval_lo) +
+                       " " + number(options.interval_hi));
+    }
+    d.interval = true;
+    d.lo = options.interval_lo;
+    d.hi = options.interval_hi;
+    derived.iso = 0.0;
+    name = "the interval " + number(d.lo) + " <= value <= " + number(d.hi);
+  }
+  if (const float* dense = field.dense()) {
+    // An image: a derived image, so that dual contouring treats it as one (mass points).
+    Volume image;
+    image.geometry = field.geometry();
+    const size_t count = static_cast<size_t>(image.geometry.sample_count());
+    image.values.resize(count);
+    tbb::parallel_for(size_t{0}, count, [&](size_t t) {
+      image.values[t] = static_cast<float>(d(static_cast<double>(dense[t])));
+    });
+    const VolumeField derived_field(image);
+    return tetrahedralize_inside(derived_field, derived, stats, name);
+  }
+  const DerivedField derived_field(field, d);
+  return tetrahedralize_inside(derived_field, derived, stats, name);
 }
 
 }  // namespace octomesh

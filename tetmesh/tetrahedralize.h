@@ -14,14 +14,25 @@
 
 #include <cstdint>
 
+#include "common/errors.h"
 #include "mesh/mesh.h"
 #include "octree/octree_options.h"
 #include "volumes/grid_field.h"
 
 namespace octomesh {
 
+/// Which region of the field is meshed.
+enum class TetRegion {
+  kInside,    // value >= iso
+  kExterior,  // value <= iso, up to the image box (the surface closes just outside the outermost
+              // samples, as contour/surface.h's does for the inside)
+  kInterval,  // interval_lo <= value <= interval_hi: the interval volume between two isosurfaces
+};
+
 struct TetOptions {
-  double iso = 0.0;       // the region meshed is value >= iso
+  double iso = 0.0;       // the region meshed is value >= iso (kInside; see region)
+  TetRegion region = TetRegion::kInside;
+  double interval_lo = 0.0, interval_hi = 0.0;  // kInterval only; lo < hi
   bool adaptive = false;  // adaptive octree (options below); otherwise the voxel grid
   OctreeOptions octree;   // adaptive only: error_tol, min/max level, regions, balance
 };
@@ -54,7 +65,14 @@ struct TetStats {
   double seconds_tets = 0.0;     // everything else
 };
 
-/// The tetrahedra of {value >= options.iso} of `field`, in physical coordinates (mm), every tet
+/// No sample of the field lies in the region to mesh.
+class EmptyRegionError : public MeshingError {
+ public:
+  using MeshingError::MeshingError;
+};
+
+/// The tetrahedra of {value >= options.iso} (options.region: or the exterior, or an interval) of
+/// `field`, in physical coordinates (mm), every tet
 /// positive in the Mesh convention (decided by the exact orient3d of quality/predicates.h).
 /// Points: first the surface vertices of extract_surface(field, {iso, tris, adaptive, octree})
 /// in the same order and with the same coordinates (tagged kTagBoundary), then the inside grid /
@@ -72,8 +90,16 @@ struct TetStats {
 /// give none; on Colin27 a few tets and gaps remain (see the tests); adaptive octrees invert
 /// diamonds whose ring has 3 leaves when the coarse leaf's surface vertex lies far from the
 /// middle of its face (the ring does not wind around the edge).
-/// Throws InputError for a non-finite iso or bad octree options; MeshingError when no sample is
-/// inside (nothing to mesh) or when the octree of the adaptive surface cannot be reproduced.
+/// kExterior and kInterval mesh the inside of a derived field with the same machinery: -value at
+/// iso -iso, and min(value - lo, hi - value) at iso 0 (a stored field is copied into a derived
+/// image, a computed one is wrapped: exact values and gradients of the active branch). Their
+/// boundary is that derived field's dual-contouring surface: for kInterval both isosurfaces (and
+/// the image box where the interval reaches it); crossings are exact on edges whose other end is
+/// nearer its own isosurface than the other one (always when the interval is at least two
+/// voxels thick).
+/// Throws InputError for a non-finite iso, an interval with lo >= hi (or not finite) or bad octree
+/// options; EmptyRegionError (a MeshingError) when no sample is in the region (nothing to
+/// mesh); MeshingError when the octree of the adaptive surface cannot be reproduced.
 /// `stats` may be null.
 Mesh tetrahedralize(const GridField& field, const TetOptions& options, TetStats* stats = nullptr);
 
