@@ -1,4 +1,6 @@
-// octomesh surface: dual-contouring isosurfaces (uniform or adaptive, tris or quads).
+// octomesh surface: dual-contouring isosurfaces (uniform or adaptive, tris or quads), or with
+// --labels the interfaces between the labels of a segmentation.
+#include <algorithm>
 #include <cstdio>
 #include <memory>
 #include <optional>
@@ -11,9 +13,11 @@
 #include "common/atomic_file.h"
 #include "common/errors.h"
 #include "common/progress.h"
+#include "contour/labels_dc.h"
 #include "contour/surface.h"
 #include "mesh/mesh_io.h"
 #include "quality/report.h"
+#include "quality/validate.h"
 
 namespace octomesh {
 
@@ -29,6 +33,87 @@ struct SurfaceCli {
   OutputFrame frame = OutputFrame::kLps;
 };
 
+// Per label region: its surface's checks, and its enclosed volume beside its voxel volume.
+// Returns whether every region is a closed, oriented manifold without degenerate triangle and
+// the whole interface mesh has no self-intersecting pair.
+bool label_regions_report(const Volume& volume, const LabelContour& contour,
+                          const QualityReport& q, nlohmann::json& out) {
+  std::vector<std::int64_t> voxels(contour.labels.size(), 0);
+  for (std::int32_t l : volume.labels) {
+    const auto it = std::lower_bound(contour.labels.begin(), contour.labels.end(), l);
+    if (it != contour.labels.end() && *it == l) ++voxels[static_cast<size_t>(it - contour.labels.begin())];
+  }
+  const std::vector<Mesh> regions = label_region_surfaces(contour.mesh, contour.labels);
+  const double voxel = volume.geometry.spacing.prod();
+  bool all = q.self_intersecting_pairs == 0;
+  std::int64_t closed = 0;
+  out = nlohmann::json::array();
+  for (size_t i = 0; i < regions.size(); ++i) {
+    const SurfaceCheck c = check_surface(regions[i]);
+    const bool ok = c.closed_manifold() && c.oriented() && c.degenerate_faces == 0;
+    closed += ok;
+    all = all && ok;
+    out.push_back({{"label", contour.labels[i]},
+                   {"triangles", c.triangles},
+                   {"closed_manifold", c.closed_manifold()},
+                   {"oriented", c.oriented()},
+                   {"degenerate", c.degenerate_faces},
+                   {"components", c.components},
+                   {"euler_characteristic", c.euler_characteristic},
+                   {"volume_mm3", c.enclosed_volume},
+                   {"voxel_volume_mm3", static_cast<double>(voxels[i]) * voxel}});
+  }
+  if (!progress_quiet()) {
+    std::fprintf(stderr, "octomesh surface: %lld of %zu label regions closed oriented manifolds, "
+                 "%lld self-intersecting pairs\n",
+                 static_cast<long long>(closed), regions.size(),
+                 static_cast<long long>(q.self_intersecting_pairs));
+  }
+  return all;
+}
+
+// surface --labels: the interfaces between the labels of a segmentation (contour/labels_dc.h).
+void run_label_surface(SurfaceCli& cli, LoadedInput& input, Report& report) {
+  check_labels(input);
+  LabelContourOptions options;
+  options.labels = selected_labels(input, cli.input);
+  if (cli.surface.adaptive || cli.surface.quads || cli.iso) {
+    throw InputError("surface --labels takes neither --iso, --adaptive nor --quads");
+  }
+  LabelContour contour;
+  {
+    PhaseTimer t(report, "contour");
+    contour = contour_labels(input.volume, options);
+  }
+  Mesh& mesh = contour.mesh;
+  report.json()["input"] = input.description;
+  report.json()["parameters"] = {{"labels", contour.labels}};
+  bool valid = false;
+  {
+    PhaseTimer t(report, "quality");
+    const QualityReport q = compute_quality_report(mesh);
+    report.json()["quality"] = to_json(q);
+    valid = label_regions_report(input.volume, contour, q, report.json()["regions"]);
+  }
+  apply_output_frame(mesh, input.geometry(), cli.frame);
+  {
+    PhaseTimer t(report, "write");
+    write_mesh(mesh, cli.output);
+  }
+  report.json()["output"] = cli.output;
+  report.json()["valid"] = valid;
+  report.json()["counts"] = {{"points", mesh.points.size()},
+                             {"triangles", mesh.tris.size()},
+                             {"labels", contour.labels.size()},
+                             {"cone_cells", contour.cone_cells},
+                             {"tet_cells", contour.tet_cells}};
+  report.write(cli.report);
+  if (!progress_quiet()) {
+    std::fprintf(stderr, "octomesh surface: %zu labels, %zu points, %zu triangles -> %s\n",
+                 contour.labels.size(), mesh.points.size(), mesh.tris.size(), cli.output.c_str());
+  }
+}
+
 void run_surface(SurfaceCli& cli) {
   Report report("surface");
   check_mesh_output(cli.output);
@@ -38,8 +123,8 @@ void run_surface(SurfaceCli& cli) {
     return load_input(cli.input);
   }();
   if (cli.input.labels) {
-    check_labels(input);
-    throw InputError("surface --labels (multi-material interfaces) is not available yet");
+    run_label_surface(cli, input, report);
+    return;
   }
   cli.surface.iso = resolve_isovalue(input, cli.iso);
   finalize_octree_options(cli.octree, input.geometry());

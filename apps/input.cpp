@@ -1,10 +1,12 @@
 #include "apps/input.h"
 
 #include <algorithm>
+#include <climits>
 #include <sstream>
 
 #include "common/atomic_file.h"
 #include "common/errors.h"
+#include "contour/labels_dc.h"
 #include "mesh/mesh_io.h"
 #include "volumes/implicit.h"
 #include "volumes/read_volume.h"
@@ -21,7 +23,10 @@ void add_input_options(CLI::App* cmd, InputOptions& o, bool allow_implicit) {
                     "samples along the longest axis of the implicit shape's box")
         ->check(CLI::Range(4, 1 << 20));
   }
-  cmd->add_flag("--labels", o.labels, "read the image as integer labels (a segmentation)");
+  cmd->add_flag("--labels{all}", o.label_list,
+                "read the image as integer labels (a segmentation); --labels=3,7,12 keeps only "
+                "those labels (the others become background 0)")
+      ->each([&o](const std::string&) { o.labels = true; });
   cmd->add_option("--nan-as", o.nan_as, "replace NaN and infinite voxels by this value");
 }
 
@@ -70,6 +75,40 @@ void check_labels(const LoadedInput& input) {
     throw InputError("label image '" + input.description +
                      "' holds no label other than the background 0");
   }
+}
+
+std::vector<std::int32_t> selected_labels(const LoadedInput& input, const InputOptions& options) {
+  std::vector<std::int32_t> ids;
+  if (options.label_list.empty() || options.label_list == "all") return ids;
+  std::stringstream list(options.label_list);
+  std::string item;
+  while (std::getline(list, item, ',')) {
+    std::size_t used = 0;
+    long value = 0;
+    try {
+      value = std::stol(item, &used);
+    } catch (const std::exception&) {
+      used = 0;
+    }
+    if (item.empty() || used != item.size() || value < INT32_MIN || value > INT32_MAX) {
+      throw InputError("--labels=" + options.label_list + ": '" + item +
+                       "' is not an integer label; give e.g. --labels=3,7,12 (or --labels for all)");
+    }
+    ids.push_back(static_cast<std::int32_t>(value));
+  }
+  std::vector<std::int32_t> present;
+  for (std::int32_t l : labels_present(input.volume))
+    if (l != 0) present.push_back(l);
+  for (std::int32_t l : ids) {
+    if (l == 0 || !std::binary_search(present.begin(), present.end(), l)) {
+      throw InputError("--labels: label " + std::to_string(l) +
+                       (l == 0 ? " is the background" : " does not exist in '" + input.description + "'") +
+                       "; its labels are " + label_ranges(present) + " (0 is the background)");
+    }
+  }
+  std::sort(ids.begin(), ids.end());
+  ids.erase(std::unique(ids.begin(), ids.end()), ids.end());
+  return ids;
 }
 
 double resolve_isovalue(const LoadedInput& input, const std::optional<double>& given) {

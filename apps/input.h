@@ -6,6 +6,7 @@
 #include <memory>
 #include <optional>
 #include <string>
+#include <vector>
 
 #include "volumes/grid_field.h"
 #include "volumes/volume.h"
@@ -16,7 +17,8 @@ struct InputOptions {
   std::string path;
   std::string implicit;   // a parse_implicit spec, instead of a file
   int resolution = 64;    // samples along the longest axis of an implicit shape's box
-  bool labels = false;
+  bool labels = false;     // --labels given (the image is read as integer labels)
+  std::string label_list;  // --labels=LIST: "all" for a bare --labels, else e.g. "3,7,12"
   std::optional<float> nan_as;
 };
 
@@ -41,6 +43,11 @@ void check_mesh_output(const std::string& path);
 
 /// Throws InputError when a label input holds no label but the background 0.
 void check_labels(const LoadedInput& input);
+
+/// The labels --labels=LIST selects, ascending (empty for a bare --labels: every label). Throws
+/// InputError when LIST is not comma-separated integers, names the background 0, or names a
+/// label the image does not hold (the message lists the labels it holds).
+std::vector<std::int32_t> selected_labels(const LoadedInput& input, const InputOptions& options);
 
 /// The isovalue to mesh at: `iso` when given (an InputError when it is outside [min, max] of the
 /// image's samples; the message gives the range), else 0 for an implicit input (its surface);

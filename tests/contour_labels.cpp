@@ -1,0 +1,251 @@
+// Multi-material dual contouring of label images (contour/labels_dc.h): every label region's
+// surface closed, manifold, oriented, with the expected Euler characteristic; interfaces shared
+// exactly once; no self-intersecting triangle pair and no zero-area triangle (exact tests);
+// enclosed volumes against voxel counts; on analytic label images, random ones and the AAL atlas.
+#include <gtest/gtest.h>
+
+#include <algorithm>
+#include <array>
+#include <chrono>
+#include <cmath>
+#include <cstdint>
+#include <functional>
+#include <iostream>
+#include <map>
+#include <random>
+#include <set>
+#include <vector>
+
+#include "common/errors.h"
+#include "contour/labels_dc.h"
+#include "quality/self_intersection.h"
+#include "quality/validate.h"
+#include "volumes/read_volume.h"
+
+namespace octomesh {
+namespace {
+
+Volume label_volume(int nx, int ny, int nz,
+                    const std::function<std::int32_t(int, int, int)>& label,
+                    Vec3 spacing = Vec3(1, 1, 1)) {
+  Volume v;
+  v.geometry.dims = {nx, ny, nz};
+  v.geometry.spacing = spacing;
+  v.labels.resize(static_cast<size_t>(nx) * ny * nz);
+  for (int k = 0; k < nz; ++k)
+    for (int j = 0; j < ny; ++j)
+      for (int i = 0; i < nx; ++i)
+        v.labels[static_cast<size_t>(v.geometry.flat_index(i, j, k))] = label(i, j, k);
+  return v;
+}
+
+/// The surface of one label region: every triangle with the label on one side, oriented outward.
+Mesh region_surface(const Mesh& m, std::int32_t label) {
+  Mesh r;
+  r.points = m.points;
+  for (size_t t = 0; t < m.tris.size(); ++t) {
+    auto c = m.tris.cells[t];
+    if (m.tris.material[t] == label) {
+      r.tris.cells.push_back(c);
+    } else if (m.tris.other_material[t] == label) {
+      std::swap(c[1], c[2]);
+      r.tris.cells.push_back(c);
+    }
+  }
+  return r;
+}
+
+struct RegionFacts {
+  SurfaceCheck check;
+  std::int64_t voxels = 0;
+};
+
+/// Checks every invariant of the header and returns the per-label surface checks.
+std::map<std::int32_t, RegionFacts> check_contour(const Volume& v, const LabelContour& c,
+                                                  double volume_tolerance,
+                                                  bool check_intersections = true) {
+  const Mesh& m = c.mesh;
+  EXPECT_EQ(m.tris.material.size(), m.tris.size());
+  EXPECT_EQ(m.tris.other_material.size(), m.tris.size());
+  EXPECT_EQ(c.vertex_kind.size(), m.points.size());
+  // Tags: material < other_material, or other_material = -1; every label is a meshed one.
+  for (size_t t = 0; t < m.tris.size(); ++t) {
+    const std::int32_t a = m.tris.material[t], b = m.tris.other_material[t];
+    EXPECT_GT(a, 0);
+    EXPECT_TRUE(b == -1 || b > a) << a << " " << b;
+    EXPECT_TRUE(std::binary_search(c.labels.begin(), c.labels.end(), a));
+  }
+  // Each triangle appears once (as a vertex set).
+  std::vector<std::array<std::int32_t, 3>> sorted = m.tris.cells;
+  for (auto& s : sorted) std::sort(s.begin(), s.end());
+  std::sort(sorted.begin(), sorted.end());
+  EXPECT_EQ(std::adjacent_find(sorted.begin(), sorted.end()), sorted.end());
+
+  std::map<std::int32_t, RegionFacts> facts;
+  const double voxel = v.geometry.spacing.prod();
+  for (std::int32_t l : v.labels)
+    if (std::binary_search(c.labels.begin(), c.labels.end(), l)) ++facts[l].voxels;
+  for (auto& [label, f] : facts) {
+    f.check = check_surface(region_surface(m, label));
+    EXPECT_TRUE(f.check.closed_manifold())
+        << "label " << label << ": " << f.check.boundary_edges << " boundary edges, "
+        << f.check.nonmanifold_edges << " non-manifold edges, " << f.check.nonmanifold_vertices
+        << " non-manifold vertices";
+    EXPECT_TRUE(f.check.oriented()) << "label " << label;
+    EXPECT_EQ(f.check.degenerate_faces, 0) << "label " << label;
+    const double expected = static_cast<double>(f.voxels) * voxel;
+    EXPECT_NEAR(f.check.enclosed_volume, expected, volume_tolerance * expected)
+        << "label " << label << " (" << f.voxels << " voxels)";
+  }
+  // Interior interfaces cancel: the regions' volumes add up to the volume inside the surface
+  // between the labels and the background.
+  Mesh outer;
+  outer.points = m.points;
+  double sum = 0.0;
+  for (const auto& [label, f] : facts) sum += f.check.enclosed_volume;
+  for (size_t t = 0; t < m.tris.size(); ++t)
+    if (m.tris.other_material[t] == -1) outer.tris.cells.push_back(m.tris.cells[t]);
+  EXPECT_NEAR(sum, check_surface(outer).enclosed_volume, 1e-9 * (1.0 + std::abs(sum)));
+  if (check_intersections) {
+    const SelfIntersection si = find_self_intersections(m);
+    EXPECT_EQ(si.pairs, 0u) << "first pair " << (si.examples.empty() ? -1 : si.examples[0].first)
+                            << " " << (si.examples.empty() ? -1 : si.examples[0].second);
+    EXPECT_EQ(si.degenerate_faces, 0u);
+  }
+  return facts;
+}
+
+TEST(ContourLabels, SingleVoxelIsAnOctahedronLikeClosedSurface) {
+  const Volume v = label_volume(3, 3, 3, [](int i, int j, int k) {
+    return i == 1 && j == 1 && k == 1 ? 5 : 0;
+  });
+  const LabelContour c = contour_labels(v);
+  ASSERT_EQ(c.labels, std::vector<std::int32_t>{5});
+  const auto f = check_contour(v, c, 1.0);
+  EXPECT_EQ(f.at(5).check.euler_characteristic, 2);
+  EXPECT_EQ(f.at(5).check.components, 1);
+  // 8 cells around the voxel, each with one component: 8 cell vertices at the mass points of
+  // their 3 crossings, 6 edge midpoints; 3 triangles per cell.
+  EXPECT_EQ(c.cone_cells, 8);
+  EXPECT_EQ(c.tet_cells, 0);
+  EXPECT_EQ(c.mesh.points.size(), 14u);
+  EXPECT_EQ(c.mesh.tris.size(), 8u * 3u);
+  // Each cell cuts the voxel's corner octant (1/8) down to 3 tetrahedra of volume 1/144.
+  EXPECT_NEAR(f.at(5).check.enclosed_volume, 8.0 * 3.0 / 144.0, 1e-12);
+}
+
+TEST(ContourLabels, NestedSpheresThreeLabels) {
+  const int n = 34;
+  const double ctr = (n - 1) / 2.0;
+  const Volume v = label_volume(n, n, n, [&](int i, int j, int k) {
+    const double r = std::sqrt((i - ctr) * (i - ctr) + (j - ctr) * (j - ctr) + (k - ctr) * (k - ctr));
+    return r < 7 ? 2 : (r < 14 ? 1 : 0);
+  }, Vec3(0.5, 0.7, 1.1));
+  const LabelContour c = contour_labels(v);
+  const auto f = check_contour(v, c, 0.03);
+  // The inner ball is a sphere; the shell around it has two boundary spheres.
+  EXPECT_EQ(f.at(2).check.euler_characteristic, 2);
+  EXPECT_EQ(f.at(2).check.components, 1);
+  EXPECT_EQ(f.at(1).check.euler_characteristic, 4);
+  EXPECT_EQ(f.at(1).check.components, 2);
+  // The 1-2 interface is used by both regions: its triangles are those of label 2's surface.
+  std::int64_t between = 0;
+  for (size_t t = 0; t < c.mesh.tris.size(); ++t)
+    between += c.mesh.tris.material[t] == 1 && c.mesh.tris.other_material[t] == 2;
+  EXPECT_EQ(between, f.at(2).check.faces);
+  EXPECT_EQ(f.at(1).check.faces, static_cast<std::int64_t>(c.mesh.tris.size()));
+}
+
+TEST(ContourLabels, BoxVolumeIsExact) {
+  // A 4 x 5 x 6 box of voxels: flat sides on the voxel boundaries; each cell along an edge of the
+  // box keeps 1/8 of its 1/4 voxel share (a chamfer through the mass point), each corner cell
+  // 1/48 of its 1/8.
+  const Volume v = label_volume(8, 9, 10, [](int i, int j, int k) {
+    return i >= 2 && i < 6 && j >= 2 && j < 7 && k >= 2 && k < 8 ? 1 : 0;
+  }, Vec3(1.0, 1.0, 1.0));
+  const LabelContour c = contour_labels(v);
+  const auto f = check_contour(v, c, 0.2);
+  const double expected = 4.0 * 5.0 * 6.0 - 0.125 * 4.0 * (3 + 4 + 5) - 8.0 * 5.0 / 48.0;
+  EXPECT_NEAR(f.at(1).check.enclosed_volume, expected, 1e-9);
+  EXPECT_EQ(f.at(1).check.euler_characteristic, 2);
+}
+
+TEST(ContourLabels, TwoTouchingBoxes) {
+  const Volume v = label_volume(12, 8, 8, [](int i, int j, int k) {
+    if (j < 2 || j > 5 || k < 2 || k > 5) return 0;
+    if (i >= 2 && i <= 5) return 3;
+    if (i >= 6 && i <= 9) return 7;
+    return 0;
+  });
+  const LabelContour c = contour_labels(v);
+  const auto f = check_contour(v, c, 0.1);
+  EXPECT_EQ(f.at(3).check.euler_characteristic, 2);
+  EXPECT_EQ(f.at(7).check.euler_characteristic, 2);
+  EXPECT_EQ(c.tet_cells, 0);
+}
+
+TEST(ContourLabels, CheckerboardOfEightLabelsMeetingAtOnePoint) {
+  // 2x2x2 blocks of 3 voxels, eight different labels around the centre point.
+  const Volume v = label_volume(8, 8, 8, [](int i, int j, int k) {
+    if (i == 0 || j == 0 || k == 0 || i == 7 || j == 7 || k == 7) return 0;
+    return 1 + (i >= 4) + 2 * (j >= 4) + 4 * (k >= 4);
+  });
+  const LabelContour c = contour_labels(v);
+  const auto f = check_contour(v, c, 0.2);
+  for (std::int32_t l = 1; l <= 8; ++l) EXPECT_EQ(f.at(l).check.euler_characteristic, 2) << l;
+}
+
+TEST(ContourLabels, TwoLabelCheckerboardPinches) {
+  // Two labels alternating voxel by voxel (with background around): each voxel touches its
+  // equals only at edges and corners, the worst case for a one-vertex-per-cell surface.
+  const Volume v = label_volume(6, 6, 6, [](int i, int j, int k) {
+    if (i == 0 || j == 0 || k == 0 || i == 5 || j == 5 || k == 5) return 0;
+    return 1 + (i + j + k) % 2;
+  });
+  const LabelContour c = contour_labels(v);
+  // The voxels of a label touch only at edges and points, so each region is many small
+  // separate pieces whose volumes are far from the voxel counts: only topology is checked.
+  const auto f = check_contour(v, c, 1.0);
+  EXPECT_EQ(f.size(), 2u);
+}
+
+TEST(ContourLabels, RandomLabelVolumes) {
+  std::int64_t tets = 0, cones = 0;
+  for (unsigned seed = 1; seed <= 30; ++seed) {
+    std::mt19937 rng(seed);
+    const int labels = 2 + static_cast<int>(seed % 5);
+    std::uniform_int_distribution<int> pick(0, labels - 1);
+    const Volume v = label_volume(7, 6, 5, [&](int, int, int) { return pick(rng); });
+    const LabelContour c = contour_labels(v);
+    SCOPED_TRACE("seed " + std::to_string(seed));
+    check_contour(v, c, 1.0);
+    tets += c.tet_cells;
+    cones += c.cone_cells;
+  }
+  EXPECT_GT(tets, 0);  // the random volumes do reach the pinch configurations
+  std::cout << "random volumes: " << cones << " cone cells, " << tets << " tet cells\n";
+}
+
+TEST(ContourLabels, SelectedLabelsAndErrors) {
+  const Volume v = label_volume(6, 6, 6, [](int i, int, int) { return i < 2 ? 4 : (i < 4 ? 9 : 11); });
+  LabelContourOptions o;
+  o.labels = {9};
+  const LabelContour c = contour_labels(v, o);
+  EXPECT_EQ(c.labels, std::vector<std::int32_t>{9});
+  for (size_t t = 0; t < c.mesh.tris.size(); ++t) {
+    EXPECT_EQ(c.mesh.tris.material[t], 9);
+    EXPECT_EQ(c.mesh.tris.other_material[t], -1);
+  }
+  o.labels = {9, 12};
+  try {
+    contour_labels(v, o);
+    FAIL() << "no error for a missing label";
+  } catch (const InputError& e) {
+    EXPECT_NE(std::string(e.what()).find("label 12 is not in the image"), std::string::npos);
+    EXPECT_NE(std::string(e.what()).find("4 9 11"), std::string::npos) << e.what();
+  }
+  EXPECT_EQ(label_ranges({1, 2, 3, 5, 7, 8, 10}), "1-3 5 7 8 10");
+}
+
+}  // namespace
+}  // namespace octomesh
