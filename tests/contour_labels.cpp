@@ -85,8 +85,20 @@ std::map<std::int32_t, RegionFacts> check_contour(const Volume& v, const LabelCo
   const double voxel = v.geometry.spacing.prod();
   for (std::int32_t l : v.labels)
     if (std::binary_search(c.labels.begin(), c.labels.end(), l)) ++facts[l].voxels;
-  for (auto& [label, f] : facts) {
-    f.check = check_surface(region_surface(m, label));
+  std::vector<std::int32_t> labels;
+  for (const auto& [label, f] : facts) labels.push_back(label);
+  const std::vector<Mesh> regions = label_region_surfaces(m, labels);
+  for (size_t r = 0; r < labels.size(); ++r) {
+    const std::int32_t label = labels[r];
+    RegionFacts& f = facts[label];
+    f.check = check_surface(regions[r]);
+    if (regions[r].tris.size() < 20000) {
+      // The compact copy matches the direct one.
+      const SurfaceCheck direct = check_surface(region_surface(m, label));
+      EXPECT_EQ(direct.faces, f.check.faces);
+      EXPECT_EQ(direct.euler_characteristic, f.check.euler_characteristic);
+      EXPECT_DOUBLE_EQ(direct.enclosed_volume, f.check.enclosed_volume);
+    }
     EXPECT_TRUE(f.check.closed_manifold())
         << "label " << label << ": " << f.check.boundary_edges << " boundary edges, "
         << f.check.nonmanifold_edges << " non-manifold edges, " << f.check.nonmanifold_vertices
@@ -245,6 +257,85 @@ TEST(ContourLabels, SelectedLabelsAndErrors) {
     EXPECT_NE(std::string(e.what()).find("4 9 11"), std::string::npos) << e.what();
   }
   EXPECT_EQ(label_ranges({1, 2, 3, 5, 7, 8, 10}), "1-3 5 7 8 10");
+}
+
+}  // namespace
+}  // namespace octomesh
+
+namespace octomesh {
+namespace {
+
+// The sub-volume [lo, lo + n) of a label volume.
+Volume crop(const Volume& v, const Index3& lo, const Index3& n) {
+  Volume c;
+  c.geometry = v.geometry;
+  c.geometry.dims = n;
+  c.geometry.origin = v.geometry.to_physical(Vec3(lo[0], lo[1], lo[2]));
+  c.labels.resize(static_cast<size_t>(n[0] * n[1] * n[2]));
+  for (std::int64_t k = 0; k < n[2]; ++k)
+    for (std::int64_t j = 0; j < n[1]; ++j)
+      for (std::int64_t i = 0; i < n[0]; ++i)
+        c.labels[static_cast<size_t>(c.geometry.flat_index(i, j, k))] =
+            v.labels[static_cast<size_t>(v.geometry.flat_index(lo[0] + i, lo[1] + j, lo[2] + k))];
+  return c;
+}
+
+Volume read_labels(const std::string& name) {
+  VolumeReadOptions o;
+  o.labels = true;
+  return read_volume(std::string(OCTOMESH_MRICRON_DIR) + "/" + name, o);
+}
+
+TEST(ContourLabelsRealData, AalAtlasEveryRegionClosedManifold) {
+  const Volume v = read_labels("aal.nii.gz");
+  const auto t0 = std::chrono::steady_clock::now();
+  const LabelContour c = contour_labels(v);
+  const double seconds =
+      std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  ASSERT_EQ(c.labels.size(), 116u);
+  EXPECT_EQ(c.labels.front(), 1);
+  EXPECT_EQ(c.labels.back(), 116);
+  // Volumes: within 2.5 % of the voxel volume for every region, 0.5 % on average.
+  const auto t1 = std::chrono::steady_clock::now();
+  const auto facts = check_contour(v, c, 0.025, false);
+  const double check_seconds =
+      std::chrono::duration<double>(std::chrono::steady_clock::now() - t1).count();
+  ASSERT_EQ(facts.size(), 116u);
+  double mean = 0.0;
+  for (const auto& [label, f] : facts) {
+    const double expected = static_cast<double>(f.voxels) * v.geometry.spacing.prod();
+    mean += std::abs(f.check.enclosed_volume - expected) / expected / 116.0;
+  }
+  EXPECT_LT(mean, 0.005);
+  std::cout << "AAL: " << c.labels.size() << " labels, " << c.mesh.points.size() << " points, "
+            << c.mesh.tris.size() << " triangles, " << c.cone_cells << " cone cells, "
+            << c.tet_cells << " tet cells, contour " << seconds << " s, checks " << check_seconds
+            << " s, mean volume error " << mean << "\n";
+  // The exact self-intersection test on the whole atlas takes minutes (octomesh surface --labels
+  // runs it); here on a 48^3 block through the middle that holds 30-odd labels.
+  const Volume block = crop(v, {66, 84, 66}, {48, 48, 48});
+  const LabelContour cb = contour_labels(block);
+  EXPECT_GT(cb.labels.size(), 20u);
+  const auto block_facts = check_contour(block, cb, 1.0, true);
+  EXPECT_EQ(block_facts.size(), cb.labels.size());
+  std::cout << "AAL block: " << cb.labels.size() << " labels, " << cb.mesh.tris.size()
+            << " triangles, " << cb.tet_cells << " tet cells\n";
+}
+
+TEST(ContourLabelsRealData, BrainMaskFromCh2betAtIso60) {
+  // ch2bet >= 60 as a one-label image: one closed surface whose volume is the voxel count's.
+  const Volume brain = read_volume(std::string(OCTOMESH_MRICRON_DIR) + "/ch2bet.nii.gz");
+  Volume v;
+  v.geometry = brain.geometry;
+  v.labels.resize(brain.values.size());
+  for (size_t i = 0; i < brain.values.size(); ++i) v.labels[i] = brain.values[i] >= 60.0f ? 1 : 0;
+  const LabelContour c = contour_labels(v);
+  const auto facts = check_contour(v, c, 0.01, false);
+  ASSERT_EQ(facts.size(), 1u);
+  EXPECT_TRUE(facts.at(1).check.closed_manifold());
+  std::cout << "ch2bet >= 60: " << c.mesh.tris.size() << " triangles, " << c.tet_cells
+            << " tet cells, genus " << facts.at(1).check.genus << ", components "
+            << facts.at(1).check.components << "\n";
 }
 
 }  // namespace
