@@ -616,6 +616,10 @@ std::vector<Mesh> label_region_surfaces(const Mesh& interfaces,
 LabelContour contour_labels(const Volume& volume, const LabelContourOptions& options) {
   if (!volume.is_labels()) throw InputError("contour_labels needs a label image (integer labels)");
   const std::vector<std::int32_t> present = labels_present(volume);
+  if (!present.empty() && present.front() < 0) {
+    throw InputError("label image holds the negative label " + std::to_string(present.front()) +
+                     "; labels must be >= 0 (0 is the background)");
+  }
   std::vector<std::int32_t> nonzero;
   for (std::int32_t l : present)
     if (l != 0) nonzero.push_back(l);

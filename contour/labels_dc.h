@@ -91,7 +91,8 @@ std::vector<Mesh> label_region_surfaces(const Mesh& interfaces,
                                         const std::vector<std::int32_t>& labels);
 
 /// Interfaces between the labels of `volume` (see above).
-/// Throws InputError when the volume holds no labels (a float image), when options.labels names
+/// Throws InputError when the volume holds no labels (a float image) or a negative label, when
+/// options.labels names
 /// a label the image does not hold or the background 0 (the message lists the labels it holds),
 /// or when there is no non-zero label to mesh.
 LabelContour contour_labels(const Volume& volume, const LabelContourOptions& options = {});

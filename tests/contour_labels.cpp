@@ -207,6 +207,28 @@ TEST(ContourLabels, CheckerboardOfEightLabelsMeetingAtOnePoint) {
   for (std::int32_t l = 1; l <= 8; ++l) EXPECT_EQ(f.at(l).check.euler_characteristic, 2) << l;
 }
 
+TEST(ContourLabels, PinchedCellIsSplitIntoTets) {
+  // Two voxels of label 1 touching at one point, (1,1,1) and (2,2,2); the other six voxels of the
+  // 2x2x2 block are label 2 below z = 2 and label 3 above. The cell around the point has one
+  // graph component bordering both voxels of label 1: a single vertex would pinch label 1.
+  const Volume v = label_volume(4, 4, 4, [](int i, int j, int k) {
+    if (i < 1 || j < 1 || k < 1 || i > 2 || j > 2 || k > 2) return 0;
+    if ((i == 1 && j == 1 && k == 1) || (i == 2 && j == 2 && k == 2)) return 1;
+    return k == 1 ? 2 : 3;
+  });
+  const LabelContour c = contour_labels(v);
+  EXPECT_EQ(c.tet_cells, 1);
+  const auto f = check_contour(v, c, 1.0);
+  // Label 1 is two separate pieces, each a sphere.
+  EXPECT_EQ(f.at(1).check.components, 2);
+  EXPECT_EQ(f.at(1).check.euler_characteristic, 4);
+  EXPECT_EQ(f.at(2).check.euler_characteristic, 2);
+  EXPECT_EQ(f.at(3).check.euler_characteristic, 2);
+  size_t tet_cells = 0;
+  for (const auto& cell : c.cells) tet_cells += cell.tets;
+  EXPECT_EQ(tet_cells, 1u);
+}
+
 TEST(ContourLabels, TwoLabelCheckerboardPinches) {
   // Two labels alternating voxel by voxel (with background around): each voxel touches its
   // equals only at edges and corners, the worst case for a one-vertex-per-cell surface.
@@ -227,7 +249,10 @@ TEST(ContourLabels, RandomLabelVolumes) {
     std::mt19937 rng(seed);
     const int labels = 2 + static_cast<int>(seed % 5);
     std::uniform_int_distribution<int> pick(0, labels - 1);
-    const Volume v = label_volume(7, 6, 5, [&](int, int, int) { return pick(rng); });
+    Volume v = label_volume(7, 6, 5, [&](int, int, int) { return pick(rng); },
+                            Vec3(1.0, 0.8, 1.3));
+    // Every other seed on a mirrored grid: the triangles must be reversed to stay outward.
+    if (seed % 2) v.geometry.direction.col(0) *= -1.0;
     const LabelContour c = contour_labels(v);
     SCOPED_TRACE("seed " + std::to_string(seed));
     check_contour(v, c, 1.0);
@@ -257,6 +282,8 @@ TEST(ContourLabels, SelectedLabelsAndErrors) {
     EXPECT_NE(std::string(e.what()).find("4 9 11"), std::string::npos) << e.what();
   }
   EXPECT_EQ(label_ranges({1, 2, 3, 5, 7, 8, 10}), "1-3 5 7 8 10");
+  const Volume negative = label_volume(3, 3, 3, [](int i, int, int) { return i - 1; });
+  EXPECT_THROW(contour_labels(negative), InputError);
 }
 
 }  // namespace
