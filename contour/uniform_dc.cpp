@@ -12,6 +12,7 @@
 #include <limits>
 #include <memory>
 #include <sstream>
+#include <type_traits>
 #include <utility>
 #include <vector>
 
@@ -847,11 +848,6 @@ inline CellRow cell_row(const SignBits& sb, const std::int64_t o[3], int j, int 
           window9(sb.row(y, z + 1), o[0]), window9(sb.row(y + 1, z + 1), o[0])};
 }
 
-inline std::uint32_t surface_bits(const CellRow& r) {
-  const std::uint32_t any = r.a | r.b | r.c | r.d, all = r.a & r.b & r.c & r.d;
-  return (any | any >> 1) & ~(all & all >> 1) & 0xFFu;
-}
-
 inline int row_config(const CellRow& r, int i) {
   return static_cast<int>(((r.a >> i) & 3u) | ((r.b >> i) & 3u) << 2 | ((r.c >> i) & 3u) << 4 |
                           ((r.d >> i) & 3u) << 6);
@@ -916,24 +912,48 @@ struct DenseContext {
   }
 };
 
-// Pass 2: surface cells and corner-0 sign-change edges of block b.
-void dense_block_mask(const Grid& g, const SignBits& sb, std::int64_t b, BlockMask& m) {
-  std::int64_t o[3];
-  block_origin(g, b, o);
-  for (int k = 0; k < kB; ++k) {
-    std::uint64_t word = 0;
+// Per-byte population counts of x (each byte of the result counts that byte's bits).
+inline std::uint64_t byte_popcounts(std::uint64_t x) {
+  x = x - ((x >> 1) & 0x5555555555555555ull);
+  x = (x & 0x3333333333333333ull) + ((x >> 2) & 0x3333333333333333ull);
+  return (x + (x >> 4)) & 0x0F0F0F0F0F0F0F0Full;
+}
+
+// Pass 2: surface cells and corner-0 sign-change edges of the row of blocks (by, bz), every
+// block of the row at once: cell row (j, k) of all blocks is a few operations per 64 cells.
+void dense_block_row_masks(const Grid& g, const SignBits& sb, std::int64_t by, std::int64_t bz,
+                           std::vector<BlockMask>& masks) {
+  BlockMask* m = masks.data() + g.blocks[0] * (by + g.blocks[1] * bz);
+  const std::int64_t words = sb.words - 1;  // the last one is spare (zero)
+  for (int k = 0; k < kB; ++k)
     for (int j = 0; j < kB; ++j) {
-      const CellRow r = cell_row(sb, o, j, k);
-      const std::uint32_t s = surface_bits(r);
-      if (s == 0) continue;
-      word |= static_cast<std::uint64_t>(s) << (8 * j);
-      m.quad_count += popcount64((r.a ^ r.a >> 1) & 0xFFu) + popcount64((r.a ^ r.b) & 0xFFu) +
-                      popcount64((r.a ^ r.c) & 0xFFu);
+      const std::int64_t y = kB * by + j, z = kB * bz + k;
+      const std::uint64_t *ra = sb.row(y, z), *rb = sb.row(y + 1, z), *rc = sb.row(y, z + 1),
+                          *rd = sb.row(y + 1, z + 1);
+      for (std::int64_t w = 0; w < words; ++w) {
+        const std::uint64_t any = ra[w] | rb[w] | rc[w] | rd[w],
+                            all = ra[w] & rb[w] & rc[w] & rd[w];
+        const std::uint64_t any_next = ra[w + 1] | rb[w + 1] | rc[w + 1] | rd[w + 1];
+        const std::uint64_t all_next = ra[w + 1] & rb[w + 1] & rc[w + 1] & rd[w + 1];
+        // Bit i: cell i has a corner inside (any of samples i, i + 1) and one outside.
+        const std::uint64_t surface =
+            (any | any >> 1 | any_next << 63) & ~(all & (all >> 1 | all_next << 63));
+        if (surface == 0) continue;
+        const std::uint64_t a_next = ra[w] >> 1 | ra[w + 1] << 63;
+        const std::uint64_t quads = byte_popcounts(ra[w] ^ a_next) + byte_popcounts(ra[w] ^ rb[w]) +
+                                    byte_popcounts(ra[w] ^ rc[w]);
+        for (std::int64_t bx = 8 * w; bx < std::min<std::int64_t>(8 * w + 8, g.blocks[0]); ++bx) {
+          const int q = static_cast<int>(8 * (bx - 8 * w));
+          m[bx].surface[k] |= ((surface >> q) & 0xFFu) << (8 * j);
+          m[bx].quad_count += static_cast<std::int32_t>((quads >> q) & 0xFFu);
+        }
+      }
     }
-    m.surface[k] = word;
-    m.below[k] = m.surface_count;
-    m.surface_count += popcount64(word);
-  }
+  for (std::int64_t bx = 0; bx < g.blocks[0]; ++bx)
+    for (int k = 0; k < kB; ++k) {
+      m[bx].below[k] = m[bx].surface_count;
+      m[bx].surface_count += popcount64(m[bx].surface[k]);
+    }
 }
 
 // Pass 3: the records of block b's surface cells: configuration, ambiguous faces, asymptotic
@@ -1005,6 +1025,36 @@ void dense_block_vertex_count(const DenseContext& ctx, std::int64_t b) {
   m.multi_sheet = multi;
 }
 
+// Asks the memory system for the samples of block b's surface cells (rows j .. j + 1, k .. k + 1
+// of each cell row holding one), ahead of dense_block_vertices.
+void dense_prefetch_block(const DenseContext& ctx, std::int64_t b) {
+#if defined(__SSE2__)
+  const BlockMask& m = ctx.masks[static_cast<size_t>(b)];
+  const Grid& g = ctx.g;
+  std::int64_t o[3];
+  block_origin(g, b, o);
+  const std::int64_t x = std::max<std::int64_t>(o[0] - 1, 0);
+  if (x >= g.n[0]) return;
+  for (int k = 0; k <= kB; ++k) {
+    const std::uint64_t cells = (k < kB ? m.surface[k] : 0) | (k > 0 ? m.surface[k - 1] : 0);
+    const std::int64_t z = o[2] + k - 1;
+    if (cells == 0 || z < 0 || z >= g.n[2]) continue;
+    for (int j = 0; j <= kB; ++j) {
+      const std::uint64_t row = (j < kB ? (cells >> (8 * j)) & 0xFFu : 0) |
+                                (j > 0 ? (cells >> (8 * (j - 1))) & 0xFFu : 0);
+      const std::int64_t y = o[1] + j - 1;
+      if (row == 0 || y < 0 || y >= g.n[1]) continue;
+      const float* p = g.dense + x + g.n[0] * (y + g.n[1] * z);
+      _mm_prefetch(reinterpret_cast<const char*>(p), _MM_HINT_T0);
+      _mm_prefetch(reinterpret_cast<const char*>(p + 8), _MM_HINT_T0);
+    }
+  }
+#else
+  (void)ctx;
+  (void)b;
+#endif
+}
+
 // Pass 5: block b's vertices: the mass point of each sheet's crossings, in index coordinates
 // (pos) and physical ones (points); the cells' first vertex and edge components.
 void dense_block_vertices(const DenseContext& ctx, const GridGeometry& geo, std::int64_t b,
@@ -1034,23 +1084,31 @@ void dense_block_vertices(const DenseContext& ctx, const GridGeometry& geo, std:
       // Image index of the cell's corner 0.
       const double base[3] = {static_cast<double>(cx - 1), static_cast<double>(cy - 1),
                               static_cast<double>(cz - 1)};
-      for (unsigned edges = table.crossing[config]; edges != 0; edges &= edges - 1) {
-        const int e = lowest_bit(edges);
-        const int a = e / 4, lc = edge_lower_corner(e), c1 = lc | (1 << a);
-        const double f0 = v[lc], f1 = v[c1];
-        double p[3] = {base[0] + corner_bit(lc, 0), base[1] + corner_bit(lc, 1),
-                       base[2] + corner_bit(lc, 2)};
-        if (std::isnan(f0) || std::isnan(f1)) {
-          if (!is_inside(f0, g.iso)) p[a] += 1.0;
-        } else {
-          p[a] += linear_crossing(f0, f1, g.iso);
+      // Edges in order 0 .. 11, axis by axis, so the coordinate that moves is known statically.
+      const unsigned crossing = table.crossing[config];
+      auto add_axis = [&](auto axis) {
+        constexpr int a = decltype(axis)::value;
+        for (unsigned edges = (crossing >> (4 * a)) & 15u; edges != 0; edges &= edges - 1) {
+          const int e = 4 * a + lowest_bit(edges);
+          const int lc = edge_lower_corner(e), c1 = lc | (1 << a);
+          const double f0 = v[lc], f1 = v[c1];
+          double p[3] = {base[0] + corner_bit(lc, 0), base[1] + corner_bit(lc, 1),
+                         base[2] + corner_bit(lc, 2)};
+          if (std::isnan(f0) || std::isnan(f1)) {
+            if (!is_inside(f0, g.iso)) p[a] += 1.0;
+          } else {
+            p[a] += linear_crossing(f0, f1, g.iso);
+          }
+          const int comp = edge_component(t.edge_component, e);
+          sum[comp][0] += p[0];
+          sum[comp][1] += p[1];
+          sum[comp][2] += p[2];
+          ++count[comp];
         }
-        const int comp = edge_component(t.edge_component, e);
-        sum[comp][0] += p[0];
-        sum[comp][1] += p[1];
-        sum[comp][2] += p[2];
-        ++count[comp];
-      }
+      };
+      add_axis(std::integral_constant<int, 0>{});
+      add_axis(std::integral_constant<int, 1>{});
+      add_axis(std::integral_constant<int, 2>{});
       for (int c = 0; c < t.components; ++c, ++vertex) {
         Vec3 q;
         for (int a = 0; a < 3; ++a) {
@@ -1114,24 +1172,19 @@ int better_diagonal(const Vec3& a, const Vec3& b, const Vec3& c, const Vec3& d) 
   // Minimum angle of a triangle compared through its cotangent: the smallest angle is opposite
   // the shortest side; cot = dot / |cross| of the two sides meeting there (larger cot = smaller
   // angle). Returns the cotangent, +inf for a degenerate triangle.
+  // (The apex is selected, not branched to: the shortest side is unpredictable.)
   auto min_angle_cot = [](const Vec3& p0, const Vec3& p1, const Vec3& p2) {
     const double l0 = (p1 - p2).squaredNorm(), l1 = (p2 - p0).squaredNorm(),
                  l2 = (p0 - p1).squaredNorm();
-    const Vec3* apex = &p0;
-    const Vec3 *u = &p1, *w = &p2;
-    if (l1 <= l0 && l1 <= l2) {
-      apex = &p1;
-      u = &p2;
-      w = &p0;
-    } else if (l2 <= l0 && l2 <= l1) {
-      apex = &p2;
-      u = &p0;
-      w = &p1;
-    }
-    const Vec3 e1 = *u - *apex, e2 = *w - *apex;
+    const Vec3* corner[3] = {&p0, &p1, &p2};
+    const bool at1 = l1 <= l0 && l1 <= l2;
+    const bool at2 = !at1 && l2 <= l0 && l2 <= l1;
+    const int apex = at1 ? 1 : (at2 ? 2 : 0);
+    const int u = apex == 2 ? 0 : apex + 1, w = apex == 0 ? 2 : apex - 1;
+    const Vec3 e1 = *corner[u] - *corner[apex], e2 = *corner[w] - *corner[apex];
     const double cr = e1.cross(e2).norm();
-    if (!(cr > 0.0)) return std::numeric_limits<double>::infinity();
-    return e1.dot(e2) / cr;
+    const double dot = e1.dot(e2);
+    return cr > 0.0 ? dot / cr : std::numeric_limits<double>::infinity();
   };
   const Vec3 n0a = (b - a).cross(c - a), n0b = (c - a).cross(d - a);
   const Vec3 n1a = (b - a).cross(d - a), n1b = (c - b).cross(d - b);
@@ -1200,11 +1253,11 @@ Mesh dense_dual_contour(const GridField& field, const SurfaceOptions& options,
   progress_set_total(static_cast<std::uint64_t>(2 * nblocks));
   const SignBits bits = sign_bits(g);
   std::vector<BlockMask> masks(static_cast<size_t>(nblocks));
-  tbb::parallel_for(tbb::blocked_range<std::int64_t>(0, nblocks, 16),
+  tbb::parallel_for(tbb::blocked_range<std::int64_t>(0, g.blocks[1] * g.blocks[2], 1),
                     [&](const tbb::blocked_range<std::int64_t>& r) {
-                      for (std::int64_t b = r.begin(); b != r.end(); ++b)
-                        dense_block_mask(g, bits, b, masks[static_cast<size_t>(b)]);
-                      progress_advance(static_cast<std::uint64_t>(r.size()));
+                      for (std::int64_t row = r.begin(); row != r.end(); ++row)
+                        dense_block_row_masks(g, bits, row % g.blocks[1], row / g.blocks[1], masks);
+                      progress_advance(static_cast<std::uint64_t>(r.size() * g.blocks[0]));
                     });
   std::vector<std::int64_t> active;
   std::int64_t nsurface = 0, nquads = 0;
@@ -1250,9 +1303,6 @@ Mesh dense_dual_contour(const GridField& field, const SurfaceOptions& options,
   Mesh mesh;
   std::vector<Vec3> pos(static_cast<size_t>(total_vertices));
   mesh.points.resize(pos.size());
-  for_active([&](std::int64_t b) { dense_block_vertices(ctx, geo, b, pos, mesh.points); });
-  const auto t1 = Clock::now();
-
   if (options.quads) {
     mesh.quads.cells.resize(static_cast<size_t>(nquads));
   } else {
@@ -1260,7 +1310,29 @@ Mesh dense_dual_contour(const GridField& field, const SurfaceOptions& options,
   }
   // A direction matrix with negative determinant mirrors index space: reverse every face.
   const bool mirror = geo.direction.determinant() < 0.0;
-  for_active([&](std::int64_t b) { dense_block_faces(ctx, b, pos, options.quads, mirror, mesh); });
+  // Vertices and faces slab by slab (a z layer of blocks): a slab's faces use the vertices of
+  // that slab and the one below, still in cache.
+  double seconds_faces = 0.0;
+  const std::int64_t per_slab = g.blocks[0] * g.blocks[1];
+  for (size_t begin = 0; begin < active.size();) {
+    size_t end = begin;
+    while (end < active.size() && active[end] / per_slab == active[begin] / per_slab) ++end;
+    auto for_slab = [&](auto&& body) {
+      tbb::parallel_for(tbb::blocked_range<size_t>(begin, end, 2),
+                        [&](const tbb::blocked_range<size_t>& r) {
+                          for (size_t i = r.begin(); i != r.end(); ++i) body(i);
+                        });
+    };
+    for_slab([&](size_t i) {
+      if (i + 1 < end) dense_prefetch_block(ctx, active[i + 1]);
+      dense_block_vertices(ctx, geo, active[i], pos, mesh.points);
+    });
+    const auto f0 = Clock::now();
+    for_slab(
+        [&](size_t i) { dense_block_faces(ctx, active[i], pos, options.quads, mirror, mesh); });
+    seconds_faces += std::chrono::duration<double>(Clock::now() - f0).count();
+    begin = end;
+  }
   progress_advance(static_cast<std::uint64_t>(nblocks));
   const auto t2 = Clock::now();
   if (stats != nullptr) {
@@ -1268,9 +1340,9 @@ Mesh dense_dual_contour(const GridField& field, const SurfaceOptions& options,
     st.vertices = total_vertices;
     st.quads = options.quads ? nquads : 0;
     st.triangles = options.quads ? 0 : 2 * nquads;
-    st.seconds_vertices = std::chrono::duration<double>(t1 - t0).count();
-    st.seconds_faces = std::chrono::duration<double>(t2 - t1).count();
-    st.seconds_assembly = 0.0;  // faces are written into the mesh directly
+    st.seconds_faces = seconds_faces;
+    st.seconds_vertices = std::chrono::duration<double>(t2 - t0).count() - seconds_faces;
+    st.seconds_assembly = 0.0;  // faces are written into the mesh in place
     st.seconds_total = std::chrono::duration<double>(t2 - t0).count();
     *stats = st;
   }

@@ -8,12 +8,6 @@
 
 namespace octomesh {
 
-double linear_crossing(double f0, double f1, double iso) {
-  const double t = (iso - f0) / (f1 - f0);
-  if (!(t >= 0.0)) return 0.0;  // also catches NaN
-  return std::min(t, 1.0);
-}
-
 double edge_crossing_parameter(const GridField& field, const Index3& v, int axis, double f0,
                                double f1, double iso) {
   double t = linear_crossing(f0, f1, iso);

@@ -13,7 +13,12 @@ inline bool is_inside(double value, double iso) { return value >= iso; }
 
 /// Root t in [0, 1] of the linear interpolant f0 + t (f1 - f0) = iso.
 /// \pre is_inside(f0, iso) != is_inside(f1, iso). Rounding is clamped into [0, 1].
-double linear_crossing(double f0, double f1, double iso);
+/// (Inline: the uniform contourer calls it for every crossing.)
+inline double linear_crossing(double f0, double f1, double iso) {
+  const double t = (iso - f0) / (f1 - f0);
+  if (!(t >= 0.0)) return 0.0;  // also catches NaN
+  return t < 1.0 ? t : 1.0;
+}
 
 /// A crossing of an edge: position (index coordinates) and unit normal, the normalised gradient
 /// of the field there (it points towards larger values, i.e. into the solid); zero when the
