@@ -1025,36 +1025,6 @@ void dense_block_vertex_count(const DenseContext& ctx, std::int64_t b) {
   m.multi_sheet = multi;
 }
 
-// Asks the memory system for the samples of block b's surface cells (rows j .. j + 1, k .. k + 1
-// of each cell row holding one), ahead of dense_block_vertices.
-void dense_prefetch_block(const DenseContext& ctx, std::int64_t b) {
-#if defined(__SSE2__)
-  const BlockMask& m = ctx.masks[static_cast<size_t>(b)];
-  const Grid& g = ctx.g;
-  std::int64_t o[3];
-  block_origin(g, b, o);
-  const std::int64_t x = std::max<std::int64_t>(o[0] - 1, 0);
-  if (x >= g.n[0]) return;
-  for (int k = 0; k <= kB; ++k) {
-    const std::uint64_t cells = (k < kB ? m.surface[k] : 0) | (k > 0 ? m.surface[k - 1] : 0);
-    const std::int64_t z = o[2] + k - 1;
-    if (cells == 0 || z < 0 || z >= g.n[2]) continue;
-    for (int j = 0; j <= kB; ++j) {
-      const std::uint64_t row = (j < kB ? (cells >> (8 * j)) & 0xFFu : 0) |
-                                (j > 0 ? (cells >> (8 * (j - 1))) & 0xFFu : 0);
-      const std::int64_t y = o[1] + j - 1;
-      if (row == 0 || y < 0 || y >= g.n[1]) continue;
-      const float* p = g.dense + x + g.n[0] * (y + g.n[1] * z);
-      _mm_prefetch(reinterpret_cast<const char*>(p), _MM_HINT_T0);
-      _mm_prefetch(reinterpret_cast<const char*>(p + 8), _MM_HINT_T0);
-    }
-  }
-#else
-  (void)ctx;
-  (void)b;
-#endif
-}
-
 // Pass 5: block b's vertices: the mass point of each sheet's crossings, in index coordinates
 // (pos) and physical ones (points); the cells' first vertex and edge components.
 void dense_block_vertices(const DenseContext& ctx, const GridGeometry& geo, std::int64_t b,
@@ -1110,12 +1080,13 @@ void dense_block_vertices(const DenseContext& ctx, const GridGeometry& geo, std:
       add_axis(std::integral_constant<int, 1>{});
       add_axis(std::integral_constant<int, 2>{});
       for (int c = 0; c < t.components; ++c, ++vertex) {
-        Vec3 q;
-        for (int a = 0; a < 3; ++a) {
+        const double n = static_cast<double>(count[c]);
+        auto clamped = [&](int a) {
           const double lo = base[a] + tol::kDcCellMargin;
           const double hi = lo + (1.0 - 2.0 * tol::kDcCellMargin);
-          q[a] = std::min(std::max(sum[c][a] / static_cast<double>(count[c]), lo), hi);
-        }
+          return std::min(std::max(sum[c][a] / n, lo), hi);
+        };
+        const Vec3 q(clamped(0), clamped(1), clamped(2));
         pos[static_cast<size_t>(vertex)] = q;
         points[static_cast<size_t>(vertex)] = geo.to_physical(q);
       }
@@ -1323,10 +1294,7 @@ Mesh dense_dual_contour(const GridField& field, const SurfaceOptions& options,
                           for (size_t i = r.begin(); i != r.end(); ++i) body(i);
                         });
     };
-    for_slab([&](size_t i) {
-      if (i + 1 < end) dense_prefetch_block(ctx, active[i + 1]);
-      dense_block_vertices(ctx, geo, active[i], pos, mesh.points);
-    });
+    for_slab([&](size_t i) { dense_block_vertices(ctx, geo, active[i], pos, mesh.points); });
     const auto f0 = Clock::now();
     for_slab(
         [&](size_t i) { dense_block_faces(ctx, active[i], pos, options.quads, mirror, mesh); });
