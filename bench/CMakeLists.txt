@@ -23,3 +23,19 @@ if(TARGET octomesh_contour AND TARGET octomesh_quality AND TARGET octomesh_volum
   target_link_libraries(adaptive_sweep PRIVATE octomesh_contour octomesh_quality octomesh_volume_io
                         octomesh_volumes octomesh_warnings CLI11::CLI11)
 endif()
+
+# tet_bench: CGAL Mesh_3 (gray-image domain, perturb and exude) and octomesh's tets with
+# improvement on the same image. CGAL (Debian's libcgal-dev) is found here only and never linked
+# into octomesh; without it the target is skipped. Not part of `all` (CGAL's headers take minutes
+# to compile): build it with `cmake --build build --target tet_bench`.
+find_package(CGAL QUIET COMPONENTS ImageIO)
+if(CGAL_FOUND AND TARGET octomesh_tetmesh AND TARGET octomesh_hexmesh)
+  add_executable(tet_bench EXCLUDE_FROM_ALL tet_bench.cpp)
+  target_link_libraries(tet_bench PRIVATE octomesh_tetmesh octomesh_hexmesh octomesh_quality
+                        octomesh_volume_io octomesh_volumes octomesh_warnings CLI11::CLI11
+                        CGAL::CGAL CGAL::CGAL_ImageIO)
+  include(CGAL_TBB_support OPTIONAL)
+  if(TARGET CGAL::TBB_support)
+    target_link_libraries(tet_bench PRIVATE CGAL::TBB_support)
+  endif()
+endif()

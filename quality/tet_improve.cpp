@@ -90,6 +90,33 @@ std::pair<std::int32_t, std::int32_t> opposite_edge(const Tet& t, std::int32_t a
   return {t[static_cast<size_t>(perm[2])], t[static_cast<size_t>(perm[3])]};
 }
 
+// A face of a vertex star keyed by its two vertices other than the centre.
+struct FaceEntry {
+  std::int64_t key;
+  std::array<std::int32_t, 3> face;
+};
+
+// The cosines of the 6 dihedral angles of a tet at its edges, in kEdges order.
+constexpr int kEdges[6][2] = {{0, 1}, {0, 2}, {0, 3}, {1, 2}, {1, 3}, {2, 3}};
+std::array<double, 6> dihedral_cosines(const std::array<Vec3, 4>& p) {
+  std::array<Vec3, 4> n;  // outward area vectors of the faces opposite each corner (positive tet)
+  n[0] = (p[2] - p[1]).cross(p[3] - p[1]);
+  n[1] = (p[3] - p[0]).cross(p[2] - p[0]);
+  n[2] = (p[1] - p[0]).cross(p[3] - p[0]);
+  n[3] = (p[2] - p[0]).cross(p[1] - p[0]);
+  std::array<double, 6> c;
+  for (int e = 0; e < 6; ++e) {
+    // The faces at edge (i, j) are those opposite the two other corners k, l.
+    int k = -1, l = -1;
+    for (int x = 0; x < 4; ++x)
+      if (x != kEdges[e][0] && x != kEdges[e][1]) (k < 0 ? k : l) = x;
+    const Vec3 &a = n[static_cast<size_t>(k)], &b = n[static_cast<size_t>(l)];
+    const double den = a.norm() * b.norm();
+    c[static_cast<size_t>(e)] = den > 0.0 ? -a.dot(b) / den : 1.0;
+  }
+  return c;
+}
+
 // The sub-mesh: the star of the active vertices, copied out of the mesh.
 class Work {
  public:
@@ -136,6 +163,11 @@ class Work {
     }
   }
 
+  std::array<Vec3, 4> corners_of(const Tet& t) const {
+    return {P[static_cast<size_t>(t[0])], P[static_cast<size_t>(t[1])], P[static_cast<size_t>(t[2])],
+            P[static_cast<size_t>(t[3])]};
+  }
+
   Quality quality_of(const Tet& t) const {
     return tet_quality(P[static_cast<size_t>(t[0])], P[static_cast<size_t>(t[1])],
                        P[static_cast<size_t>(t[2])], P[static_cast<size_t>(t[3])]);
@@ -144,19 +176,11 @@ class Work {
   // Boundary flags of the active vertices: on a face that only one tet of the star has (the star
   // of an active vertex is complete, so such a face is on the mesh boundary).
   void find_boundary() {
+    std::vector<std::array<std::int32_t, 3>> faces;
     for (size_t v = 0; v < P.size(); ++v) {
       if (!active[v]) continue;
-      for (std::int32_t t : vt[v]) {
-        for (const auto& f : kTetFaces) {
-          const Tet& tt = T[static_cast<size_t>(t)];
-          const std::int32_t a = tt[static_cast<size_t>(f[0])], b = tt[static_cast<size_t>(f[1])],
-                             c = tt[static_cast<size_t>(f[2])];
-          if (a != static_cast<std::int32_t>(v) && b != static_cast<std::int32_t>(v) &&
-              c != static_cast<std::int32_t>(v))
-            continue;
-          if (face_tets(a, b, c, t) < 0) boundary[v] = 1;
-        }
-      }
+      boundary_faces(static_cast<std::int32_t>(v), &faces);
+      boundary[v] = !faces.empty();
     }
   }
 
@@ -173,6 +197,17 @@ class Work {
       if (index_in(tt, a) >= 0 && index_in(tt, b) >= 0 && index_in(tt, c) >= 0) return t;
     }
     return -1;
+  }
+
+  // True when x-y is an edge of some tet, or when that cannot be told from the sub-mesh (neither
+  // end active): a new edge must be neither (in a mesh with inverted tets an existing edge can
+  // lie anywhere, so this is not implied by the positive orientations).
+  bool edge_may_exist(std::int32_t x, std::int32_t y) const {
+    if (!active[static_cast<size_t>(x)] && !active[static_cast<size_t>(y)]) return true;
+    const std::int32_t s = active[static_cast<size_t>(x)] ? x : y, o = s == x ? y : x;
+    for (std::int32_t t : vt[static_cast<size_t>(s)])
+      if (index_in(T[static_cast<size_t>(t)], o) >= 0) return true;
+    return false;
   }
 
   bool one_material(const std::vector<std::int32_t>& tets) const {
@@ -258,6 +293,22 @@ class Work {
       }
     const Quality now = best[0][static_cast<size_t>(n - 1)];
     if (!better(now, old)) return false;
+    // The new edges (diagonals of the ring polygon) must not exist yet.
+    {
+      std::vector<std::array<int, 2>> todo = {{0, n - 1}};
+      while (!todo.empty()) {
+        const auto [i, j] = todo.back();
+        todo.pop_back();
+        if (j - i < 2) continue;
+        const int k = split[static_cast<size_t>(i)][static_cast<size_t>(j)];
+        for (const auto& [x, y] : {std::pair<int, int>{i, k}, {k, j}, {i, j}})
+          if (y - x >= 2 && !(x == 0 && y == n - 1) &&
+              edge_may_exist(ring[static_cast<size_t>(x)], ring[static_cast<size_t>(y)]))
+            return false;
+        todo.push_back({i, k});
+        todo.push_back({k, j});
+      }
+    }
     const std::int32_t m = mat[static_cast<size_t>(ring_tets[0])];
     for (std::int32_t t : ring_tets) kill_tet(t);
     std::vector<std::array<int, 2>> stack = {{0, n - 1}};
@@ -294,6 +345,7 @@ class Work {
     std::int32_t e = -1;
     for (std::int32_t v : T[static_cast<size_t>(other)])
       if (v != a && v != b && v != c) e = v;
+    if (edge_may_exist(d, e)) return false;
     Quality old = q[static_cast<size_t>(t)];
     worst_of(q[static_cast<size_t>(other)], &old);
     const std::array<Tet, 3> nt = {{{a, b, e, d}, {b, c, e, d}, {c, a, e, d}}};
@@ -318,7 +370,30 @@ class Work {
     if (!active[us] || !active[vs] || boundary[us] || fixed[us] || removed[us]) return false;
     const std::vector<std::int32_t>& su = vt[us];
     if (su.empty() || !one_material(su)) return false;
-    // Link condition. Vertices and edges of the links.
+    // Geometry and quality first (cheap, and what refuses most).
+    Quality old{kInf, kInf}, now{kInf, kInf};
+    std::vector<Tet>& nt = scratch_tets_;
+    std::vector<Quality>& nq = scratch_quality_;
+    nt.clear();
+    nq.clear();
+    bool shares = false;
+    for (std::int32_t t : su) {
+      worst_of(q[static_cast<size_t>(t)], &old);
+      Tet tt = T[static_cast<size_t>(t)];
+      if (index_in(tt, v) >= 0) {
+        shares = true;
+        continue;
+      }
+      tt[static_cast<size_t>(index_in(tt, u))] = v;
+      nt.push_back(tt);
+    }
+    if (!shares) return false;
+    for (const Tet& t : nt) {
+      nq.push_back(quality_of(t));
+      worst_of(nq.back(), &now);
+      if (!better(now, old)) return false;
+    }
+    // Link condition: Lk(u) n Lk(v) = Lk(uv), for vertices and edges.
     std::vector<std::int32_t> nu, nv, luv;
     std::vector<std::pair<std::int32_t, std::int32_t>> eu, ev, euv;
     const auto pairs_of = [](const Tet& t, std::int32_t x,
@@ -334,11 +409,9 @@ class Work {
           out->push_back(std::minmax(o[static_cast<size_t>(i)], o[static_cast<size_t>(j)]));
       }
     };
-    bool shares = false;
     for (std::int32_t t : su) {
       const Tet& tt = T[static_cast<size_t>(t)];
       if (index_in(tt, v) >= 0) {
-        shares = true;
         const auto [x, y] = opposite_edge(tt, u, v);
         luv.push_back(x);
         luv.push_back(y);
@@ -346,7 +419,6 @@ class Work {
       }
       pairs_of(tt, u, &eu, &nu);
     }
-    if (!shares) return false;
     for (std::int32_t t : vt[vs]) pairs_of(T[static_cast<size_t>(t)], v, &ev, &nv);
     const auto uniq = [](auto& x) {
       std::sort(x.begin(), x.end());
@@ -367,22 +439,6 @@ class Work {
     for (const auto& e : ecommon) {
       if (e.first == u || e.second == u || e.first == v || e.second == v) continue;
       if (!std::binary_search(euv.begin(), euv.end(), e)) return false;
-    }
-    // Geometry and quality.
-    Quality old{kInf, kInf}, now{kInf, kInf};
-    std::vector<Tet> nt;
-    std::vector<Quality> nq;
-    for (std::int32_t t : su) {
-      worst_of(q[static_cast<size_t>(t)], &old);
-      Tet tt = T[static_cast<size_t>(t)];
-      if (index_in(tt, v) >= 0) continue;
-      tt[static_cast<size_t>(index_in(tt, u))] = v;
-      nt.push_back(tt);
-    }
-    for (const Tet& t : nt) {
-      nq.push_back(quality_of(t));
-      worst_of(nq.back(), &now);
-      if (!better(now, old)) return false;
     }
     const std::int32_t m = mat[static_cast<size_t>(su[0])];
     const std::vector<std::int32_t> dead = su;
@@ -408,15 +464,29 @@ class Work {
   // The boundary faces of v, outward (counter-clockwise seen from outside).
   void boundary_faces(std::int32_t v, std::vector<std::array<std::int32_t, 3>>* out) const {
     out->clear();
+    // The faces of the star that contain v, keyed by their other two vertices: a key seen once
+    // is a boundary face.
+    std::vector<FaceEntry>& e = scratch_faces_;
+    e.clear();
     for (std::int32_t t : vt[static_cast<size_t>(v)]) {
       const Tet& tt = T[static_cast<size_t>(t)];
       for (const auto& f : kTetFaces) {
         const std::array<std::int32_t, 3> fc = {tt[static_cast<size_t>(f[0])],
                                                 tt[static_cast<size_t>(f[1])],
                                                 tt[static_cast<size_t>(f[2])]};
-        if (fc[0] != v && fc[1] != v && fc[2] != v) continue;
-        if (face_tets(fc[0], fc[1], fc[2], t) < 0) out->push_back(fc);
+        const int at = fc[0] == v ? 0 : fc[1] == v ? 1 : fc[2] == v ? 2 : -1;
+        if (at < 0) continue;
+        const auto [lo, hi] = std::minmax(fc[static_cast<size_t>((at + 1) % 3)],
+                                          fc[static_cast<size_t>((at + 2) % 3)]);
+        e.push_back({(static_cast<std::int64_t>(lo) << 32) | static_cast<std::uint32_t>(hi), fc});
       }
+    }
+    std::sort(e.begin(), e.end(), [](const FaceEntry& a, const FaceEntry& b) { return a.key < b.key; });
+    for (size_t i = 0; i < e.size();) {
+      size_t j = i;
+      while (j < e.size() && e[j].key == e[i].key) ++j;
+      if (j - i == 1) out->push_back(e[i].face);
+      i = j;
     }
   }
 
@@ -519,10 +589,19 @@ class Work {
       for (size_t t = 0; t < T.size(); ++t) {
         if (!alive[t] || !bad(q[t])) continue;
         bool done = false;
-        for (int e = 0; e < 6 && !done; ++e) {
-          static constexpr int kEdge[6][2] = {{0, 1}, {0, 2}, {0, 3}, {1, 2}, {1, 3}, {2, 3}};
-          const Tet tt = T[t];
-          done = remove_edge(tt[static_cast<size_t>(kEdge[e][0])], tt[static_cast<size_t>(kEdge[e][1])]);
+        // Edge removal where the tet is flat: at its obtuse dihedral angles, largest first.
+        const Tet tt = T[t];
+        const std::array<double, 6> cs = dihedral_cosines(corners_of(tt));
+        std::array<int, 6> order = {0, 1, 2, 3, 4, 5};
+        std::sort(order.begin(), order.end(), [&](int x, int y) {
+          return cs[static_cast<size_t>(x)] < cs[static_cast<size_t>(y)];
+        });
+        // All six for the worst tets (under a third of the target).
+        const double last = q[t].dihedral < opt_.target_dihedral / 3.0 ? 2.0 : 0.0;
+        for (int e : order) {
+          if (done || cs[static_cast<size_t>(e)] > last) break;
+          done = remove_edge(tt[static_cast<size_t>(kEdges[e][0])],
+                             tt[static_cast<size_t>(kEdges[e][1])]);
         }
         for (int f = 0; f < 4 && !done; ++f) done = swap_face(static_cast<std::int32_t>(t), f);
       }
@@ -530,20 +609,20 @@ class Work {
     if (opt_.contraction) {
       for (size_t t = 0; t < T.size(); ++t) {
         if (!alive[t] || !bad(q[t])) continue;
-        // Shortest edges first.
+        // Its short edges (under 0.6 times the longest), shortest first.
         std::array<std::pair<double, int>, 6> edges;
-        static constexpr int kEdge[6][2] = {{0, 1}, {0, 2}, {0, 3}, {1, 2}, {1, 3}, {2, 3}};
         const Tet tt = T[t];
         for (int e = 0; e < 6; ++e)
           edges[static_cast<size_t>(e)] = {
-              (P[static_cast<size_t>(tt[static_cast<size_t>(kEdge[e][0])])] -
-               P[static_cast<size_t>(tt[static_cast<size_t>(kEdge[e][1])])])
+              (P[static_cast<size_t>(tt[static_cast<size_t>(kEdges[e][0])])] -
+               P[static_cast<size_t>(tt[static_cast<size_t>(kEdges[e][1])])])
                   .squaredNorm(),
               e};
         std::sort(edges.begin(), edges.end());
         for (const auto& [len, e] : edges) {
-          const std::int32_t a = tt[static_cast<size_t>(kEdge[e][0])],
-                             b = tt[static_cast<size_t>(kEdge[e][1])];
+          if (len > 0.36 * edges[5].first) break;
+          const std::int32_t a = tt[static_cast<size_t>(kEdges[e][0])],
+                             b = tt[static_cast<size_t>(kEdges[e][1])];
           if (contract(a, b) || contract(b, a)) break;
         }
       }
@@ -561,6 +640,9 @@ class Work {
   const TetImproveOptions& opt_;
   TetImproveStats& stats_;
   const std::vector<Vec3>& original_;
+  mutable std::vector<FaceEntry> scratch_faces_;
+  std::vector<Tet> scratch_tets_;
+  std::vector<Quality> scratch_quality_;
 };
 
 void check_options(const TetImproveOptions& o) {

@@ -43,7 +43,7 @@ struct TetImproveOptions {
   /// Tets with a smaller minimum dihedral angle (degrees) are worked on.
   double target_dihedral = 30.0;
   /// ... or a smaller mean ratio.
-  double target_mean_ratio = 0.5;
+  double target_mean_ratio = 0.4;
   int rounds = 4;            // rounds of (swaps, contractions, smoothing) over the bad tets
   int smoothing_passes = 3;  // smoothing sweeps per round
   double step = 1.0;         // fraction of the way to the smoothing target tried first

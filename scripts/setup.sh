@@ -11,7 +11,7 @@ OCTOMESH_PACKAGES=(
   libinsighttoolkit5-dev libvtk9-dev
   libgtest-dev libcli11-dev nlohmann-json3-dev
   mricron-data xvfb xauth
-  gmsh
+  gmsh libcgal-dev
 )
 
 octomesh_install_packages() {

@@ -123,7 +123,7 @@ TEST(TetImprove, NeverLowersTheMinimumQualityNorInvertsAndKeepsTheBoundaryOnTheS
     if (!o.adaptive) {
       EXPECT_EQ(after.inverted, 0) << "seed " << seed;
     }
-    EXPECT_EQ(after.conforming(), before.conforming()) << "seed " << seed;
+    EXPECT_EQ(after.conforming(), before.conforming()) << "seed " << seed << (o.adaptive ? " adaptive" : "");
     EXPECT_EQ(after.boundary.closed_manifold(), before.boundary.closed_manifold()) << seed;
     EXPECT_EQ(after.boundary_faces, before.boundary_faces);
     // Boundary vertices move from the dual-contouring points onto the interpolant's isosurface.
