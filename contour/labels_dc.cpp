@@ -527,6 +527,7 @@ class Builder {
     LabelContour::Cell cell;
     cell.cell = g_.cell_flat(i, j, k);
     cell.tets = true;
+    cell.centre_label = v.lab[8];
     cell.first_vertex = static_cast<std::int32_t>(out_.mesh.points.size());
     // Inner vertices first (contiguous), then the triangles.
     std::vector<std::int32_t> apex(tets.size(), -1);
@@ -664,6 +665,8 @@ LabelContour contour_labels(const Volume& volume, const LabelContourOptions& opt
   const Mat3 frame = volume.geometry.direction * volume.geometry.spacing.asDiagonal();
   if (frame.determinant() < 0)
     for (auto& t : out.mesh.tris.cells) std::swap(t[1], t[2]);
+  out.padded_dims = {g.n[0], g.n[1], g.n[2]};
+  out.padded_labels = std::move(g.lab);
   return out;
 }
 

@@ -23,8 +23,12 @@
 //    a tet cell keep their diagonal vertex, which the neighbour cells then use too.
 // Every label region's boundary (the triangles with that label on one side) is a closed,
 // oriented 2-manifold; interfaces are shared (each triangle lies between exactly two labels and
-// appears once); a cell's vertices lie strictly inside it, so triangles of different cells never
-// cross, and no triangle has zero area.
+// appears once). Geometry: a cell's (or tetrahedron's) vertices lie strictly inside it and its
+// triangles join them to segments on its boundary, so no triangle has zero area, the triangles
+// of one component form a star around their vertex, and those of different cells lie on either
+// side of the face planes. That the cones of two components of one cell never cross is not
+// proven; the exact test finds no crossing pair on the AAL atlas or the tests' random volumes.
+// Crossing points sit at edge midpoints (a label image has no sub-voxel position).
 //
 // Tags: a triangle between labels a < b has material a, other_material b and its normal points
 // from a to b; between a label a and the background it has material a, other_material -1 and its
@@ -52,6 +56,11 @@ struct LabelContour {
   Mesh mesh;
   /// The non-zero labels meshed, ascending.
   std::vector<std::int32_t> labels;
+  /// The label of every grid vertex of the padded grid (the image's samples, with the labels not
+  /// meshed set to 0, inside a layer of 0): dims (nx + 2, ny + 2, nz + 2); sample (i, j, k) of
+  /// the image is padded sample (i + 1, j + 1, k + 1), flat index i + dx (j + dy k).
+  Index3 padded_dims{0, 0, 0};
+  std::vector<std::int32_t> padded_labels;
 
   enum VertexKind : std::uint8_t {
     kCellVertex = 0,  // the vertex of one graph component of a cone cell
@@ -71,6 +80,7 @@ struct LabelContour {
     std::int32_t first_vertex = 0;
     std::int32_t vertex_count = 0;
     bool tets = false;
+    std::int32_t centre_label = 0;  // tet cells: the label given to the cell's centre
   };
   std::vector<Cell> cells;
   std::int64_t cone_cells = 0;

@@ -142,6 +142,22 @@ TEST(ContourLabels, SingleVoxelIsAnOctahedronLikeClosedSurface) {
   EXPECT_EQ(c.tet_cells, 0);
   EXPECT_EQ(c.mesh.points.size(), 14u);
   EXPECT_EQ(c.mesh.tris.size(), 8u * 3u);
+  ASSERT_EQ(c.cells.size(), 8u);
+  for (const auto& cell : c.cells) {
+    EXPECT_FALSE(cell.tets);
+    ASSERT_EQ(cell.vertex_count, 1);
+    EXPECT_EQ(c.vertex_kind[static_cast<size_t>(cell.first_vertex)], LabelContour::kCellVertex);
+    // The vertex lies inside its cell: padded cell (i, j, k) spans [i, i + 1] (likewise j, k).
+    const Vec3 p = c.padded_index[static_cast<size_t>(cell.first_vertex)];
+    const std::int64_t i = cell.cell % 4, j = cell.cell / 4 % 4, k = cell.cell / 16;
+    EXPECT_GT(p.x(), i);
+    EXPECT_LT(p.x(), i + 1);
+    EXPECT_GT(p.y(), j);
+    EXPECT_LT(p.y(), j + 1);
+    EXPECT_GT(p.z(), k);
+    EXPECT_LT(p.z(), k + 1);
+  }
+  EXPECT_EQ(std::count(c.vertex_kind.begin(), c.vertex_kind.end(), LabelContour::kEdgeVertex), 6);
   // Each cell cuts the voxel's corner octant (1/8) down to 3 tetrahedra of volume 1/144.
   EXPECT_NEAR(f.at(5).check.enclosed_volume, 8.0 * 3.0 / 144.0, 1e-12);
 }
@@ -225,8 +241,20 @@ TEST(ContourLabels, PinchedCellIsSplitIntoTets) {
   EXPECT_EQ(f.at(2).check.euler_characteristic, 2);
   EXPECT_EQ(f.at(3).check.euler_characteristic, 2);
   size_t tet_cells = 0;
-  for (const auto& cell : c.cells) tet_cells += cell.tets;
+  for (const auto& cell : c.cells) {
+    if (!cell.tets) continue;
+    ++tet_cells;
+    // The cell around the point (2, 2, 2) of the padded grid; its corners: two of label 1, three
+    // of 2 and three of 3, so the centre takes the lower of the two most frequent, 2.
+    EXPECT_EQ(cell.cell, 2 + 5 * (2 + 5 * 2));
+    EXPECT_EQ(cell.centre_label, 2);
+  }
   EXPECT_EQ(tet_cells, 1u);
+  ASSERT_EQ(c.padded_dims, (Index3{6, 6, 6}));
+  EXPECT_EQ(c.padded_labels[2 + 6 * (2 + 6 * 2)], 1);
+  EXPECT_EQ(c.padded_labels[3 + 6 * (3 + 6 * 3)], 1);
+  EXPECT_EQ(c.padded_labels[3 + 6 * (2 + 6 * 2)], 2);
+  EXPECT_EQ(c.padded_labels[0], 0);
 }
 
 TEST(ContourLabels, TwoLabelCheckerboardPinches) {
