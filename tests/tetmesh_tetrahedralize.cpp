@@ -218,8 +218,10 @@ TEST(Tetrahedralize, Colin27BrainAtIso60IsConformingWithoutInvertedTets) {
               static_cast<long long>(stats.unresolved_cavities),
               static_cast<long long>(stats.relocated_vertices),
               static_cast<long long>(stats.non_positive_tets));
-  // Known limit: gaps next to ambiguous faces are not all filled yet (tetrahedralize.h).
-  expect_valid_and_matching(field, o, mesh, stats, true, false);
+  // Cells where one inside component touches two sheets (ambiguous faces) get their own point.
+  EXPECT_GT(stats.sheet_conflicts, 0);
+  EXPECT_EQ(stats.cavities, 0);
+  expect_valid_and_matching(field, o, mesh, stats);
 }
 
 }  // namespace

@@ -94,6 +94,69 @@ class TetBuilder {
     ++stats_->unresolved_pyramids;
   }
 
+  // The pyramid of a sign-change edge whose side faces use other points than the surface
+  // vertices `ring` (the base): the side face of ring edge q -> q + 1 is (apex, at[q][0],
+  // at[q][1]), at[q][0] in ring cell q and at[q][1] in ring cell q + 1 (the points its slot uses,
+  // see tetrahedralize_uniform). Where they differ from (ring[q], ring[q + 1]) the band between
+  // the side polygon and the base is closed by the triangles of the quad (v_{q+1}, v_q, a_q,
+  // a_{q+1}) (a triangle where one end agrees; a quad is split along its diagonal with the
+  // smaller end id), which the pyramid across the same surface edge shares; the element is
+  // fanned from the apex.
+  void pyramid_with_band(std::int32_t apex, bool apex_is_start, const std::int32_t* ring,
+                         const std::array<std::int32_t, 2>* at, int diagonal) {
+    std::vector<Tri> cap;
+    if (diagonal == 0) {
+      cap.push_back({ring[0], ring[1], ring[2]});
+      cap.push_back({ring[0], ring[2], ring[3]});
+    } else {
+      cap.push_back({ring[1], ring[2], ring[3]});
+      cap.push_back({ring[1], ring[3], ring[0]});
+    }
+    for (int q = 0; q < 4; ++q) {
+      const int n = (q + 1) % 4;
+      const std::int32_t vq = ring[q], vn = ring[n], rq = at[q][0], rn = at[q][1];
+      if (rq == vq && rn == vn) continue;
+      if (rn == vn) {
+        cap.push_back({vn, vq, rq});
+      } else if (rq == vq) {
+        cap.push_back({vn, vq, rn});
+      } else if (std::min(vq, rn) < std::min(vn, rq)) {
+        cap.push_back({vn, vq, rn});
+        cap.push_back({vq, rq, rn});
+      } else {
+        cap.push_back({vn, vq, rq});
+        cap.push_back({vn, rq, rn});
+      }
+    }
+    std::vector<Tri> faces;  // outward, index-space orientation
+    std::vector<Tet> fanned;
+    for (Tri t : cap) {
+      if (!apex_is_start) std::swap(t[1], t[2]);
+      faces.push_back(t);
+      fanned.push_back({t[0], t[2], t[1], apex});
+    }
+    if (commit_if_positive(fanned)) return;
+    // The side polygon: per ring edge its two points, and between consecutive ring edges the
+    // edge within their common cell where the two slots use different points of it.
+    std::vector<std::int32_t> polygon;
+    for (int q = 0; q < 4; ++q) {
+      for (std::int32_t v : at[q])
+        if (polygon.empty() || polygon.back() != v) polygon.push_back(v);
+    }
+    while (polygon.size() > 1 && polygon.back() == polygon.front()) polygon.pop_back();
+    Vec3 centroid = Vec3::Zero();
+    for (size_t i = 0; i < polygon.size(); ++i) {
+      const std::int32_t a = polygon[i], b = polygon[(i + 1) % polygon.size()];
+      faces.push_back(apex_is_start ? Tri{apex, b, a} : Tri{apex, a, b});
+      centroid += point(a);
+    }
+    centroid /= static_cast<double>(polygon.size());
+    if (fan(faces, point(apex), centroid)) return;
+    commit(fanned);
+    ++stats_->unresolved;
+    ++stats_->unresolved_pyramids;
+  }
+
   // The diamond of an interior edge from `s` to `e` with `ring` (n = 3 or 4 distinct ids,
   // counter-clockwise seen from e).
   void diamond(std::int32_t s, std::int32_t e, const std::int32_t* ring, int n) {
@@ -343,8 +406,19 @@ void tetrahedralize_uniform(const GridField& field, const TetOptions& options, c
   std::sort(by_edge.begin(), by_edge.end());
 
   std::vector<std::int32_t>& slot = grid.cell_slot();
+  // Per crossed cell (slot): the surface vertices at each inside corner (up to one per cell edge).
+  std::vector<std::array<std::array<std::int32_t, 3>, 8>> sheets;
   std::vector<CornerVertices> corners;
   std::vector<Index3> slot_cell;
+  struct PendingPyramid {
+    std::int32_t apex;
+    bool start_in;
+    int diagonal;
+    std::int32_t ring[4];
+    std::int32_t slot[4];
+    std::int8_t corner[4];
+  };
+  std::vector<PendingPyramid> pyramids;
   std::vector<std::int32_t> vertex_id(static_cast<size_t>(g.sample_count()), -1);
   auto grid_vertex = [&](const Index3& p) {
     std::int32_t& id = vertex_id[static_cast<size_t>(g.flat_index(p[0], p[1], p[2]))];
@@ -389,39 +463,138 @@ void tetrahedralize_uniform(const GridField& field, const TetOptions& options, c
     const bool start_in = grid.inside(start), end_in = grid.inside(end);
     if (start_in == end_in) surface_mismatch("a quad around an edge without a sign change");
     const Index3& apex = start_in ? start : end;
-    out.pyramid(grid_vertex(apex), start_in, ring, 4, diagonal);
-    ++stats.pyramids;
+    PendingPyramid pp;
+    pp.apex = grid_vertex(apex);
+    pp.start_in = start_in;
+    pp.diagonal = diagonal;
     for (int q = 0; q < 4; ++q) {
       const Index3& cell = ring_cell[q];
       std::int32_t& s = slot[static_cast<size_t>(grid.cell_id(cell))];
       if (s < 0) {
-        s = static_cast<std::int32_t>(corners.size());
-        corners.push_back({-1, -1, -1, -1, -1, -1, -1, -1});
+        s = static_cast<std::int32_t>(sheets.size());
+        sheets.emplace_back();
+        for (auto& list : sheets.back()) list = {-1, -1, -1};
         slot_cell.push_back(cell);
       }
-      std::int32_t& cv = corners[static_cast<size_t>(s)][corner_of(apex, cell)];
-      if (cv >= 0 && cv != ring[q]) {
-        ++stats.sheet_conflicts;
-        marked.push_back(cv);
-        marked.push_back(ring[q]);
+      const int corner = corner_of(apex, cell);
+      auto& list = sheets[static_cast<size_t>(s)][corner];
+      for (std::int32_t& v : list) {
+        if (v == ring[q]) break;
+        if (v < 0) {
+          v = ring[q];
+          break;
+        }
       }
-      if (cv < 0) cv = ring[q];
+      pp.ring[q] = ring[q];
+      pp.slot[q] = s;
+      pp.corner[q] = static_cast<std::int8_t>(corner);
     }
+    pyramids.push_back(pp);
     b = e;
   }
 
-  for (size_t s = 0; s < corners.size(); ++s) {
+  // Per crossed cell and inside corner, the point that the side faces of every pyramid and
+  // diamond at that corner use in that cell: the surface vertex when the corner's inside
+  // component (corners joined by inside edges or by a sheet they share) touches one sheet, else
+  // one added point per component (see pyramid_with_band).
+  corners.resize(sheets.size());
+  for (size_t s = 0; s < sheets.size(); ++s) {
     std::array<bool, 8> in{};
-    for (int c = 0; c < 8; ++c) {
-      const Index3& o = slot_cell[s];
+    const Index3& o = slot_cell[s];
+    for (int c = 0; c < 8; ++c)
       in[c] = grid.inside({o[0] + (c & 1), o[1] + (c >> 1 & 1), o[2] + (c >> 2 & 1)});
+    int parent[8];
+    for (int c = 0; c < 8; ++c) parent[c] = c;
+    auto find = [&](int c) {
+      while (parent[c] != c) c = parent[c] = parent[parent[c]];
+      return c;
+    };
+    const auto& sh = sheets[s];
+    for (int c = 0; c < 8; ++c) {
+      if (!in[c]) continue;
+      for (int bit = 1; bit < 8; bit <<= 1) {
+        const int d = c | bit;
+        if (d != c && in[d]) parent[find(c)] = find(d);
+      }
+      for (int d = c + 1; d < 8; ++d)
+        for (std::int32_t v : sh[c])
+          if (v >= 0 && std::count(sh[d].begin(), sh[d].end(), v) > 0) parent[find(c)] = find(d);
     }
-    const CornerVertices recorded = corners[s];
-    if (!spread_over_components(in, corners[s])) {
-      ++stats.sheet_conflicts;
-      for (std::int32_t v : recorded)
-        if (v >= 0) marked.push_back(v);
+    CornerVertices& cv = corners[s];
+    cv.fill(-1);
+    for (int root = 0; root < 8; ++root) {
+      if (!in[root] || find(root) != root) continue;
+      std::vector<std::int32_t> distinct;
+      Vec3 corner_sum = Vec3::Zero();
+      int members = 0;
+      for (int c = 0; c < 8; ++c) {
+        if (!in[c] || find(c) != root) continue;
+        ++members;
+        corner_sum += Vec3(static_cast<double>(o[0] + (c & 1)), static_cast<double>(o[1] + (c >> 1 & 1)),
+                           static_cast<double>(o[2] + (c >> 2 & 1)));
+        for (std::int32_t v : sh[c])
+          if (v >= 0 && std::find(distinct.begin(), distinct.end(), v) == distinct.end())
+            distinct.push_back(v);
+      }
+      if (distinct.empty()) surface_mismatch("an inside corner of a crossed cell without a sheet");
+      std::int32_t point = distinct[0];
+      if (distinct.size() > 1) {
+        ++stats.sheet_conflicts;
+        Vec3 sheet_sum = Vec3::Zero();
+        for (std::int32_t v : distinct) sheet_sum += out.point(v);
+        const Vec3 at = 0.5 * sheet_sum / static_cast<double>(distinct.size()) +
+                        0.5 * g.to_physical(corner_sum / static_cast<double>(members));
+        point = out.add_point(at);
+      }
+      for (int c = 0; c < 8; ++c)
+        if (in[c] && find(c) == root) cv[c] = point;
     }
+  }
+  // A side face of a pyramid lies in a slot (a grid face and an inside corner of it), which the
+  // element of the other edge of that face at that corner shares: both use the component points
+  // of the two cells, except where both are pyramids whose quads share the surface edge dual to
+  // that face (the same sheet in both cells): there the slot uses that surface edge (and no
+  // band fills the wedge twice). Surface edges next to component points, with their apexes:
+  auto edge_key = [](std::int32_t a, std::int32_t b) {
+    return static_cast<std::uint64_t>(std::min(a, b)) << 32 |
+           static_cast<std::uint64_t>(std::max(a, b));
+  };
+  std::unordered_map<std::uint64_t, std::vector<std::int32_t>> edge_apexes;
+  std::vector<char> banded(pyramids.size(), 0);
+  for (size_t i = 0; i < pyramids.size(); ++i) {
+    const PendingPyramid& pp = pyramids[i];
+    for (int q = 0; q < 4; ++q)
+      if (corners[static_cast<size_t>(pp.slot[q])][pp.corner[q]] != pp.ring[q]) banded[i] = 1;
+    if (!banded[i]) continue;
+    for (int q = 0; q < 4; ++q) edge_apexes[edge_key(pp.ring[q], pp.ring[(q + 1) % 4])];
+  }
+  if (!edge_apexes.empty()) {
+    for (const PendingPyramid& pp : pyramids)
+      for (int q = 0; q < 4; ++q) {
+        const auto it = edge_apexes.find(edge_key(pp.ring[q], pp.ring[(q + 1) % 4]));
+        if (it != edge_apexes.end()) it->second.push_back(pp.apex);
+      }
+  }
+  for (size_t i = 0; i < pyramids.size(); ++i) {
+    const PendingPyramid& pp = pyramids[i];
+    ++stats.pyramids;
+    if (!banded[i]) {
+      out.pyramid(pp.apex, pp.start_in, pp.ring, 4, pp.diagonal);
+      continue;
+    }
+    std::array<std::int32_t, 2> at[4];
+    for (int q = 0; q < 4; ++q) {
+      const int next = (q + 1) % 4;
+      const auto& apexes = edge_apexes[edge_key(pp.ring[q], pp.ring[next])];
+      if (apexes.size() != 2) surface_mismatch("a surface edge not in two quads");
+      if (apexes[0] == apexes[1]) {
+        at[q] = {pp.ring[q], pp.ring[next]};
+      } else {
+        at[q] = {corners[static_cast<size_t>(pp.slot[q])][pp.corner[q]],
+                 corners[static_cast<size_t>(pp.slot[next])][pp.corner[next]]};
+      }
+    }
+    out.pyramid_with_band(pp.apex, pp.start_in, pp.ring, at, pp.diagonal);
   }
 
   std::vector<std::int32_t> centre_id(slot.size(), -1);
@@ -944,6 +1117,16 @@ void relocate_interior_vertices(TetBuilder& out, std::int32_t first_interior, Te
             d[a] = sign * f * reach;
             targets.push_back(old + d);
           }
+      // Then the 26 lattice directions, at a few lengths (a vertex next to the surface may have
+      // to move away from it, which no centroid points to).
+      for (double f : {0.15, 0.3, 0.5, 0.75})
+        for (int dz = -1; dz <= 1; ++dz)
+          for (int dy = -1; dy <= 1; ++dy)
+            for (int dx = -1; dx <= 1; ++dx) {
+              if (dx == 0 && dy == 0 && dz == 0) continue;
+              const Vec3 d(dx, dy, dz);
+              targets.push_back(old + (f * reach / d.norm()) * d);
+            }
       bool ok = false;
       for (size_t ti = 0; ti < targets.size() && !ok; ++ti) {
         const Vec3& target = targets[ti];

@@ -57,8 +57,9 @@ struct TetStats {
   std::int64_t unresolved_cavities = 0;  // gaps that no fan could fill
   std::int64_t relocated_vertices = 0;   // interior vertices moved to make their tets positive
   std::int64_t non_positive_tets = 0;    // left at the end (0 on every input tested)
-  std::int64_t sheet_conflicts = 0;      // cells where one inside corner component touches two
-                                         // surface sheets (the ring point is then ambiguous)
+  std::int64_t sheet_conflicts = 0;      // uniform: inside components of a cell touching two or
+                                         // more sheets (each gets an added point); adaptive:
+                                         // cells where one inside corner touches two sheets
   std::int64_t leaves = 0;               // adaptive: leaves of the final octree
   int surface_match_rounds = 0;  // adaptive: refinement rounds to reach the surface's octree
   double seconds_surface = 0.0;  // dual contouring
@@ -81,15 +82,20 @@ class EmptyRegionError : public MeshingError {
 /// The mesh has tets only (no tris); material 0.
 /// Uniform (options.adaptive false): the voxel grid, 12 tets per inside voxel away from the
 /// surface. Adaptive: the balanced octree, refined like adaptive_dual_contour refines it.
+/// Uniform: in a cell where one inside component of corners touches several surface sheets
+/// (next to ambiguous faces), the pyramids and diamonds at that component's corners use one added
+/// point for that cell instead of a surface vertex, and each pyramid closes the band between its
+/// side faces and its base with triangles shared by the pyramid across the same surface edge: no
+/// gap, no overlap. Adaptive octrees use the first sheet's vertex there and fill the gaps left
+/// (fans from a gap vertex, or the gap refilled with the tets around its interior vertices).
 /// Where the plain split of a diamond or a pyramid would give a non-positive tet, the split
 /// through the ring is tried, then a fan from an interior point of that polyhedron (same faces,
 /// so the mesh stays conforming); then interior vertices whose tets are not all positive are
-/// moved towards the centroid of their neighbours (surface vertices never move), and closed gaps
-/// left next to cells where one inside corner touches two sheets (ambiguous faces) are filled.
-/// `stats->non_positive_tets` counts what remains. KNOWN LIMITS: uniform grids of implicit shapes
-/// give none; on Colin27 a few tets and gaps remain (see the tests); adaptive octrees invert
-/// diamonds whose ring has 3 leaves when the coarse leaf's surface vertex lies far from the
-/// middle of its face (the ring does not wind around the edge).
+/// moved (towards the centroid of their neighbours, or along the 26 lattice directions; surface
+/// vertices never move). `stats->non_positive_tets` counts what remains. KNOWN LIMITS: uniform
+/// grids of the implicit shapes tested and of Colin27 (ch2bet, iso 60) give none; adaptive
+/// octrees invert diamonds whose ring has 3 leaves when the coarse leaf's surface vertex lies
+/// far from the middle of its face (the ring does not wind around the edge).
 /// kExterior and kInterval mesh the inside of a derived field with the same machinery: -value at
 /// iso -iso, and min(value - lo, hi - value) at iso 0 (a stored field is copied into a derived
 /// image, a computed one is wrapped: exact values and gradients of the active branch). Their
