@@ -372,6 +372,26 @@ int corner_of(const Index3& p, const Index3& cell) {
 void tetrahedralize_uniform(const GridField& field, const TetOptions& options, const Mesh& surface,
                             TetBuilder& out, TetStats& stats, std::vector<std::int32_t>& marked) {
   UniformGrid grid(field, options.iso);
+  {
+    // Reserve what the tets and points will need (a doubling vector would briefly hold twice
+    // that): one tet per surface triangle and four per inside edge, one point per inside sample
+    // and about one cell centre per inside sample, plus a little for fans and added points.
+    const Index3 d = grid.dims();
+    std::int64_t inside_samples = 0, inside_edges = 0;
+    for (std::int64_t k = 0; k < d[2]; ++k)
+      for (std::int64_t j = 0; j < d[1]; ++j)
+        for (std::int64_t i = 0; i < d[0]; ++i) {
+          if (!grid.inside({i, j, k})) continue;
+          ++inside_samples;
+          inside_edges += (grid.inside({i + 1, j, k}) ? 1 : 0) + (grid.inside({i, j + 1, k}) ? 1 : 0) +
+                          (grid.inside({i, j, k + 1}) ? 1 : 0);
+        }
+    const auto tets = static_cast<size_t>(surface.tris.size()) +
+                      4 * static_cast<size_t>(inside_edges);
+    out.tets().reserve(tets + tets / 200 + 1024);
+    const size_t points = surface.points.size() + 2 * static_cast<size_t>(inside_samples);
+    out.points().reserve(points + points / 100 + 1024);
+  }
   const GridGeometry& g = grid.geometry();
   const Index3 n = grid.dims();
   const size_t ns = surface.points.size();
