@@ -7,7 +7,9 @@
 // The peer mmg3d is not packaged by Debian on this machine (apt-cache policy mmg libmmg-dev shows
 // nothing), so its row is the figure measured in ANCHORS.md, printed for reference.
 #include <CLI/CLI.hpp>
+#include <algorithm>
 #include <chrono>
+#include <cmath>
 #include <cstdio>
 #include <ctime>
 #include <string>
@@ -82,6 +84,30 @@ int main(int argc, char** argv) {
                        static_cast<long long>(st.edge_swaps), static_cast<long long>(st.face_swaps),
                        static_cast<long long>(st.moves), static_cast<long long>(vc.inverted),
                        vc.valid() ? 1 : 0);
+          // Histograms of the metric edge lengths and of the tet qualities.
+          const octomesh::MetricField fm = octomesh::evaluate_metric(mesh, f);
+          const double lb[] = {0.0, 0.3, 0.5, 0.6, 1 / std::sqrt(2.0), 1.0, std::sqrt(2.0), 1.7,
+                               2.0, 3.0, 1e300};
+          std::vector<long long> lh(10, 0), qh(10, 0);
+          for (const auto& [a, b] : octomesh::tet_edges(mesh)) {
+            const double l = octomesh::edge_length(mesh.points[a], mesh.points[b], fm[a], fm[b]);
+            for (int i = 0; i < 10; ++i) {
+              if (l >= lb[i] && l < lb[i + 1]) ++lh[i];
+            }
+          }
+          for (const auto& t : mesh.tets.cells) {
+            const octomesh::Mat3 m = octomesh::metric_exp(
+                0.25 * (octomesh::metric_log(fm[t[0]]) + octomesh::metric_log(fm[t[1]]) +
+                        octomesh::metric_log(fm[t[2]]) + octomesh::metric_log(fm[t[3]])));
+            const double q = octomesh::tet_quality_in_metric(
+                {mesh.points[t[0]], mesh.points[t[1]], mesh.points[t[2]], mesh.points[t[3]]}, m);
+            ++qh[std::clamp(static_cast<int>(q * 10), 0, 9)];
+          }
+          std::fprintf(stderr, "    lengths [0 .3 .5 .6 .707 1 1.414 1.7 2 3 inf):");
+          for (auto x : lh) std::fprintf(stderr, " %lld", x);
+          std::fprintf(stderr, "\n    quality by tenths:");
+          for (auto x : qh) std::fprintf(stderr, " %lld", x);
+          std::fprintf(stderr, "\n");
           for (int which = 0; which < 2; ++which) {
             std::fprintf(stderr, "    refused %s:", which ? "collapses" : "splits");
             for (int r = 1; r < 10; ++r) {

@@ -98,6 +98,7 @@ std::int64_t split_pass(AdaptMesh& am, const AdaptOptions& o, AdaptStats& s) {
       if (o.exact_metric) {
         am.metric[p] = o.exact_metric(am.points[p]);
         am.log_metric[p] = metric_log(am.metric[p]);
+        refresh_quality(am, p);
       }
     } else {
       ++s.refused_splits[static_cast<int>(st)];
@@ -112,7 +113,7 @@ std::int64_t swap_pass(AdaptMesh& am, double below, AdaptStats& s) {
   std::vector<std::pair<double, std::int32_t>> bad;
   for (size_t t = 0; t < am.tets.size(); ++t) {
     if (!am.tet_alive(static_cast<std::int32_t>(t))) continue;
-    const double q = tet_quality(am, am.tets[t]);
+    const double q = tet_quality(am, static_cast<std::int32_t>(t));
     if (q < below) bad.push_back({q, static_cast<std::int32_t>(t)});
   }
   std::sort(bad.begin(), bad.end());
@@ -145,7 +146,7 @@ std::int64_t move_pass(AdaptMesh& am, const AdaptOptions& o, double below, Adapt
   std::vector<char> mark(am.points.size(), 0);
   for (size_t t = 0; t < am.tets.size(); ++t) {
     if (!am.tet_alive(static_cast<std::int32_t>(t))) continue;
-    if (tet_quality(am, am.tets[t]) < below) {
+    if (tet_quality(am, static_cast<std::int32_t>(t)) < below) {
       for (auto v : am.tets[t]) mark[v] = 1;
     }
   }

@@ -202,6 +202,8 @@ AdaptMesh make_adapt_mesh(const Mesh& mesh, const MetricField& field, double rid
                               : VertexKind::kCorner;
     }
   }
+  am.quality.resize(am.tets.size());
+  for (size_t t = 0; t < am.tets.size(); ++t) am.quality[t] = tet_quality(am, am.tets[t]);
   return am;
 }
 
@@ -300,6 +302,10 @@ double tet_quality(const AdaptMesh& am, const std::array<std::int32_t, 4>& t) {
                                     am.log_metric[t[2]] + am.log_metric[t[3]]));
   return tet_quality_in_metric({am.points[t[0]], am.points[t[1]], am.points[t[2]], am.points[t[3]]},
                                m);
+}
+
+void refresh_quality(AdaptMesh& am, std::int32_t v) {
+  for (auto t : am.ball[v]) am.quality[t] = tet_quality(am, am.tets[t]);
 }
 
 double edge_length(const AdaptMesh& am, std::int32_t a, std::int32_t b) {

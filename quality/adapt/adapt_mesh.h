@@ -47,6 +47,7 @@ struct AdaptMesh {
   std::vector<char> vertex_alive;
   std::vector<std::array<std::int32_t, 4>> tets;  // positive orientation; dead: [0] == -1
   std::vector<std::int32_t> material;             // one per tet slot
+  std::vector<double> quality;                    // tet_quality per live tet slot (cached)
   std::vector<std::vector<std::int32_t>> ball;    // vertex -> live tets using it
   std::vector<std::int32_t> free_tets;
   std::unordered_map<FaceKey, std::int32_t, FaceKeyHash> boundary_patch;  // boundary face -> patch
@@ -92,6 +93,11 @@ std::vector<std::int32_t> vertex_patches(const AdaptMesh& am, std::int32_t v);
 /// The metric of the tet (log-Euclidean mean of its 4 vertex metrics) and its mean-ratio quality
 /// in that metric (tet_quality_in_metric).
 double tet_quality(const AdaptMesh& am, const std::array<std::int32_t, 4>& t);
+
+/// The cached quality of live tet slot t (kept up to date by make_adapt_mesh and apply_cavity;
+/// refresh_quality after changing a vertex's metric outside the cavity operator).
+inline double tet_quality(const AdaptMesh& am, std::int32_t t) { return am.quality[t]; }
+void refresh_quality(AdaptMesh& am, std::int32_t v);
 
 /// Metric length of edge ab (edge_length of metric.h).
 double edge_length(const AdaptMesh& am, std::int32_t a, std::int32_t b);

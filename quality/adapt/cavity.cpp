@@ -370,10 +370,12 @@ std::int32_t apply_cavity(AdaptMesh& am, const CavityRequest& req, const CavityP
       am.free_tets.pop_back();
       am.tets[slot] = nt;
       am.material[slot] = plan.material;
+      am.quality[slot] = tet_quality(am, nt);
     } else {
       slot = static_cast<std::int32_t>(am.tets.size());
       am.tets.push_back(nt);
       am.material.push_back(plan.material);
+      am.quality.push_back(tet_quality(am, nt));
     }
     for (auto v : nt) am.ball[v].push_back(slot);
   }
@@ -394,7 +396,7 @@ std::int32_t apply_cavity(AdaptMesh& am, const CavityRequest& req, const CavityP
 std::pair<double, double> plan_qualities(const AdaptMesh& am, const CavityRequest& req,
                                          const CavityPlan& plan) {
   double old_q = 1e300, new_q = 1e300;
-  for (auto t : plan.cavity) old_q = std::min(old_q, tet_quality(am, am.tets[t]));
+  for (auto t : plan.cavity) old_q = std::min(old_q, tet_quality(am, t));
   const PlanGeometry geo(am, req);
   for (const auto& t : plan.new_tets) new_q = std::min(new_q, geo.quality(t));
   return {old_q, new_q};
@@ -527,7 +529,7 @@ CavityStatus swap_edge(AdaptMesh& am, std::int32_t a, std::int32_t b, const Acce
   std::vector<CavityFace> faces;
   collect_faces(am, probe, shell, -4, &faces);
   double old_q = 1e300;
-  for (auto t : shell) old_q = std::min(old_q, tet_quality(am, am.tets[t]));
+  for (auto t : shell) old_q = std::min(old_q, tet_quality(am, t));
   double best_q = -1e300;
   std::int32_t best_r = -1;
   for (auto r : ring) {
