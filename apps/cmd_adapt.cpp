@@ -1,7 +1,12 @@
 // octomesh adapt: metric-based anisotropic adaptation of a tet mesh (quality/adapt/).
-// The metric is one of the analytic UGAWG fields (re-evaluated at the vertices before every
-// cycle) or a Medit .sol/.solb file with one metric per input vertex (then the metric of later
-// cycles is the one carried over to the new vertices by interpolation).
+// The metric is one of:
+//  - an analytic UGAWG field (--metric ugawg-*), re-evaluated at the vertices before every cycle;
+//  - a Medit .sol/.solb file with one metric per input vertex (--metric FILE.sol); later cycles
+//    use the metric carried over to the new vertices by interpolation;
+//  - the Lp-optimal metric of complexity N (--complexity N [--norm p]) of the Hessian of a field
+//    (--field): an image (its intensity Hessian at the vertices, recomputed before every cycle)
+//    or a .sol/.solb file with one scalar per input vertex (Hessian recovered by least squares on
+//    the mesh; later cycles carry the metric over).
 #include <cstdio>
 #include <memory>
 #include <string>
@@ -10,11 +15,14 @@
 #include "apps/report.h"
 #include "common/atomic_file.h"
 #include "common/errors.h"
+#include "mesh/medit_sol.h"
 #include "mesh/mesh_io.h"
 #include "quality/adapt/adapt.h"
+#include "quality/adapt/hessian.h"
 #include "quality/adapt/metric.h"
 #include "quality/adapt/sol_io.h"
 #include "quality/validate.h"
+#include "volumes/read_volume.h"
 
 namespace octomesh {
 
@@ -26,6 +34,10 @@ struct AdaptCli {
   std::string metric;
   std::string sol_output;
   std::string report;
+  std::string field;
+  double complexity = 0;  // 0: no Lp metric
+  double norm = 2;
+  int window = 2;
   int cycles = 1;
   double gradation = 0;  // 0: none
   double hmin = 0, hmax = 0, max_aniso = 0;
@@ -37,7 +49,7 @@ bool is_sol_file(const std::string& s) {
 }
 
 MetricField condition(const Mesh& mesh, MetricField field, const AdaptCli& cli) {
-  if (cli.hmin > 0 || cli.hmax > 0 || cli.max_aniso > 0) {
+  if (cli.max_aniso > 0 || ((cli.hmin > 0 || cli.hmax > 0) && cli.complexity == 0)) {
     const double hmin = cli.hmin > 0 ? cli.hmin : 1e-300;
     const double hmax = cli.hmax > 0 ? cli.hmax : 1e300;
     const double aniso = cli.max_aniso > 0 ? cli.max_aniso : 1e300;
@@ -68,7 +80,36 @@ void run_adapt(const AdaptCli& cli) {
   }
   MetricFunction analytic;
   MetricField field;
-  if (is_sol_file(cli.metric)) {
+  Volume image;  // the --field image, when the metric is its intensity's Lp metric
+  LpOptions lp;
+  lp.complexity = cli.complexity;
+  lp.norm = cli.norm;
+  lp.hmin = cli.hmin;
+  lp.hmax = cli.hmax;
+  const bool hessian_metric = cli.complexity != 0 || !cli.field.empty();
+  if (hessian_metric) {
+    if (!cli.metric.empty()) {
+      throw InputError("--metric and --complexity/--field exclude each other (give one metric)");
+    }
+    if (cli.field.empty() || cli.complexity == 0) {
+      throw InputError("the Hessian metric needs both --complexity N and --field IMAGE|FILE.sol");
+    }
+    if (is_sol_file(cli.field)) {
+      const VertexSolution sol = read_medit_sol(cli.field);
+      if (sol.fields.size() != 1 || sol.fields[0] != VertexSolution::kScalar ||
+          sol.vertex_count() != mesh.points.size()) {
+        throw InputError("--field " + cli.field + ": one scalar per input vertex (" +
+                         std::to_string(mesh.points.size()) + ") is accepted");
+      }
+      PhaseTimer t(report, "metric");
+      field = lp_metric(mesh, recover_hessian(mesh, sol.values), lp);
+    } else {
+      PhaseTimer t(report, "read");
+      image = read_volume(cli.field);
+    }
+  } else if (cli.metric.empty()) {
+    throw InputError("no metric: give --metric ugawg-*|FILE.sol, or --complexity N --field F");
+  } else if (is_sol_file(cli.metric)) {
     field = read_metric_sol(cli.metric, mesh.points.size());
   } else {
     analytic = ugawg_metric(cli.metric);  // throws InputError naming the accepted values
@@ -78,12 +119,18 @@ void run_adapt(const AdaptCli& cli) {
   for (int cycle = 0; cycle < cli.cycles; ++cycle) {
     PhaseTimer t(report, "adapt");
     if (analytic) field = evaluate_metric(mesh, analytic);
+    if (!image.values.empty() || !image.labels.empty()) {
+      field = lp_metric(mesh, image_hessian(image, mesh.points, cli.window), lp);
+    }
     field = condition(mesh, std::move(field), cli);
     MetricField next;
     mesh = adapt_mesh(mesh, field, options, &stats, &next);
     field = std::move(next);
   }
   if (analytic) field = evaluate_metric(mesh, analytic);
+  if (!image.values.empty()) {
+    field = lp_metric(mesh, image_hessian(image, mesh.points, cli.window), lp);
+  }
   const MetricMeshStats s = metric_mesh_stats(mesh, field);
   Mesh tets = mesh;
   tets.tris = {};
@@ -103,7 +150,9 @@ void run_adapt(const AdaptCli& cli) {
   }
   report.json()["input"] = cli.input;
   report.json()["output"] = cli.output;
-  report.json()["parameters"] = {{"metric", cli.metric},       {"cycles", cli.cycles},
+  report.json()["parameters"] = {{"metric", cli.metric},       {"field", cli.field},
+                                 {"complexity", cli.complexity}, {"norm", cli.norm},
+                                 {"cycles", cli.cycles},
                                  {"gradation", cli.gradation}, {"hmin", cli.hmin},
                                  {"hmax", cli.hmax},           {"max_anisotropy", cli.max_aniso}};
   report.json()["counts"] = {{"points", mesh.points.size()},
@@ -114,6 +163,7 @@ void run_adapt(const AdaptCli& cli) {
                              {"face_swaps", stats.face_swaps},
                              {"moves", stats.moves}};
   report.json()["metric_quality"] = {{"unit_edge_share", s.unit_edge_share},
+                                     {"complexity", metric_complexity(mesh, field)},
                                      {"min_length", s.min_length},
                                      {"max_length", s.max_length},
                                      {"min_mean_ratio", s.min_quality},
@@ -132,8 +182,16 @@ Command add_adapt_command(CLI::App& app) {
   cmd->add_option("-o,--output", cli->output, "adapted mesh (format by extension)")->required();
   cmd->add_option("--metric", cli->metric,
                   "ugawg-linear, ugawg-polar1, ugawg-polar2, or FILE.sol/.solb (one metric per "
-                  "input vertex, mmg's convention)")
-      ->required();
+                  "input vertex, mmg's convention)");
+  cmd->add_option("--complexity", cli->complexity,
+                  "Lp-optimal metric of the --field's Hessian with this complexity N (about the "
+                  "vertex count)");
+  cmd->add_option("--norm", cli->norm, "p of the Lp norm (>= 1, default 2)");
+  cmd->add_option("--field", cli->field,
+                  "image whose intensity Hessian gives the metric, or FILE.sol/.solb with one "
+                  "scalar per input vertex");
+  cmd->add_option("--hessian-window", cli->window,
+                  "image Hessian: least-squares window radius in voxels (default 2)");
   cmd->add_option("--cycles", cli->cycles, "adaptation cycles (default 1)");
   cmd->add_option("--gradation", cli->gradation, "bound the size growth per unit length (>= 1)");
   cmd->add_option("--hmin", cli->hmin, "smallest size (mm)");

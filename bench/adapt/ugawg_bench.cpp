@@ -45,6 +45,9 @@ int main(int argc, char** argv) {
   app.add_option("-n", n, "cubes per side of the start mesh")->check(CLI::PositiveNumber);
   app.add_flag("--exact", exact, "evaluate the analytic metric at new vertices (else interpolate)");
   app.add_flag("-v,--verbose", verbose, "print every cycle");
+  double collapse_max_edge = std::sqrt(2.0);
+  app.add_option("--collapse-max-edge", collapse_max_edge,
+                 "longest metric edge a collapse may create (default sqrt 2)");
   CLI11_PARSE(app, argc, argv);
   try {
     std::printf("%-8s %-20s %7s %8s %8s %8s %7s %7s %6s %s\n", "case", "adapter", "tets", "wall s",
@@ -55,6 +58,7 @@ int main(int argc, char** argv) {
       octomesh::AdaptOptions opt;
       if (exact) opt.exact_metric = f;
       opt.verbose = verbose;
+      opt.collapse_max_edge = collapse_max_edge;
       double seconds = 0, cpu = 0;
       bool valid = true;
       for (int k = 0; k < cycles; ++k) {

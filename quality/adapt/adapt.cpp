@@ -53,7 +53,7 @@ std::int64_t collapse_pass(AdaptMesh& am, const AdaptOptions& o, AdaptStats& s) 
   std::sort(todo.begin(), todo.end());
   AcceptCriteria c;
   c.min_quality = o.quality_floor;
-  c.max_edge = o.split_above;
+  c.max_edge = o.collapse_max_edge;
   std::int64_t done = 0;
   for (const auto& [l0, e] : todo) {
     auto [a, b] = e;

@@ -26,6 +26,7 @@ struct AdaptOptions {
   int max_passes = 12;  // collapse + split + optimise rounds
   double collapse_below = 1.0 / std::sqrt(2.0);
   double split_above = std::sqrt(2.0);
+  double collapse_max_edge = std::sqrt(2.0);  // a collapse may not create a longer edge
   double quality_floor = 0.2;         // new tets of a split/collapse: >= min(floor, old worst
   double split_relative = 1.0;        // ... times this factor for splits)
   double split_any_above = 3.0;       // edges longer than this are split whenever it is valid
