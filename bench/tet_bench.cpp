@@ -199,25 +199,6 @@ int main(int argc, char** argv) {
     const Volume volume = read_volume(input);
     if (volume.values.empty()) throw InputError(input + ": need a scalar image, not labels");
     const VolumeField field(volume);
-    std::vector<Row> rows;
-    if (!skip_cgal) {
-      rows.push_back(run_cgal(volume, field, iso, size, true));
-    }
-    for (bool adaptive : {false, true}) {
-      if (adaptive && skip_adaptive) continue;
-      TetImproveStats st;
-      rows.push_back(run_octomesh(field, iso, adaptive, false, &st));
-      rows.push_back(run_octomesh(field, iso, adaptive, true, &st));
-      std::fprintf(stderr,
-                   "  improve (%s): %lld moves, %lld boundary moves, %lld edge removals, %lld "
-                   "swaps, %lld contractions, bad %lld -> %lld, min dihedral %.3f -> %.3f\n",
-                   adaptive ? "adaptive" : "uniform", static_cast<long long>(st.moves),
-                   static_cast<long long>(st.boundary_moves),
-                   static_cast<long long>(st.edge_removals), static_cast<long long>(st.face_swaps),
-                   static_cast<long long>(st.contractions), static_cast<long long>(st.bad_before),
-                   static_cast<long long>(st.bad_after), st.min_dihedral_before,
-                   st.min_dihedral_after);
-    }
     std::printf("input %s, iso %g%s\n", input.c_str(), iso,
 #ifdef CGAL_LINKED_WITH_TBB
                 ", CGAL parallel (TBB)"
@@ -228,8 +209,10 @@ int main(int argc, char** argv) {
     std::printf("| method | seconds (of which improve) | tets | tets/s | min dihedral | max dihedral "
                 "| tets < 10 deg | boundary to iso, mean / max (voxel) | tets/s vs CGAL |\n");
     std::printf("|---|---|---|---|---|---|---|---|---|\n");
-    const double cgal_rate = skip_cgal ? 0.0 : rows[0].tets / rows[0].seconds;
-    for (const Row& r : rows) {
+    std::fflush(stdout);
+    double cgal_rate = 0.0;
+    // Rows are printed as they are measured.
+    const auto print = [&](const Row& r) {
       const double rate = r.tets / r.seconds;
       std::printf("| %s | %.2f (%.2f) | %lld | %.0f k | %.2f | %.2f | %.3f %% | %.3f / %.3f | %s |\n",
                   r.method.c_str(), r.seconds, r.seconds_improve, static_cast<long long>(r.tets),
@@ -237,6 +220,32 @@ int main(int argc, char** argv) {
                   r.mean_distance, r.max_distance,
                   cgal_rate > 0 ? (std::to_string(rate / cgal_rate).substr(0, 5) + "x").c_str()
                                 : "-");
+      std::fflush(stdout);
+    };
+    if (!skip_cgal) {
+      const Row r = run_cgal(volume, field, iso, size, true);
+      cgal_rate = r.tets / r.seconds;
+      print(r);
+    }
+    for (bool adaptive : {false, true}) {
+      if (adaptive && skip_adaptive) continue;
+      try {
+        TetImproveStats st;
+        print(run_octomesh(field, iso, adaptive, false, &st));
+        print(run_octomesh(field, iso, adaptive, true, &st));
+        std::fprintf(stderr,
+                     "  improve (%s): %lld moves, %lld boundary moves, %lld edge removals, %lld "
+                     "swaps, %lld contractions, bad %lld -> %lld, min dihedral %.3f -> %.3f\n",
+                     adaptive ? "adaptive" : "uniform", static_cast<long long>(st.moves),
+                     static_cast<long long>(st.boundary_moves),
+                     static_cast<long long>(st.edge_removals),
+                     static_cast<long long>(st.face_swaps), static_cast<long long>(st.contractions),
+                     static_cast<long long>(st.bad_before), static_cast<long long>(st.bad_after),
+                     st.min_dihedral_before, st.min_dihedral_after);
+      } catch (const std::exception& e) {
+        std::printf("| octomesh tet %s | failed: %s |\n", adaptive ? "adaptive" : "uniform",
+                    e.what());
+      }
     }
   } catch (const std::exception& e) {
     std::fprintf(stderr, "tet_bench: %s\n", e.what());

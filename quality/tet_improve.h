@@ -8,10 +8,13 @@
 // changed, and written back); a round is repeated while it helps. In each round, on each bad tet:
 //  1. edge removal (3-2, 4-4, 5-6, 6-8, 7-10: the ring of tets around an interior edge replaced
 //     by the best triangulation of the ring polygon joined to the edge's two ends, dynamic
-//     programming) and 2-3 face swaps;
-//  2. contraction of its edges into one end: an interior vertex is merged into a neighbour (which
-//     keeps its position), when the link condition holds (Lk(u) n Lk(v) = Lk(uv), vertices and
-//     edges); boundary vertices are never removed, so the boundary triangles are kept;
+//     programming) at its obtuse dihedral angles, largest first (at all six edges when the tet
+//     is under a third of the target), then 2-3 face swaps; a new edge that already exists (or
+//     cannot be told from the sub-mesh) is refused;
+//  2. contraction of its short edges (under 0.6 times its longest) into one end: an interior
+//     vertex is merged into a neighbour (which keeps its position), when the link condition
+//     holds (Lk(u) n Lk(v) = Lk(uv), vertices and edges); boundary vertices are never removed,
+//     so the boundary triangles are kept;
 //  3. smoothing of its vertices: interior vertices towards the volume-weighted mass centre of
 //     their star; boundary vertices (when `project` is given) by one step of the discrete
 //     Laplace-Beltrami flow (area-weighted centroid of their boundary triangles, tangential part
