@@ -30,7 +30,8 @@ struct SurfaceStats {
   std::int64_t quads = 0;
   double seconds_vertices = 0.0;  // classification, Hermite data, QEF vertices
   double seconds_faces = 0.0;     // polygons
-  double seconds_assembly = 0.0;  // merging the per-block outputs into the mesh
+  double seconds_assembly = 0.0;  // merging the per-block outputs into the mesh (0 for stored
+                                  // fields: their fast path writes the mesh in place)
   double seconds_total = 0.0;
 };
 
@@ -53,7 +54,8 @@ struct SurfaceStats {
 /// surface self-intersect in our tests, and images carry no sharper features than a voxel.
 /// The result is a closed, consistently oriented 2-manifold; the mesh does not depend on the
 /// number of threads.
-/// Stored fields (field.dense()) are read in place; computed fields are sampled block by block
+/// Stored fields (field.dense()) are read in place, through one bit per sample (inside or not)
+/// and about 140 bytes per block of 8^3 cells; computed fields are sampled block by block
 /// (8^3 cells), so sample memory grows with the surface, not with the grid (time still visits
 /// every block once, and each block of the grid costs about 300 bytes of bookkeeping: uniform
 /// contouring of a 2048^3 grid needs about 5 GB; use the adaptive contourer there).

@@ -3,6 +3,7 @@
 #include <tbb/blocked_range.h>
 #include <tbb/enumerable_thread_specific.h>
 #include <tbb/parallel_for.h>
+#include <tbb/parallel_invoke.h>
 
 #include <Eigen/Geometry>
 #include <algorithm>
@@ -798,7 +799,7 @@ SignBits sign_bits(const Grid& g) {
   return sb;
 }
 
-// What the fast path keeps per block (every block: about 130 bytes).
+// What the fast path keeps per block (every block: about 140 bytes).
 struct BlockMask {
   std::uint64_t surface[kB] = {};  // word k, bit i + 8 j: cell (i, j, k) is a surface cell
   std::int32_t below[kB] = {};     // surface cells of the words before k
@@ -1254,9 +1255,22 @@ Mesh dense_dual_contour(const GridField& field, const SurfaceOptions& options,
                         for (size_t i = r.begin(); i != r.end(); ++i) body(active[i]);
                       });
   };
-  for_active([&](std::int64_t b) { dense_block_records(ctx, b); });
-  const auto faces = FaceFixer<const DenseContext>(g, ctx).run(dense_ambiguous_faces(ctx));
-  for_active([&](std::int64_t b) { dense_block_vertex_count(ctx, b); });
+  // The face array (zero-filled by its vector, one thread) meanwhile the cells are classified.
+  Mesh mesh;
+  FaceFixer<const DenseContext>::Result faces;
+  tbb::parallel_invoke(
+      [&] {
+        if (options.quads) {
+          mesh.quads.cells.resize(static_cast<size_t>(nquads));
+        } else {
+          mesh.tris.cells.resize(static_cast<size_t>(2 * nquads));
+        }
+      },
+      [&] {
+        for_active([&](std::int64_t b) { dense_block_records(ctx, b); });
+        faces = FaceFixer<const DenseContext>(g, ctx).run(dense_ambiguous_faces(ctx));
+        for_active([&](std::int64_t b) { dense_block_vertex_count(ctx, b); });
+      });
   SurfaceStats st;
   st.blocks = nblocks;
   st.active_blocks = static_cast<std::int64_t>(active.size());
@@ -1271,14 +1285,8 @@ Mesh dense_dual_contour(const GridField& field, const SurfaceOptions& options,
     st.multi_sheet_cells += m.multi_sheet;
   }
   throw_if_unusable(total_vertices, faces.unresolved, options.iso);
-  Mesh mesh;
   std::vector<Vec3> pos(static_cast<size_t>(total_vertices));
   mesh.points.resize(pos.size());
-  if (options.quads) {
-    mesh.quads.cells.resize(static_cast<size_t>(nquads));
-  } else {
-    mesh.tris.cells.resize(static_cast<size_t>(2 * nquads));
-  }
   // A direction matrix with negative determinant mirrors index space: reverse every face.
   const bool mirror = geo.direction.determinant() < 0.0;
   // Vertices and faces slab by slab (a z layer of blocks): a slab's faces use the vertices of
