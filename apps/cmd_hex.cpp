@@ -1,5 +1,7 @@
 // octomesh hex: uniform hexahedral meshes (dual of the signed grid at a starting octree level),
 // pillowed and smoothed.
+#include <sys/resource.h>
+
 #include <cstdio>
 #include <memory>
 #include <optional>
@@ -55,6 +57,10 @@ void run_hex(HexCli& cli) {
   HexStats hs;
   Mesh mesh;
   const SurfaceProjector project = isosurface_projector(*input.field, cli.hex.iso);
+  const SurfaceDistance distance = isosurface_distance(*input.field, cli.hex.iso);
+  HexImproveOptions improve = hex_fit_options(input.geometry());
+  improve.smoothing_iterations = cli.improve.smoothing_iterations;
+  improve.optimisation_rounds = cli.improve.optimisation_rounds;
   if (cli.no_pillow) {
     PhaseTimer t(report, "hexahedralize");
     mesh = hexahedralize(*input.field, cli.hex, &hs);
@@ -80,7 +86,7 @@ void run_hex(HexCli& cli) {
   {
     PhaseTimer t(report, "improve");
     HexImproveStats is;
-    improve_hexes(mesh, cli.improve, project, &is);
+    improve_hexes(mesh, improve, project, &is, distance);
     report.json()["improve"] = {{"min_scaled_jacobian_before", is.min_scaled_jacobian_before},
                                 {"min_scaled_jacobian_after", is.min_scaled_jacobian_after},
                                 {"mean_scaled_jacobian_before", is.mean_scaled_jacobian_before},
@@ -88,12 +94,20 @@ void run_hex(HexCli& cli) {
                                 {"moves_accepted", is.moves_accepted},
                                 {"moves_rejected", is.moves_rejected},
                                 {"fixed_vertices", is.fixed_vertices},
+                                {"fit_sweeps", is.fit_sweeps},
+                                {"surface_tolerance_mm", improve.surface_tolerance},
+                                {"far_vertices", is.far_vertices},
                                 {"max_surface_distance_mm", is.max_surface_distance}};
   }
   {
     PhaseTimer t(report, "quality");
     const QualityReport q = compute_quality_report(mesh);
     report.json()["quality"] = to_json(q);
+    const BoundaryDistance bd = boundary_distance(mesh, *input.field, cli.hex.iso);
+    report.json()["boundary_distance"] = {{"vertices", bd.vertices},
+                                          {"max_voxels", bd.max_voxels},
+                                          {"mean_voxels", bd.mean_voxels},
+                                          {"beyond_half_voxel", bd.beyond_half_voxel}};
     if (!q.valid) {
       throw MeshingError("hex: the mesh of '" + input.description +
                          "' is not valid, nothing written: " +
@@ -107,11 +121,17 @@ void run_hex(HexCli& cli) {
   }
   report.json()["output"] = cli.output;
   report.json()["counts"] = {{"points", mesh.points.size()}, {"hexes", mesh.hexes.size()}};
+  rusage usage{};
+  getrusage(RUSAGE_SELF, &usage);
+  const double peak_mb = static_cast<double>(usage.ru_maxrss) / 1024.0;  // ru_maxrss: KiB
+  report.json()["peak_memory_mb"] = peak_mb;
   report.write(cli.report);
   if (!progress_quiet()) {
-    std::fprintf(stderr, "octomesh hex: level %d (%lld-voxel cells), %zu points, %zu hexes -> %s\n",
+    std::fprintf(stderr,
+                 "octomesh hex: level %d (%lld-voxel cells), %zu points, %zu hexes, peak memory "
+                 "%.0f MB -> %s\n",
                  hs.level, static_cast<long long>(hs.cell_voxels), mesh.points.size(),
-                 mesh.hexes.size(), cli.output.c_str());
+                 mesh.hexes.size(), peak_mb, cli.output.c_str());
   }
 }
 

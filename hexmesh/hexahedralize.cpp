@@ -5,6 +5,7 @@
 #include <algorithm>
 #include <chrono>
 #include <cmath>
+#include <limits>
 #include <string>
 #include <vector>
 
@@ -13,6 +14,7 @@
 #include "octree/octree.h"
 #include "octree/qef.h"
 #include "quality/hex_improve.h"
+#include "quality/validate.h"
 
 namespace octomesh {
 
@@ -324,6 +326,10 @@ Mesh hexahedralize(const GridField& field, const HexOptions& options, HexStats* 
                      ": accepted -1 (automatic) or 0 to " + std::to_string(depth) +
                      " (the voxel level of this grid)");
   }
+  if (!(options.point_fraction >= 0 && options.point_fraction <= 1)) {
+    throw InputError("point_fraction " + std::to_string(options.point_fraction) +
+                     ": accepted [0, 1]");
+  }
   if (options.max_cell_voxels < 1) {
     throw InputError("max_cell_voxels " + std::to_string(options.max_cell_voxels) +
                      ": accepted >= 1");
@@ -404,7 +410,7 @@ Mesh hexahedralize(const GridField& field, const HexOptions& options, HexStats* 
 
   // Positions: QEF points, pulled toward the cell centres where a hex is invalid.
   const size_t np = centre.size();
-  std::vector<double> t(np, options.centres_only ? 0.0 : 1.0);
+  std::vector<double> t(np, options.centres_only ? 0.0 : options.point_fraction);
   std::vector<int> halvings(np, 0);
   mesh.points.resize(np);
   auto place = [&](size_t p) {
@@ -436,7 +442,8 @@ Mesh hexahedralize(const GridField& field, const HexOptions& options, HexStats* 
     }
     for (size_t pv : moved) place(pv);
   }
-  for (size_t p = 0; p < np; ++p) st.untangled_points += t[p] < 1.0 && boundary[p];
+  for (size_t p = 0; p < np; ++p)
+    st.untangled_points += t[p] < (options.centres_only ? 0.0 : options.point_fraction) && boundary[p];
   mesh.point_tags.assign(np, 0);
   for (size_t p = 0; p < np; ++p)
     if (boundary[p]) mesh.point_tags[p] = kTagBoundary;
@@ -449,11 +456,14 @@ Mesh hexahedralize(const GridField& field, const HexOptions& options, HexStats* 
 Mesh hexahedralize_pillowed(const GridField& field, const HexOptions& options,
                             const PillowOptions& pillow_options, HexStats* stats,
                             PillowStats* pillow_stats, bool* from_boxes) {
-  const SurfaceProjector project = isosurface_projector(field, options.iso);
   if (from_boxes) *from_boxes = false;
+  HexStats local_hex;
+  HexStats& hs = stats ? *stats : local_hex;
+  PillowStats local_pillow;
+  PillowStats& ps = pillow_stats ? *pillow_stats : local_pillow;
   if (!options.centres_only) {
     try {
-      return pillow(hexahedralize(field, options, stats), pillow_options, project, pillow_stats);
+      return pillow(hexahedralize(field, options, &hs), pillow_options, nullptr, &ps);
     } catch (const MeshingError&) {
       // Fall through to the boxes.
     }
@@ -461,7 +471,17 @@ Mesh hexahedralize_pillowed(const GridField& field, const HexOptions& options,
   if (from_boxes) *from_boxes = true;
   HexOptions boxes = options;
   boxes.centres_only = true;
-  return pillow(hexahedralize(field, boxes, stats), pillow_options, project, pillow_stats);
+  return pillow(hexahedralize(field, boxes, &hs), pillow_options, nullptr, &ps);
+}
+
+HexImproveOptions hex_fit_options(const GridGeometry& geometry) {
+  HexImproveOptions o;
+  o.surface_tolerance = tol::kHexSurfaceToleranceVoxels * geometry.spacing.minCoeff();
+  o.fit_iterations = 10;
+  o.accept_floor = 0.3;
+  o.feature_angle_deg = 180.0;
+  o.optimise_below = 0.7;
+  return o;
 }
 
 SurfaceProjector isosurface_projector(const GridField& field, double iso) {
@@ -490,6 +510,134 @@ SurfaceProjector isosurface_projector(const GridField& field, double iso) {
     }
     return x;
   };
+}
+
+}  // namespace octomesh
+
+namespace octomesh {
+
+namespace {
+
+// Where the Newton walk of isosurface_projector lands from p (index coordinates), if it
+// converges within two voxels.
+bool newton_landing(const GridField& f, double iso, const Vec3& start, Vec3* out) {
+  Vec3 p = start;
+  for (int it = 0; it < 12; ++it) {
+    const double r = f.value(p) - iso;
+    const Vec3 grad = f.gradient(p);
+    const double gg = grad.squaredNorm();
+    if (!(gg > 0) || !std::isfinite(gg)) return false;
+    if (std::abs(r) / std::sqrt(gg) < tol::kHexProjectionTolerance) {
+      *out = p;
+      return true;
+    }
+    Vec3 step = r * grad / gg;
+    const double len = step.norm();
+    if (len > 1.0) step /= len;
+    p -= step;
+    if ((p - start).norm() > 2.0) return false;
+  }
+  const double r = f.value(p) - iso;
+  const Vec3 grad = f.gradient(p);
+  if (grad.squaredNorm() > 0 && std::abs(r) / grad.norm() < 1e3 * tol::kHexProjectionTolerance &&
+      (p - start).norm() <= 2.0) {
+    *out = p;
+    return true;
+  }
+  return false;
+}
+
+// The smallest metric(candidate) over the surface points found near p (index coordinates): the
+// Newton landing and the crossings on the voxel edges of the 4 x 4 x 4 samples around p.
+// With `enough` > 0, the edge crossings are not searched when the Newton landing is within
+// `enough` (the result is then an upper bound that may be a little above the nearest one).
+template <class Metric>
+double nearest_surface(const GridField& f, double iso, const Vec3& p, Metric&& metric,
+                       double enough = 0.0) {
+  double best = std::numeric_limits<double>::infinity();
+  Vec3 q;
+  if (newton_landing(f, iso, p, &q)) best = metric(q);
+  if (best <= enough) return best;
+  const Index3& dims = f.geometry().dims;
+  Index3 lo;
+  for (int a = 0; a < 3; ++a) {
+    if (!std::isfinite(p[a])) return best;
+    lo[a] = static_cast<std::int64_t>(std::floor(p[a])) - 1;
+  }
+  float s[4][4][4];
+  bool in[4][4][4];
+  for (int c = 0; c < 4; ++c)
+    for (int b = 0; b < 4; ++b)
+      for (int a = 0; a < 4; ++a) {
+        const std::int64_t i = lo[0] + a, j = lo[1] + b, k = lo[2] + c;
+        in[a][b][c] = i >= 0 && j >= 0 && k >= 0 && i < dims[0] && j < dims[1] && k < dims[2];
+        s[a][b][c] = in[a][b][c] ? f.sample(i, j, k) : 0.0f;
+      }
+  for (int axis = 0; axis < 3; ++axis) {
+    for (int c = 0; c < 4; ++c)
+      for (int b = 0; b < 4; ++b)
+        for (int a = 0; a < 4; ++a) {
+          int e[3] = {a, b, c};
+          if (e[axis] == 3) continue;
+          int g[3] = {a, b, c};
+          ++g[axis];
+          if (!in[a][b][c] || !in[g[0]][g[1]][g[2]]) continue;
+          const double v0 = s[a][b][c] - iso, v1 = s[g[0]][g[1]][g[2]] - iso;
+          if ((v0 >= 0) == (v1 >= 0) || !std::isfinite(v0) || !std::isfinite(v1)) continue;
+          const Vec3 x0(static_cast<double>(lo[0] + a), static_cast<double>(lo[1] + b),
+                        static_cast<double>(lo[2] + c));
+          Vec3 dir = Vec3::Zero();
+          dir[axis] = 1.0;
+          // Secant steps kept in the bracket [t0, t1] (exact in one step for trilinear data).
+          double t0 = 0.0, t1 = 1.0, f0 = v0, f1 = v1, t = v0 / (v0 - v1);
+          for (int it = 0; it < 8; ++it) {
+            const double ft = f.value(x0 + t * dir) - iso;
+            if (std::abs(ft) < 1e-12 * (std::abs(v0) + std::abs(v1))) break;
+            if ((ft >= 0) == (f0 >= 0)) {
+              t0 = t;
+              f0 = ft;
+            } else {
+              t1 = t;
+              f1 = ft;
+            }
+            t = t0 + f0 / (f0 - f1) * (t1 - t0);
+          }
+          best = std::min(best, metric(Vec3(x0 + t * dir)));
+        }
+  }
+  return best;
+}
+
+}  // namespace
+
+SurfaceDistance isosurface_distance(const GridField& field, double iso) {
+  const GridField* f = &field;
+  return [f, iso](const Vec3& x) -> double {
+    const GridGeometry& g = f->geometry();
+    return nearest_surface(
+        *f, iso, g.to_index(x), [&](const Vec3& q) { return (g.to_physical(q) - x).norm(); },
+        0.25 * g.spacing.minCoeff());
+  };
+}
+
+BoundaryDistance boundary_distance(const Mesh& mesh, const GridField& field, double iso) {
+  BoundaryDistance out;
+  const Mesh b = boundary_surface(mesh);
+  std::vector<char> on(mesh.points.size(), 0);
+  for (const auto& q : b.quads.cells)
+    for (auto v : q) on[static_cast<size_t>(v)] = 1;
+  double sum = 0.0;
+  for (size_t v = 0; v < mesh.points.size(); ++v) {
+    if (!on[v]) continue;
+    const Vec3 p = field.geometry().to_index(mesh.points[v]);
+    const double d = nearest_surface(field, iso, p, [&](const Vec3& q) { return (q - p).norm(); });
+    ++out.vertices;
+    out.max_voxels = std::max(out.max_voxels, d);
+    sum += d;
+    if (d > 0.5) ++out.beyond_half_voxel;
+  }
+  out.mean_voxels = out.vertices > 0 ? sum / static_cast<double>(out.vertices) : 0.0;
+  return out;
 }
 
 }  // namespace octomesh

@@ -23,6 +23,9 @@ namespace tol {
 inline constexpr double kHexCellMargin = 0.02;
 /// isosurface_projector: Newton steps stop when |f - iso| / |grad f| is below this (voxels).
 inline constexpr double kHexProjectionTolerance = 1e-6;
+/// hex_fit_options: boundary vertices are brought within this many voxels (of the smallest
+/// spacing) of the isosurface.
+inline constexpr double kHexSurfaceToleranceVoxels = 0.4;
 }  // namespace tol
 
 struct HexOptions {
@@ -39,6 +42,9 @@ struct HexOptions {
   /// Put the points of the boundary cells at their cell centres too (the hexes are then boxes):
   /// the input for pillow(), which lifts the surface layer onto the isosurface itself.
   bool centres_only = false;
+  /// A boundary cell's point starts this fraction of the way from the cell centre to the QEF
+  /// point (in [0, 1]; the fraction is then halved where a hex is invalid).
+  double point_fraction = 1.0;
 };
 
 struct HexStats {
@@ -75,20 +81,43 @@ std::int64_t sign_test_failures(const GridField& field, double iso, int level);
 /// Throws MeshingError when the region has no grid vertex at that level.
 Mesh hexahedralize(const GridField& field, const HexOptions& options, HexStats* stats = nullptr);
 
-/// hexahedralize() followed by pillow() with isosurface_projector(field, options.iso): the mesh
-/// with QEF points is pillowed; when no layer depth keeps that one valid (pillow's MeshingError,
-/// which happens on real data where untangled points fold the boundary quads), the mesh of boxes
-/// (options.centres_only) is pillowed instead, its surface layer lifted onto the isosurface by
-/// pillow() as far as validity allows. `from_boxes` (may be null) tells which.
-/// Throws what hexahedralize and pillow throw.
+/// hexahedralize() followed by pillow() without a projector (the layer's outer vertices stay at
+/// the QEF points; improve_hexes() brings the boundary to the isosurface). When no layer depth
+/// keeps that mesh valid (pillow's MeshingError: on real data, where the QEF points fold the
+/// boundary quads), the mesh of boxes (options.centres_only) is pillowed instead; `from_boxes`
+/// (may be null) tells which. Throws what hexahedralize and pillow throw.
 Mesh hexahedralize_pillowed(const GridField& field, const HexOptions& options,
                             const PillowOptions& pillow_options, HexStats* stats = nullptr,
                             PillowStats* pillow_stats = nullptr, bool* from_boxes = nullptr);
+
+/// The options of improve_hexes() for a mesh of hexahedralize_pillowed() over this grid: the
+/// boundary brought to within tol::kHexSurfaceToleranceVoxels of the isosurface by up to 10
+/// fitting sweeps, moves may lower a hex's scaled Jacobian down to 0.3, no feature vertices (the
+/// creases of a mesh of boxes are the staircase's, not the surface's), and the vertices of hexes
+/// below 0.7 optimised.
+HexImproveOptions hex_fit_options(const GridGeometry& geometry);
 
 /// Projection onto the isosurface {field.value = iso} for quality/ (physical coordinates, mm):
 /// Newton steps along the gradient (at most one voxel each, stopping at
 /// tol::kHexProjectionTolerance voxels); a point from which the walk does not converge within
 /// two voxels is returned unchanged. The field must outlive the projector.
 SurfaceProjector isosurface_projector(const GridField& field, double iso);
+
+/// Distance (mm) from a point (mm) to the isosurface {field.value = iso} (the trilinear one for
+/// stored data): the smaller of two upper bounds, the distance to where the projector's Newton walk
+/// lands when it converges, and the distance to the nearest crossing on the voxel edges of the
+/// 4 x 4 x 4 samples around the point (each crossing is on the isosurface: found by secant steps
+/// on field.value along the edge). +infinity when neither finds the surface. The field must
+/// outlive the function.
+SurfaceDistance isosurface_distance(const GridField& field, double iso);
+
+/// How far the boundary vertices of a hex mesh are from the isosurface, by isosurface_distance()
+/// measured in index space (voxels).
+struct BoundaryDistance {
+  std::int64_t vertices = 0;          // boundary vertices (of faces used by one hex)
+  double max_voxels = 0, mean_voxels = 0;
+  std::int64_t beyond_half_voxel = 0;  // vertices further than 0.5 voxel
+};
+BoundaryDistance boundary_distance(const Mesh& mesh, const GridField& field, double iso);
 
 }  // namespace octomesh

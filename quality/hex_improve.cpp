@@ -23,7 +23,7 @@ using Quad = std::array<std::int32_t, 4>;
 
 // Column-length-scaled determinant; 0 when a column is (numerically) empty.
 double scaled_det(const Vec3& c1, const Vec3& c2, const Vec3& c3) {
-  const double l = c1.norm() * c2.norm() * c3.norm();
+  const double l = std::sqrt(c1.squaredNorm() * c2.squaredNorm() * c3.squaredNorm());
   if (l <= tol::kMetricDegenerate) return 0.0;
   return c1.dot(c2.cross(c3)) / l;
 }
@@ -111,19 +111,91 @@ QuadAreaGradient quad_area_gradient(const Vec3& a, const Vec3& b, const Vec3& c,
 
 class HexImprover {
  public:
-  HexImprover(Mesh& mesh, const HexImproveOptions& options, const SurfaceProjector& project)
-      : mesh_(mesh), opt_(options), project_(project), pts_(mesh.points) {
+  HexImprover(Mesh& mesh, const HexImproveOptions& options, const SurfaceProjector& project,
+              const SurfaceDistance& distance)
+      : mesh_(mesh), opt_(options), project_(project), distance_(distance), pts_(mesh.points) {
     build_topology();
+    build_band();
+  }
+
+  // One Gauss-Seidel pass over the active vertices (only those with `only` set, when given).
+  void sweep(HexImproveStats& stats, const std::vector<char>* only = nullptr) {
+    compute_curvatures();
+    for (size_t v = 0; v < pts_.size(); ++v) {
+      if (!active_[v] || (only && !(*only)[v])) continue;
+      const Vec3 target = boundary_[v] ? boundary_target(v) : interior_target(v);
+      try_move(v, target, stats);
+    }
   }
 
   void smooth(HexImproveStats& stats) {
-    for (int it = 0; it < opt_.smoothing_iterations; ++it) {
-      compute_curvatures();
-      for (size_t v = 0; v < pts_.size(); ++v) {
-        if (!used_[v] || fixed_[v]) continue;
-        const Vec3 target = boundary_[v] ? boundary_target(v) : interior_target(v);
-        try_move(v, target, stats);
+    for (int it = 0; it < opt_.smoothing_iterations; ++it) sweep(stats);
+    // Fitting: sweeps over the vertices within two rings of the boundary vertices still too far
+    // from the surface, with a compass search at each of those.
+    for (int it = 0; it < opt_.fit_iterations; ++it) {
+      std::vector<char> near = far_vertices();
+      if (std::find(near.begin(), near.end(), 1) == near.end()) break;
+      const std::vector<char> far = near;
+      for (int ring = 0; ring < opt_.band_rings; ++ring) grow(near);
+      push(stats, near);
+      sweep(stats, &near);
+      for (size_t v = 0; v < pts_.size(); ++v)
+        if (far[v] && active_[v]) compass(v, stats);
+      ++stats.fit_sweeps;
+    }
+  }
+
+  // Boundary vertices further from the surface than the tolerance.
+  std::vector<char> far_vertices() const {
+    std::vector<char> far(pts_.size(), 0);
+    if (!project_) return far;
+    for (size_t v = 0; v < pts_.size(); ++v)
+      far[v] = boundary_[v] && used_[v] && surface_distance(pts_[v]) > opt_.surface_tolerance;
+    return far;
+  }
+
+  std::int64_t far_count() const {
+    const std::vector<char> far = far_vertices();
+    return std::count(far.begin(), far.end(), 1);
+  }
+
+  // Adds the vertices of the hexes around the marked ones.
+  void grow(std::vector<char>& mark) const {
+    std::vector<char> out = mark;
+    for (size_t v = 0; v < pts_.size(); ++v) {
+      if (!mark[v]) continue;
+      hex_of_vertex_.for_each(v, [&](std::int32_t hi) {
+        for (std::int32_t u : mesh_.hexes.cells[static_cast<size_t>(hi)]) out[static_cast<size_t>(u)] = 1;
+      });
+    }
+    mark.swap(out);
+  }
+
+  std::int64_t active_count() const { return std::count(active_.begin(), active_.end(), 1); }
+
+  // Compass search on the smallest scaled Jacobian around the vertices of the worst hexes: each
+  // vertex tries steps along the axes (tangent and normal ones on the boundary), shrinking, and
+  // keeps every step that raises its local minimum.
+  void maximin(HexImproveStats& stats) {
+    for (int round = 0; round < opt_.maximin_rounds; ++round) {
+      std::vector<char> worst(pts_.size(), 0);
+      std::int64_t count = 0;
+      for (const Hex& h : mesh_.hexes.cells) {
+        if (hex_scaled_jacobian9(corners(h)) >= opt_.optimise_below) continue;
+        for (std::int32_t v : h) {
+          const size_t u = static_cast<size_t>(v);
+          if (!worst[u] && active_[u]) {
+            worst[u] = 1;
+            ++count;
+          }
+        }
       }
+      if (count == 0) break;
+      compute_curvatures();
+      std::int64_t improved = 0;
+      for (size_t v = 0; v < pts_.size(); ++v)
+        if (worst[v] && compass(v, stats)) ++improved;
+      if (improved == 0) break;
     }
   }
 
@@ -135,7 +207,7 @@ class HexImprover {
       for (const Hex& h : mesh_.hexes.cells) {
         if (hex_scaled_jacobian9(corners(h)) >= opt_.optimise_below) continue;
         for (std::int32_t v : h) {
-          if (!worst[static_cast<size_t>(v)] && !fixed_[static_cast<size_t>(v)]) {
+          if (!worst[static_cast<size_t>(v)] && active_[static_cast<size_t>(v)]) {
             worst[static_cast<size_t>(v)] = 1;
             ++count;
           }
@@ -154,8 +226,7 @@ class HexImprover {
     if (!project_) return 0.0;
     double d = 0.0;
     for (size_t v = 0; v < pts_.size(); ++v)
-      if (boundary_[v] && used_[v] && !fixed_[v])
-        d = std::max(d, (project_(pts_[v]) - pts_[v]).norm());
+      if (boundary_[v] && used_[v]) d = std::max(d, surface_distance(pts_[v]));
     return d;
   }
 
@@ -251,6 +322,128 @@ class HexImprover {
     }
   }
 
+  // The vertices that may move: not fixed, within band_rings hex rings of a boundary vertex or of
+  // a hex that is not nearly a box.
+  void build_band() {
+    const size_t n = pts_.size();
+    const auto& hexes = mesh_.hexes.cells;
+    std::vector<int> ring(n, -1);
+    std::vector<std::int32_t> frontier;
+    for (size_t c = 0; c < hexes.size(); ++c) {
+      bool seed = hex_scaled_jacobian9(corners(hexes[c])) < 0.99;
+      for (std::int32_t v : hexes[c]) seed = seed || boundary_[static_cast<size_t>(v)];
+      if (!seed) continue;
+      for (std::int32_t v : hexes[c]) {
+        if (ring[static_cast<size_t>(v)] < 0) {
+          ring[static_cast<size_t>(v)] = 0;
+          frontier.push_back(v);
+        }
+      }
+    }
+    for (int r = 1; r <= opt_.band_rings && !frontier.empty(); ++r) {
+      std::vector<std::int32_t> next;
+      for (std::int32_t v : frontier) {
+        hex_of_vertex_.for_each(static_cast<size_t>(v), [&](std::int32_t hi) {
+          for (std::int32_t u : hexes[static_cast<size_t>(hi)]) {
+            if (ring[static_cast<size_t>(u)] < 0) {
+              ring[static_cast<size_t>(u)] = r;
+              next.push_back(u);
+            }
+          }
+        });
+      }
+      frontier.swap(next);
+    }
+    active_.assign(n, 0);
+    for (size_t v = 0; v < n; ++v) active_[v] = used_[v] && !fixed_[v] && ring[v] >= 0;
+    // Edge neighbours and the edge-ring depth below the boundary (for the push of fit()).
+    static constexpr int kEdges[12][2] = {{0, 1}, {1, 2}, {2, 3}, {3, 0}, {4, 5}, {5, 6},
+                                          {6, 7}, {7, 4}, {0, 4}, {1, 5}, {2, 6}, {3, 7}};
+    std::vector<std::pair<std::int32_t, std::int32_t>> edges;
+    edges.reserve(hexes.size() * 24);
+    for (const Hex& h : hexes) {
+      for (const auto& e : kEdges) {
+        edges.emplace_back(h[e[0]], h[e[1]]);
+        edges.emplace_back(h[e[1]], h[e[0]]);
+      }
+    }
+    std::sort(edges.begin(), edges.end());
+    edges.erase(std::unique(edges.begin(), edges.end()), edges.end());
+    neighbours_.offset.assign(n + 1, 0);
+    for (const auto& e : edges) ++neighbours_.offset[static_cast<size_t>(e.first) + 1];
+    for (size_t i = 0; i < n; ++i) neighbours_.offset[i + 1] += neighbours_.offset[i];
+    neighbours_.items.resize(edges.size());
+    for (size_t i = 0; i < edges.size(); ++i) neighbours_.items[i] = edges[i].second;
+    depth_.assign(n, -1);
+    std::vector<std::int32_t> frontier2;
+    for (size_t v = 0; v < n; ++v) {
+      if (boundary_[v]) {
+        depth_[v] = 0;
+        frontier2.push_back(static_cast<std::int32_t>(v));
+      }
+    }
+    for (int r = 1; r <= opt_.band_rings && !frontier2.empty(); ++r) {
+      std::vector<std::int32_t> next;
+      for (std::int32_t v : frontier2) {
+        neighbours_.for_each(static_cast<size_t>(v), [&](std::int32_t u) {
+          if (depth_[static_cast<size_t>(u)] < 0) {
+            depth_[static_cast<size_t>(u)] = r;
+            next.push_back(u);
+          }
+        });
+      }
+      frontier2.swap(next);
+    }
+  }
+
+  // The push of one fitting sweep: every boundary vertex wants to move to its projection; that
+  // displacement is carried into the layers below (see the loop), and the vertices of `only`
+  // move by theirs, deepest layer first (each move
+  // checked as in try_move, halved when refused), so the layers below make room first.
+  void push(HexImproveStats& stats, const std::vector<char>& only) {
+    const size_t n = pts_.size();
+    std::vector<Vec3> delta(n, Vec3::Zero());
+    std::vector<size_t> order;
+    for (size_t v = 0; v < n; ++v) {
+      if (!only[v] || depth_[v] < 0) continue;
+      order.push_back(v);
+      if (boundary_[v]) {
+        const Vec3 p = project_(pts_[v]);
+        if (p.allFinite()) delta[v] = p - pts_[v];
+      }
+    }
+    // Layer by layer: the mean displacement of the neighbours one layer up, damped with depth
+    // (the layer right below the boundary follows it fully).
+    std::stable_sort(order.begin(), order.end(),
+                     [&](size_t a, size_t b) { return depth_[a] < depth_[b]; });
+    for (size_t v : order) {
+      if (depth_[v] <= 0) continue;
+      Vec3 sum = Vec3::Zero();
+      int k = 0;
+      neighbours_.for_each(v, [&](std::int32_t u) {
+        if (depth_[static_cast<size_t>(u)] != depth_[v] - 1) return;
+        sum += delta[static_cast<size_t>(u)];
+        ++k;
+      });
+      const double damping = depth_[v] == 1 ? 1.0 : 0.5;
+      if (k > 0) delta[v] = damping * sum / k;
+    }
+    std::stable_sort(order.begin(), order.end(),
+                     [&](size_t a, size_t b) { return depth_[a] > depth_[b]; });
+    for (size_t v : order) {
+      if (!active_[v] || delta[v].squaredNorm() == 0.0) continue;
+      const double old_min = local_min_sj(v);
+      if (old_min <= tol::kHexValidScaledJacobian) continue;
+      const double old_dist = boundary_[v] ? surface_distance(pts_[v]) : 0.0;
+      const Vec3 x = pts_[v];
+      double s = 1.0;
+      bool moved = false;
+      for (int attempt = 0; attempt < 4 && !moved; ++attempt, s *= 0.5)
+        moved = accept(v, x + s * delta[v], old_min, old_dist);
+      ++(moved ? stats.moves_accepted : stats.moves_rejected);
+    }
+  }
+
   // Mean curvature H = n . (2 grad A / A) and the unit normal of every boundary vertex.
   void compute_curvatures() {
     for (size_t v = 0; v < pts_.size(); ++v) {
@@ -337,11 +530,15 @@ class HexImprover {
     return pts_[v] + opt_.relaxation * (m / vol - pts_[v]);
   }
 
-  double local_min_sj(size_t v) const {
+  // The smallest 9-point scaled Jacobian of the hexes around v; with `stop_below`, the scan may
+  // stop at the first hex below it (the value returned is then some value below it).
+  double local_min_sj(size_t v, double stop_below = -2.0) const {
     double s = 1.0;
-    hex_of_vertex_.for_each(v, [&](std::int32_t hi) {
+    for (std::int64_t k = hex_of_vertex_.offset[v]; k < hex_of_vertex_.offset[v + 1]; ++k) {
+      const std::int32_t hi = hex_of_vertex_.items[static_cast<size_t>(k)];
       s = std::min(s, hex_scaled_jacobian9(corners(mesh_.hexes.cells[static_cast<size_t>(hi)])));
-    });
+      if (s < stop_below) break;
+    }
     return s;
   }
 
@@ -353,7 +550,10 @@ class HexImprover {
     return e;
   }
 
-  double surface_distance(const Vec3& x) const { return project_ ? (project_(x) - x).norm() : 0.0; }
+  double surface_distance(const Vec3& x) const {
+    if (distance_) return distance_(x);
+    return project_ ? (project_(x) - x).norm() : 0.0;
+  }
 
   // Where a boundary vertex lands when asked to go to `x`.
   Vec3 place(size_t v, const Vec3& x) const {
@@ -372,7 +572,8 @@ class HexImprover {
     }
     const Vec3 old = pts_[v];
     pts_[v] = candidate;
-    const double s = local_min_sj(v);
+    const double s = local_min_sj(v, std::max(std::min(old_min, opt_.accept_floor),
+                                              tol::kHexValidScaledJacobian));
     if (s > tol::kHexValidScaledJacobian && (s >= old_min || s >= opt_.accept_floor)) return true;
     pts_[v] = old;
     return false;
@@ -390,7 +591,70 @@ class HexImprover {
         return;
       }
     }
+    if (boundary_[v] && project_) {
+      // Part of the way to the projected target: a vertex off the surface approaches it.
+      const Vec3 p = place(v, target);
+      s = 0.5;
+      for (int attempt = 0; attempt < 3; ++attempt, s *= 0.5) {
+        if (accept(v, x + s * (p - x), old_min, old_dist)) {
+          ++stats.moves_accepted;
+          return;
+        }
+      }
+    }
     ++stats.moves_rejected;
+  }
+
+  // One compass search at v (see maximin()); true when v moved.
+  bool compass(size_t v, HexImproveStats& stats) {
+    double best = local_min_sj(v);
+    if (best <= tol::kHexValidScaledJacobian) return false;
+    double length = 0.0;
+    int count = 0;
+    hex_of_vertex_.for_each(v, [&](std::int32_t hi) {
+      for (std::int32_t u : mesh_.hexes.cells[static_cast<size_t>(hi)]) {
+        if (static_cast<size_t>(u) == v) continue;
+        length += (pts_[static_cast<size_t>(u)] - pts_[v]).norm();
+        ++count;
+      }
+    });
+    if (count == 0) return false;
+    length /= count;
+    Eigen::Matrix3d basis = Eigen::Matrix3d::Identity();
+    if (boundary_[v]) {
+      const Vec3& n = normal_[v];
+      if (n.squaredNorm() < 0.5) return false;
+      const Vec3 t1 = (std::abs(n.x()) < 0.9 ? Vec3::UnitX() : Vec3::UnitY()).cross(n).normalized();
+      basis.col(0) = t1;
+      basis.col(1) = n.cross(t1);
+      basis.col(2) = n;
+    }
+    const double old_dist = boundary_[v] && project_ ? surface_distance(pts_[v]) : 0.0;
+    const double limit = std::max(opt_.surface_tolerance, old_dist);
+    bool moved = false;
+    double h = 0.25 * length;
+    for (int level = 0; level < 6; ++level, h *= 0.5) {
+      bool step_taken = true;
+      for (int guard = 0; step_taken && guard < 8; ++guard) {
+        step_taken = false;
+        const int directions = boundary_[v] && !project_ ? 4 : 6;  // no projector: tangent only
+        for (int k = 0; k < directions && !step_taken; ++k) {
+          const Vec3 x = pts_[v];
+          const Vec3 cand = x + (k % 2 ? -h : h) * basis.col(k / 2);
+          if (boundary_[v] && project_ && surface_distance(cand) > limit) continue;
+          pts_[v] = cand;
+          const double s = local_min_sj(v, best + 1e-9);
+          if (s > best + 1e-9) {
+            best = s;
+            step_taken = moved = true;
+            ++stats.moves_accepted;
+          } else {
+            pts_[v] = x;
+          }
+        }
+      }
+    }
+    return moved;
   }
 
   // Nonlinear conjugate gradients (Polak-Ribiere) on the sum of squared corner condition numbers
@@ -437,7 +701,7 @@ class HexImprover {
       Vec3 grad = Vec3::Zero();
       for (int k = 0; k < dim; ++k) {
         const Vec3 step = fd * basis.col(k);
-        const double ep = energy_at(place(v, x + step)), em = energy_at(place(v, x - step));
+        const double ep = energy_at(x + step), em = energy_at(x - step);
         if (!std::isfinite(ep) || !std::isfinite(em)) return;
         grad += basis.col(k) * (ep - em) / (2 * fd);
       }
@@ -452,9 +716,12 @@ class HexImprover {
       const double old_dist = boundary_[v] ? surface_distance(x) : 0.0;
       bool moved = false;
       for (int ls = 0; ls < 8 && !moved; ++ls, alpha *= 0.5) {
-        const Vec3 cand = place(v, x + alpha * dir);
-        if (energy_at(cand) >= e0) continue;
-        if (accept(v, cand, old_min, old_dist)) moved = true;
+        // On the boundary: the projected step, else the step in the tangent plane.
+        for (int variant = 0; variant < (boundary_[v] && project_ ? 2 : 1) && !moved; ++variant) {
+          const Vec3 cand = variant == 0 ? place(v, x + alpha * dir) : Vec3(x + alpha * dir);
+          if (energy_at(cand) >= e0) continue;
+          if (accept(v, cand, old_min, old_dist)) moved = true;
+        }
       }
       if (!moved) {
         ++stats.moves_rejected;
@@ -470,10 +737,12 @@ class HexImprover {
   Mesh& mesh_;
   const HexImproveOptions& opt_;
   const SurfaceProjector& project_;
+  const SurfaceDistance& distance_;
   std::vector<Vec3>& pts_;
-  Csr hex_of_vertex_, quad_of_vertex_;
+  Csr hex_of_vertex_, quad_of_vertex_, neighbours_;
+  std::vector<int> depth_;  // edge rings below the boundary (-1: deeper than band_rings)
   std::vector<Quad> quads_;
-  std::vector<char> used_, boundary_, fixed_;
+  std::vector<char> used_, boundary_, fixed_, active_;
   std::vector<double> curvature_;
   std::vector<Vec3> normal_;
 };
@@ -502,6 +771,9 @@ void check_options(const HexImproveOptions& o) {
     bad("flow_time_step", o.flow_time_step, "a finite number >= 0");
   if (o.optimisation_rounds < 0) bad("optimisation_rounds", o.optimisation_rounds, ">= 0");
   if (o.cg_iterations < 0) bad("cg_iterations", o.cg_iterations, ">= 0");
+  if (o.fit_iterations < 0) bad("fit_iterations", o.fit_iterations, ">= 0");
+  if (o.band_rings < 0) bad("band_rings", o.band_rings, ">= 0");
+  if (o.maximin_rounds < 0) bad("maximin_rounds", o.maximin_rounds, ">= 0");
   if (!(o.accept_floor > 0 && o.accept_floor <= 1)) bad("accept_floor", o.accept_floor, "(0, 1]");
   if (!(o.feature_angle_deg > 0 && o.feature_angle_deg <= 180))
     bad("feature_angle_deg", o.feature_angle_deg, "(0, 180] degrees");
@@ -534,7 +806,7 @@ double hex_condition(const std::array<Vec3, 8>& p) {
 }
 
 void improve_hexes(Mesh& mesh, const HexImproveOptions& options, const SurfaceProjector& project,
-                   HexImproveStats* stats) {
+                   HexImproveStats* stats, const SurfaceDistance& distance) {
   check_options(options);
   check_vertex_ids(mesh);
   HexImproveStats local;
@@ -542,12 +814,15 @@ void improve_hexes(Mesh& mesh, const HexImproveOptions& options, const SurfacePr
   s = HexImproveStats{};
   sj_summary(mesh, &s.min_scaled_jacobian_before, &s.mean_scaled_jacobian_before);
   if (!mesh.hexes.empty()) {
-    HexImprover improver(mesh, options, project);
+    HexImprover improver(mesh, options, project, distance);
     s.boundary_vertices = improver.boundary_count();
     s.fixed_vertices = improver.fixed_count();
+    s.active_vertices = improver.active_count();
     improver.smooth(s);
     improver.optimise(s);
+    improver.maximin(s);
     s.max_surface_distance = improver.max_surface_distance();
+    s.far_vertices = improver.far_count();
   }
   sj_summary(mesh, &s.min_scaled_jacobian_after, &s.mean_scaled_jacobian_after);
 }

@@ -43,6 +43,10 @@ inline constexpr double kHexGradientStep = 1e-4;
 /// (or reached by a Newton walk from) its argument.
 using SurfaceProjector = std::function<Vec3(const Vec3&)>;
 
+/// Distance from a point to the target surface (mm -> mm); +infinity when it is not known to be
+/// near.
+using SurfaceDistance = std::function<double(const Vec3&)>;
+
 /// Scaled Jacobian of a hexahedron (VTK order) at its 8 corners and at its centre, the minimum of
 /// the 9 (Verdict: det / product of the three column lengths; 0 when a column is shorter than
 /// tol::kMetricDegenerate). In [-1, 1]; 1 for a parallelepiped with right angles.
@@ -69,11 +73,23 @@ struct HexImproveOptions {
   /// A move may lower the smallest scaled Jacobian around the vertex only while it stays at or
   /// above this (dimensionless, in (0, 1]).
   double accept_floor = 0.5;
-  /// Boundary vertices (with a projector) may end at most this far from their projection (mm);
-  /// a move that leaves a vertex further away than both this and its distance before is refused.
+  /// Boundary vertices (with a projector) may end at most this far from the surface (mm): a move
+  /// that leaves a vertex further away than both this and its distance before is refused. A
+  /// boundary vertex moves to the projection of its smoothing target, or (when that is refused)
+  /// part of the way to it, so vertices that start off the surface approach it step by step.
   double surface_tolerance = 1e-3;
+  /// After the smoothing sweeps, up to this many more sweeps while a boundary vertex is further
+  /// from the surface than surface_tolerance.
+  int fit_iterations = 0;
+  /// Only vertices within this many hex rings of a boundary vertex or of a hex with a 9-point
+  /// scaled Jacobian below 0.99 move (the rest of a grid-like interior is left as it is).
+  int band_rings = 4;
+  /// Last, the vertices of hexes below optimise_below are moved by a compass search that raises
+  /// the smallest scaled Jacobian around them (this many rounds; 0: none).
+  int maximin_rounds = 4;
   /// A boundary vertex where some boundary quad's normal turns more than this from the vertex's
-  /// mean normal is a feature (a crease or corner, as on a box) and stays fixed (degrees).
+  /// mean normal is a feature (a crease or corner, as on a box) and stays fixed (degrees); 180:
+  /// no feature (for a staircase input whose creases are not the surface's).
   double feature_angle_deg = 40.0;
 };
 
@@ -85,6 +101,9 @@ struct HexImproveStats {
   std::int64_t moves_accepted = 0, moves_rejected = 0;
   std::int64_t optimised_vertices = 0;
   double max_surface_distance = 0;  // mm, over boundary vertices, after (0 without a projector)
+  std::int64_t far_vertices = 0;    // boundary vertices further than surface_tolerance, after
+  std::int64_t fit_sweeps = 0;      // fitting sweeps used
+  std::int64_t active_vertices = 0; // vertices allowed to move (band_rings)
 };
 
 /// Improves the hexes of `mesh` in place (other cell blocks are ignored; points used by no hex are
@@ -98,7 +117,9 @@ struct HexImproveStats {
 /// tol::kHexValidScaledJacobian); otherwise the hexes around an invalid one are left as they are.
 /// Throws InputError when a hex references a point outside mesh.points, or an option is out of
 /// range (named).
+/// `distance` (may be empty) measures how far a boundary vertex is from the surface; empty:
+/// the distance to its projection.
 void improve_hexes(Mesh& mesh, const HexImproveOptions& options, const SurfaceProjector& project,
-                   HexImproveStats* stats = nullptr);
+                   HexImproveStats* stats = nullptr, const SurfaceDistance& distance = nullptr);
 
 }  // namespace octomesh

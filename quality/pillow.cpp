@@ -301,6 +301,17 @@ Mesh pillow(const Mesh& mesh, const PillowOptions& options, const SurfaceProject
     st.rounds = round + 1;
     if (invalid == 0) break;
     if (round + 1 >= kRounds) {
+      for (size_t c = 0; c < out.hexes.size(); ++c) {
+        const Hex& h = out.hexes.cells[c];
+        if (hex_scaled_jacobian9(corners(out.points, h)) > tol::kHexValidScaledJacobian) continue;
+        for (std::int32_t v : h) {
+          const size_t u = static_cast<size_t>(v);
+          st.failed_vertices.push_back(u < n0 ? v : copy_vertex[u - n0]);
+        }
+      }
+      std::sort(st.failed_vertices.begin(), st.failed_vertices.end());
+      st.failed_vertices.erase(std::unique(st.failed_vertices.begin(), st.failed_vertices.end()),
+                               st.failed_vertices.end());
       throw MeshingError("pillow: " + std::to_string(invalid) + " hexes stay invalid after " +
                          std::to_string(kRounds) + " rounds of shrinking the layer");
     }

@@ -11,6 +11,7 @@
 #pragma once
 
 #include <cstdint>
+#include <vector>
 
 #include "mesh/mesh.h"
 #include "quality/hex_improve.h"
@@ -34,6 +35,9 @@ struct PillowStats {
   std::int64_t reduced_depth = 0;    // L2 copies moved less than `depth` to keep hexes valid
   std::int64_t unprojected = 0;      // boundary L1 vertices not (fully) moved onto the surface
   int rounds = 0;                    // validity rounds used
+  /// When pillow() throws MeshingError: the input vertices of the hexes left invalid (of the
+  /// copies: their L1 vertex), sorted.
+  std::vector<std::int32_t> failed_vertices;
 };
 
 /// Returns `mesh` with one pillow layer around every region. Domain-boundary L1 vertices are

@@ -79,11 +79,15 @@ Pipeline run(const GridField& field, const HexOptions& options) {
   Pipeline p;
   p.raw = hexahedralize(field, options, &p.hex);
   p.raw_check = check_volume(p.raw);
-  const SurfaceProjector project = isosurface_projector(field, options.iso);
-  p.pillowed = pillow(p.raw, PillowOptions{}, project, &p.pillow);
+  bool from_boxes = true;
+  p.pillowed =
+      hexahedralize_pillowed(field, options, PillowOptions{}, &p.hex, &p.pillow, &from_boxes);
+  EXPECT_FALSE(from_boxes);  // so the layer is the raw mesh's
   p.pillow_check = check_volume(p.pillowed);
   p.improved = p.pillowed;
-  improve_hexes(p.improved, HexImproveOptions{}, project, &p.improve);
+  improve_hexes(p.improved, hex_fit_options(field.geometry()),
+                isosurface_projector(field, options.iso), &p.improve,
+                isosurface_distance(field, options.iso));
   p.final_check = check_volume(p.improved);
   return p;
 }
@@ -182,10 +186,17 @@ void expect_shape(const GridField& field, const ImplicitFunction& f, const Pipel
   EXPECT_GT(raw.min_sj, 0.0);
   EXPECT_EQ(quality(p.pillowed, p.pillow_check).two_plus, 0);
   EXPECT_EQ(fin.two_plus, 0);
-  EXPECT_GE(fin.min_sj, 0.4);
+  // Measured (2026-12-14): min 0.659 / 0.655 / 0.716, mean 0.948 / 0.914 / 0.996, boundary
+  // within 0.394 / 0.387 / 0.318 voxel, volume off by 0.06 / 0.22 / 0.09 %.
+  EXPECT_GE(fin.min_sj, 0.65);
   EXPECT_GE(fin.mean_sj, 0.9);
   EXPECT_NEAR(p.final_check.total_volume, f.exact_volume(), volume_tol * f.exact_volume());
   EXPECT_LT(max_boundary_distance(p.improved, field, 0.0), 0.5);
+  const BoundaryDistance bd = boundary_distance(p.improved, field, 0.0);
+  EXPECT_EQ(bd.vertices, p.final_check.boundary.vertices);
+  EXPECT_LE(bd.max_voxels, tol::kHexSurfaceToleranceVoxels);
+  EXPECT_EQ(bd.beyond_half_voxel, 0);
+  EXPECT_EQ(p.improve.far_vertices, 0);
 }
 
 TEST(HexmeshHexahedralize, Sphere) {
@@ -195,7 +206,7 @@ TEST(HexmeshHexahedralize, Sphere) {
   o.max_cell_voxels = 1;
   const Pipeline p = run(field, o);
   print("sphere", p);
-  expect_shape(field, *f, p, 0, 0.005);
+  expect_shape(field, *f, p, 0, 0.003);
 }
 
 TEST(HexmeshHexahedralize, Torus) {
@@ -205,7 +216,7 @@ TEST(HexmeshHexahedralize, Torus) {
   o.max_cell_voxels = 1;
   const Pipeline p = run(field, o);
   print("torus", p);
-  expect_shape(field, *f, p, 1, 0.005);
+  expect_shape(field, *f, p, 1, 0.003);
 }
 
 TEST(HexmeshHexahedralize, Box) {
@@ -215,7 +226,7 @@ TEST(HexmeshHexahedralize, Box) {
   o.max_cell_voxels = 1;
   const Pipeline p = run(field, o);
   print("box", p);
-  expect_shape(field, *f, p, 0, 0.005);
+  expect_shape(field, *f, p, 0, 0.003);
 }
 
 TEST(HexmeshHexahedralize, ExteriorOfSphere) {
@@ -270,18 +281,23 @@ TEST(HexmeshHexahedralize, BrainMaskPillowedAndSmoothed) {
   EXPECT_EQ(quality(m, pc).two_plus, 0);
   EXPECT_EQ(static_cast<std::int64_t>(m.hexes.size()), hs.hexes + pc.boundary_faces);
   HexImproveStats is;
-  improve_hexes(m, HexImproveOptions{}, isosurface_projector(field, 60.0), &is);
+  improve_hexes(m, hex_fit_options(field.geometry()), isosurface_projector(field, 60.0), &is,
+                isosurface_distance(field, 60.0));
   const VolumeCheck fc = check_volume(m);
   const Quality q = quality(m, fc);
+  const BoundaryDistance bd = boundary_distance(m, field, 60.0);
+  std::printf(
+      "brain: boxes %d, %zu hexes, SJ min %.3f mean %.3f, fixes %lld; boundary max %.3f mean %.3f "
+      "voxel, %lld of %lld beyond 0.5\n",
+      from_boxes, m.hexes.size(), q.min_sj, q.mean_sj, static_cast<long long>(hs.manifold_fixes),
+      bd.max_voxels, bd.mean_voxels, static_cast<long long>(bd.beyond_half_voxel),
+      static_cast<long long>(bd.vertices));
   EXPECT_TRUE(fc.valid());
   EXPECT_EQ(q.two_plus, 0);
   EXPECT_GE(q.min_sj, is.min_scaled_jacobian_before - 1e-12);
-  EXPECT_GE(q.min_sj, 0.05);
-  EXPECT_GE(q.mean_sj, 0.85);
+  EXPECT_GE(q.min_sj, 0.29);
+  EXPECT_GE(q.mean_sj, 0.86);
   EXPECT_NEAR(fc.total_volume, raw_check.total_volume, 0.03 * raw_check.total_volume);
-  std::printf("brain: boxes %d, %zu hexes, SJ min %.3f mean %.3f, unprojected %lld, fixes %lld\n",
-              from_boxes, m.hexes.size(), q.min_sj, q.mean_sj,
-              static_cast<long long>(ps.unprojected), static_cast<long long>(hs.manifold_fixes));
 }
 
 }  // namespace
