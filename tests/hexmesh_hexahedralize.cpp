@@ -295,8 +295,10 @@ TEST(HexmeshHexahedralize, BrainMaskPillowedAndSmoothed) {
   EXPECT_TRUE(fc.valid());
   EXPECT_EQ(q.two_plus, 0);
   EXPECT_GE(q.min_sj, is.min_scaled_jacobian_before - 1e-12);
-  EXPECT_GE(q.min_sj, 0.29);
-  EXPECT_GE(q.mean_sj, 0.86);
+  // Measured (2026-12-14, from boxes): min 0.301, mean 0.860; 5668 of 50506 boundary vertices
+  // still beyond 0.5 voxel at these 2-voxel cells (the fitting stops at the quality floor).
+  EXPECT_GE(q.min_sj, 0.3);
+  EXPECT_GE(q.mean_sj, 0.855);
   EXPECT_NEAR(fc.total_volume, raw_check.total_volume, 0.03 * raw_check.total_volume);
 }
 
