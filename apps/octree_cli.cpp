@@ -14,6 +14,11 @@ void add_octree_options(CLI::App* cmd, OctreeCli& cli) {
   cmd->add_option("--error-tol", cli.options.error_tol, "refine cells whose error exceeds this")
       ->check(CLI::PositiveNumber)
       ->default_val(cli.options.error_tol);
+  cmd->add_option("--distance-tol", cli.options.distance_tol,
+                  "images: refine cells whose crossings lie further than this (voxels) from "
+                  "their vertex's tangent plane (0: off)")
+      ->check(CLI::NonNegativeNumber)
+      ->default_val(cli.options.distance_tol);
   cmd->add_option("--min-level", cli.options.min_level, "refine every cell at least to this level")
       ->check(CLI::NonNegativeNumber);
   cmd->add_option("--max-level", cli.options.max_level,
@@ -31,6 +36,7 @@ void add_octree_options(CLI::App* cmd, OctreeCli& cli) {
 nlohmann::json octree_parameters(const OctreeCli& cli) {
   return {{"error", cli.error_kind},
           {"error_tol", cli.options.error_tol},
+          {"distance_tol", cli.options.distance_tol},
           {"min_level", cli.options.min_level},
           {"max_level", cli.options.max_level},
           {"balance", cli.options.max_level_difference},

@@ -1,5 +1,5 @@
-// The adaptivity options shared by surface, tet and hex: --error, --error-tol, --min-level,
-// --max-level, --roi, --error-field, --balance.
+// The adaptivity options shared by surface, tet and hex: --error, --error-tol, --distance-tol,
+// --min-level, --max-level, --roi, --error-field, --balance.
 #pragma once
 
 #include <CLI/CLI.hpp>

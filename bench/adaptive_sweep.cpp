@@ -77,6 +77,7 @@ int main(int argc, char** argv) {
   std::string input, tols = "1,4,16", kind = "feature";
   double iso = 0.0;
   int resolution = 128, balance = 1;
+  double distance_tol = OctreeOptions().distance_tol;
   bool implicit = false, no_uniform = false;
   app.add_option("input", input)->required();
   app.add_option("--iso", iso);
@@ -84,6 +85,7 @@ int main(int argc, char** argv) {
   app.add_option("--error", kind);
   app.add_option("--resolution", resolution);
   app.add_option("--balance", balance);
+  app.add_option("--distance-tol", distance_tol);
   app.add_flag("--implicit", implicit, "mesh the implicit function itself (not its samples)");
   app.add_flag("--no-uniform", no_uniform);
   CLI11_PARSE(app, argc, argv);
@@ -121,6 +123,7 @@ int main(int argc, char** argv) {
       o.adaptive = true;
       o.octree.error_tol = std::stod(item);
       o.octree.max_level_difference = balance;
+      o.octree.distance_tol = distance_tol;
       o.octree.error = kind == "qef" ? OctreeOptions::Error::kQefResidual
                                      : OctreeOptions::Error::kFeatureSensitive;
       AdaptiveStats st;

@@ -39,6 +39,7 @@
 #include <fstream>
 #include <functional>
 #include <iostream>
+#include <memory>
 #include <sstream>
 #include <string>
 #include <tuple>
@@ -124,7 +125,7 @@ enum class Kind { kFlyingEdges, kMarchingCubes, kOpenVdb, kOctomesh };
 struct Method {
   std::string name;
   Kind kind;
-  double parameter = 0.0;  // OpenVDB adaptivity; octomesh: 1 = adaptive
+  double parameter = 0.0;  // OpenVDB adaptivity; octomesh: > 0 adaptive, at this --error-tol
   bool serial = false;     // runs at one thread only
 };
 
@@ -132,7 +133,7 @@ std::vector<Method> all_methods() {
   std::vector<Method> m;
 #if BENCH_HAS_OCTOMESH
   m.push_back({"octomesh DC uniform", Kind::kOctomesh, 0.0});
-  m.push_back({"octomesh DC adaptive", Kind::kOctomesh, 1.0});
+  m.push_back({"octomesh DC adaptive (--error-tol 16)", Kind::kOctomesh, 16.0});
 #endif
   m.push_back({"VTK FlyingEdges3D", Kind::kFlyingEdges});
   m.push_back({"VTK MarchingCubes", Kind::kMarchingCubes, 0.0, true});
@@ -275,7 +276,17 @@ double status_mb(const char* key) {
 
 void reset_peak() { std::ofstream("/proc/self/clear_refs") << "5"; }
 
-Output run_once(const Method& method, const Volume& v, double iso, double* prep) {
+// The exact implicit function of an implicit input on its grid (null for images).
+std::unique_ptr<GridField> implicit_field(const Input& in) {
+  if (!in.path.empty()) return nullptr;
+  const ImplicitPtr f = parse_implicit("gyroid");
+  return std::make_unique<ImplicitField>(f, grid_for(*f, in.gyroid_resolution));
+}
+
+// octomesh meshes an implicit input from its function (`exact`, sampled where the octree asks);
+// the peers mesh the sampled grid `v`.
+Output run_once(const Method& method, const Volume& v, const GridField* exact, double iso,
+                double* prep) {
   Output out;
   *prep = 0.0;
   switch (method.kind) {
@@ -292,10 +303,12 @@ Output run_once(const Method& method, const Volume& v, double iso, double* prep)
     }
     case Kind::kOctomesh: {
 #if BENCH_HAS_OCTOMESH
-      const VolumeField field(v);
+      const VolumeField stored(v);
+      const GridField& field = exact != nullptr ? *exact : static_cast<const GridField&>(stored);
       SurfaceOptions options;
       options.iso = iso;
       options.adaptive = method.parameter > 0.0;
+      if (options.adaptive) options.octree.error_tol = method.parameter;
       out.mesh = extract_surface(field, options);
       out.index_space = false;
 #endif
@@ -347,7 +360,8 @@ void print_breakdown(const Mesh& m, const SelfIntersection& si) {
 }
 #endif
 
-void measure(const Volume& v, double iso, Output& out, Result& r, bool breakdown) {
+void measure(const Volume& v, const GridField* exact, double iso, Output& out, Result& r,
+             bool breakdown) {
   const Clock::time_point t0 = Clock::now();
   Mesh& m = out.mesh;
 #if BENCH_HAS_VALIDATE
@@ -368,7 +382,9 @@ void measure(const Volume& v, double iso, Output& out, Result& r, bool breakdown
   if (out.index_space) {
     for (Vec3& p : m.points) p = v.geometry.to_physical(p);
   }
-  const SurfaceErrorStats e = surface_error(m, VolumeField(v), iso);
+  const VolumeField stored(v);
+  const SurfaceErrorStats e =
+      surface_error(m, exact != nullptr ? *exact : static_cast<const GridField&>(stored), iso);
   r.error_median = e.median;
   r.error_max = e.max;
 #endif
@@ -385,6 +401,7 @@ Result run_child(const Input& in, const Method& method, int threads, int runs, b
   openvdb::initialize();
   const Clock::time_point t_load = Clock::now();
   const Volume v = load(in);
+  const std::unique_ptr<GridField> exact = implicit_field(in);
   r.load_seconds = seconds_since(t_load);
   r.voxels = v.geometry.sample_count();
   r.input_mb = status_mb("VmRSS:");
@@ -395,7 +412,7 @@ Result run_child(const Input& in, const Method& method, int threads, int runs, b
     out = Output();  // the previous output is freed before the next run, as a user would
     double prep = 0.0;
     const Clock::time_point t0 = Clock::now();
-    out = run_once(method, v, in.iso, &prep);
+    out = run_once(method, v, exact.get(), in.iso, &prep);
     const double total = seconds_since(t0);
     r.prep_seconds = std::min(r.prep_seconds, prep);
     r.seconds = std::min(r.seconds, total - prep);
@@ -405,7 +422,7 @@ Result run_child(const Input& in, const Method& method, int threads, int runs, b
   out.poly = nullptr;
   r.points = static_cast<std::int64_t>(out.mesh.points.size());
   r.triangles = static_cast<std::int64_t>(out.mesh.tris.size() + 2 * out.mesh.quads.size());
-  if (measure_it) measure(v, in.iso, out, r, breakdown);
+  if (measure_it) measure(v, exact.get(), in.iso, out, r, breakdown);
   r.ok = 1;
   return r;
 }
@@ -634,7 +651,9 @@ int bench_main(int argc, char** argv) {
             << "quality columns measured once per method, at " << most << " threads\n"
             << "prep s: OpenVDB dense -> FloatGrid (not in mesh s); Mvox/s from mesh s; peak MB: "
                "VmHWM above the loaded input, per child process\n"
-            << "error: |f - iso| / |grad f| at vertices and face centroids (voxels); zero-area "
+            << "error: distance to the isosurface (contour/surface_error.h; the gyroid's exact "
+               "function) at vertices and face centroids (voxels); octomesh meshes the gyroid "
+               "from its function, the peers from its samples; zero-area "
                "and non-manifold from quality/validate.h\n"
             << "self-int. pairs: exact, zero-area faces tested like the others (quads split "
                "0-2); self-int. alt: pairs of non-zero-area faces + one per zero-area face (the "

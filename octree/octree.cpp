@@ -193,6 +193,22 @@ int boundary_loops(int n, const double* v) {
   return loops;
 }
 
+// True when some face of the cell (values of its 8 corners minus iso) has four sign changes.
+bool ambiguous_face(const double* v) {
+  for (int w = 0; w < 3; ++w) {
+    const int u = (w + 1) % 3, x = (w + 2) % 3;
+    for (int side = 0; side < 2; ++side) {
+      bool in[4];
+      for (int k = 0; k < 4; ++k) {
+        const int cu = (k == 1 || k == 2) ? 1 : 0, cv = k >= 2 ? 1 : 0;
+        in[k] = v[(side << w) | (cu << u) | (cv << x)] >= 0.0;
+      }
+      if (in[0] == in[2] && in[1] == in[3] && in[0] != in[1]) return true;
+    }
+  }
+  return false;
+}
+
 // Ju's sign test on a 3 x 3 x 3 lattice (values minus iso): the middle of every edge, face and of
 // the cube shares its sign with at least one corner of that element.
 bool sign_test(const double* v) {
@@ -307,6 +323,10 @@ void check_options(const OctreeOptions& o, int depth, const GridGeometry& grid) 
   if (!(o.error_tol >= 0.0) || !std::isfinite(o.error_tol)) {
     throw InputError("octree option error_tol = " + std::to_string(o.error_tol) +
                      " is not accepted; it must be a finite number >= 0");
+  }
+  if (!(o.distance_tol >= 0.0) || !std::isfinite(o.distance_tol)) {
+    throw InputError("octree option distance_tol = " + std::to_string(o.distance_tol) +
+                     " is not accepted; it must be a finite number >= 0 (voxels; 0 disables it)");
   }
   if (o.max_level_difference != 1 && o.max_level_difference != 2) {
     throw InputError("octree option max_level_difference = " +
@@ -473,7 +493,10 @@ HermiteSample long_edge_crossing(const Octree& tree, Index3 a, int axis, std::in
 }
 
 // The merged QEF of the n^3 sub-cells of the cell (values: its (n + 1)^3 lattice minus iso).
-Qef lattice_qef(const Octree& tree, const CellProbe& cell, int n, const double* v) {
+// `normal_sum` (when not null) receives the sum of the crossings' unit normals, `samples` (when
+// not null) the crossings.
+Qef lattice_qef(const Octree& tree, const CellProbe& cell, int n, const double* v,
+                Vec3* normal_sum = nullptr, std::vector<HermiteSample>* samples = nullptr) {
   const int m = n + 1;
   const std::int64_t h = cell.size() / n;
   std::vector<HermiteSample> crossing(static_cast<size_t>(3 * m * m * m));
@@ -492,6 +515,7 @@ Qef lattice_qef(const Octree& tree, const CellProbe& cell, int n, const double* 
           crossing[static_cast<size_t>(3 * p + axis)] =
               long_edge_crossing(tree, start, axis, h, v[p] + tree.iso(), v[q] + tree.iso());
           has[static_cast<size_t>(3 * p + axis)] = 1;
+          if (samples != nullptr) samples->push_back(crossing[static_cast<size_t>(3 * p + axis)]);
         }
       }
   Qef total;
@@ -508,7 +532,10 @@ Qef lattice_qef(const Octree& tree, const CellProbe& cell, int n, const double* 
             off[w] = k >> 1;
             const int p = base + off[0] + m * (off[1] + m * off[2]);
             const size_t id = static_cast<size_t>(3 * p + axis);
-            if (has[id]) sub.add(crossing[id].point, crossing[id].normal);
+            if (!has[id]) continue;
+            sub.add(crossing[id].point, crossing[id].normal);
+            if (normal_sum != nullptr && crossing[id].normal.squaredNorm() > 0.0)
+              *normal_sum += crossing[id].normal.normalized();
           }
         }
         total.merge(sub);
@@ -529,6 +556,60 @@ Vec3 mass_in_cell(const Qef& qef, const CellProbe& cell) {
   return qef.mass_point().cwiseMax(lo).cwiseMin(hi);
 }
 
+// Stored data: the crossing of the trilinear isosurface nearest to x on the line through x along
+// `dir`, inside [lo, hi] (marched in steps of 1/4 voxel each way, then bisected); x itself when
+// that part of the line does not cross.
+Vec3 project_along(const GridField& field, double iso, const Vec3& x, const Vec3& dir,
+                   const Vec3& lo, const Vec3& hi) {
+  const double len = dir.norm();
+  if (!(len > 0.0)) return x;
+  const Vec3 u = dir / len;
+  const bool in = field.value(x) >= iso;
+  auto inside_box = [&](const Vec3& p) {
+    return (p.array() >= lo.array()).all() && (p.array() <= hi.array()).all();
+  };
+  double best = std::numeric_limits<double>::infinity();
+  Vec3 at = x;
+  for (const double sgn : {1.0, -1.0}) {
+    double a = 0.0;
+    for (double t = 0.25; t < best; t += 0.25) {
+      const Vec3 p = x + sgn * t * u;
+      if (!inside_box(p)) break;
+      if ((field.value(p) >= iso) != in) {
+        double b = t;
+        for (int k = 0; k < 20; ++k) {
+          const double mid = 0.5 * (a + b);
+          ((field.value(x + sgn * mid * u) >= iso) == in ? a : b) = mid;
+        }
+        best = 0.5 * (a + b);
+        at = x + sgn * best * u;
+        break;
+      }
+      a = t;
+    }
+  }
+  return at;
+}
+
+// Stored data: the point moved from x onto the trilinear isosurface by Newton steps along the
+// gradient, kept inside [lo, hi]; x itself when the steps do not get closer to iso.
+Vec3 project_to_surface(const GridField& field, double iso, const Vec3& x, const Vec3& lo,
+                        const Vec3& hi) {
+  Vec3 p = x;
+  double gap = field.value(p) - iso;
+  for (int step = 0; step < 6 && gap != 0.0; ++step) {
+    const Vec3 g = field.gradient(p);
+    const double g2 = g.squaredNorm();
+    if (!(g2 > 0.0)) break;
+    const Vec3 q = (p - (gap / g2) * g).cwiseMax(lo).cwiseMin(hi);
+    const double next = field.value(q) - iso;
+    if (!(std::fabs(next) < std::fabs(gap))) break;
+    p = q;
+    gap = next;
+  }
+  return p;
+}
+
 Qef::Solution solve_in_cell(const Qef& qef, const CellProbe& cell) {
   const auto [lo, hi] = vertex_box(cell);
   Qef::Solution sol = qef.solve(lo, hi);
@@ -539,6 +620,84 @@ Qef::Solution solve_in_cell(const Qef& qef, const CellProbe& cell) {
 enum class Decision : std::uint8_t { kLeaf, kSplit };
 
 }  // namespace
+
+bool Octree::blocked(int level, const Index3& index) const {
+  if (blocked_.empty()) return false;
+  const auto& set = blocked_[static_cast<size_t>(level)];
+  return std::binary_search(set.begin(), set.end(), pack(index));
+}
+
+void Octree::find_blocked_cells() {
+  blocked_.assign(static_cast<size_t>(depth_ + 1), {});
+  // Voxel cells crossed by the surface (octree coordinates: origins 0 .. dims per axis, the ones
+  // at 0 and dims touch the outside layer), and the ones among them with several sheets.
+  const std::int64_t nz = dims_[2] + 1;
+  std::vector<std::vector<std::uint64_t>> cross_parts(static_cast<size_t>(nz)),
+      block_parts(static_cast<size_t>(nz));
+  tbb::parallel_for(std::int64_t{0}, nz, [&](std::int64_t z) {
+    auto& cross = cross_parts[static_cast<size_t>(z)];
+    auto& block = block_parts[static_cast<size_t>(z)];
+    for (std::int64_t y = 0; y <= dims_[1]; ++y)
+      for (std::int64_t x = 0; x <= dims_[0]; ++x) {
+        double v[8];
+        int in = 0;
+        for (int c = 0; c < 8; ++c) {
+          v[c] = static_cast<double>(value({x + (c & 1), y + (c >> 1 & 1), z + (c >> 2)})) - iso_;
+          in += v[c] >= 0.0;
+        }
+        if (in == 0 || in == 8) continue;
+        cross.push_back(pack({x, y, z}));
+        if (boundary_loops(1, v) != 1) block.push_back(pack({x, y, z}));
+      }
+  });
+  std::vector<std::uint64_t> cross;
+  for (int part = 0; part < 2; ++part) {
+    auto& parts = part == 0 ? cross_parts : block_parts;
+    auto& out = part == 0 ? cross : blocked_[static_cast<size_t>(depth_)];
+    for (auto& p : parts) {
+      out.insert(out.end(), p.begin(), p.end());
+      std::vector<std::uint64_t>().swap(p);
+    }
+    std::sort(out.begin(), out.end());
+  }
+  for (int level = depth_ - 1; level >= 0; --level) {
+    // The cells crossed at this level are the parents of those crossed below (children share the
+    // centre vertex, so a cell whose children are all one-signed is one-signed).
+    for (std::uint64_t& k : cross) k = pack(shifted(unpack(k), 1));
+    std::sort(cross.begin(), cross.end());
+    cross.erase(std::unique(cross.begin(), cross.end()), cross.end());
+    const auto& below = blocked_[static_cast<size_t>(level + 1)];
+    std::vector<char> bad(cross.size(), 0);
+    tbb::parallel_for(tbb::blocked_range<size_t>(0, cross.size(), 256),
+                      [&](const tbb::blocked_range<size_t>& r) {
+                        for (size_t i = r.begin(); i != r.end(); ++i) {
+                          const Index3 c = unpack(cross[i]);
+                          bool b = false;
+                          for (int k = 0; k < 8 && !b; ++k)
+                            b = std::binary_search(below.begin(), below.end(),
+                                                   pack(child_of(c, k)));
+                          if (!b) {
+                            const CellProbe cell(*this, level, c);
+                            double lat[27];
+                            cell.lattice(2, lat);
+                            double corner[8];
+                            int in = 0;
+                            for (int k = 0; k < 8; ++k) {
+                              corner[k] = lat[2 * (k & 1) + 6 * (k >> 1 & 1) + 18 * (k >> 2)];
+                              in += corner[k] >= 0.0;
+                            }
+                            b = in == 0 || in == 8 || !sign_test(lat) ||
+                                boundary_loops(1, corner) != 1 || boundary_loops(2, lat) != 1 ||
+                                ambiguous_face(corner);
+                          }
+                          bad[i] = b ? 1 : 0;
+                        }
+                      });
+    auto& out = blocked_[static_cast<size_t>(level)];
+    for (size_t i = 0; i < cross.size(); ++i)
+      if (bad[i]) out.push_back(cross[i]);
+  }
+}
 
 void Octree::build() {
   const GridGeometry& grid = field_->geometry();
@@ -632,6 +791,8 @@ void Octree::build() {
     }
   }
 
+  if (dense != nullptr) find_blocked_cells();
+
   // Whether the min/max of a cell is known (stored data: always; computed: at seed level or
   // coarser), and that min/max.
   auto range_known = [&](int level) { return dense != nullptr || level <= pyramid_base_; };
@@ -681,9 +842,11 @@ void Octree::build() {
       return Decision::kLeaf;
     }
     if (cell.touches_outside(dims_)) return Decision::kSplit;
+    if (blocked(level, index)) return Decision::kSplit;
     if (!sign_test(v)) return Decision::kSplit;
     if (any_in && any_out && boundary_loops(2, v) != 1) return Decision::kSplit;
-    if (range_known(level + 1)) {
+    // Stored data: find_blocked_cells() has split every cell whose children hide surface.
+    if (dense == nullptr && range_known(level + 1)) {
       // A child with surface that its corners do not show would be lost in this leaf.
       for (int c = 0; c < 8; ++c) {
         const Index3 ch = child_of(index, c);
@@ -696,6 +859,22 @@ void Octree::build() {
         }
         if (!(cin && cout)) return Decision::kSplit;
       }
+    }
+    if (dense != nullptr && options_.distance_tol > 0.0 && any_in && any_out) {
+      // The leaf's vertex would be the mass point of these crossings moved onto the surface;
+      // every crossing must lie within distance_tol of the plane through it along their mean
+      // normal, or the leaf's triangles would leave the surface.
+      std::vector<HermiteSample> crossings;
+      Vec3 normal_sum = Vec3::Zero();
+      const Qef q = lattice_qef(*this, cell, 2, v, &normal_sum, &crossings);
+      const double nn = normal_sum.norm();
+      if (!(nn > 0.0)) return Decision::kSplit;
+      const Vec3 nrm = normal_sum / nn;
+      const auto [lo, hi] = vertex_box(cell);
+      Vec3 x = project_along(*field_, iso_, mass_in_cell(q, cell), normal_sum, lo, hi);
+      x = project_to_surface(*field_, iso_, x, lo, hi);
+      for (const HermiteSample& h : crossings)
+        if (std::fabs(nrm.dot(h.point - x)) > options_.distance_tol) return Decision::kSplit;
     }
     const double s = static_cast<double>(cell.size());
     if (options_.error == OctreeOptions::Error::kFeatureSensitive) {
@@ -1006,9 +1185,18 @@ LeafSurface Octree::leaf_surface(std::size_t i, std::uint8_t flipped_faces) cons
     const int n = 1 << sub;
     std::vector<double> v(static_cast<size_t>((n + 1) * (n + 1) * (n + 1)));
     cell.lattice(n, v.data());
-    const Qef q = lattice_qef(*this, cell, n, v.data());
+    Vec3 normal_sum = Vec3::Zero();
+    const Qef q = lattice_qef(*this, cell, n, v.data(), &normal_sum);
     const Qef::Solution sol = solve_in_cell(q, cell);
     out.mass_points.push_back(mass_in_cell(q, cell));
+    if (field_->dense() != nullptr) {
+      // The mass point of a curved patch lies off it: moved onto the surface along the patch's
+      // mean normal (robust where the gradient vanishes), then by Newton steps.
+      const auto [lo, hi] = vertex_box(cell);
+      Vec3& m = out.mass_points.back();
+      m = project_along(*field_, iso_, m, normal_sum, lo, hi);
+      m = project_to_surface(*field_, iso_, m, lo, hi);
+    }
     out.vertices.push_back(field_->dense() != nullptr ? out.mass_points.back() : sol.x);
     out.residuals.push_back(sol.residual);
     return out;
@@ -1068,6 +1256,11 @@ LeafSurface Octree::leaf_surface(std::size_t i, std::uint8_t flipped_faces) cons
       sol = qefs[static_cast<size_t>(k)].solve(blo, bhi);
     }
     out.mass_points.push_back(mass_in_cell(qefs[static_cast<size_t>(k)], cell));
+    if (field_->dense() != nullptr && components == 1) {
+      // Moved onto the surface (not with several sheets: their vertices would cross).
+      const auto [lo, hi] = vertex_box(cell);
+      out.mass_points.back() = project_to_surface(*field_, iso_, out.mass_points.back(), lo, hi);
+    }
     // Stored data: the normals of a voxel's trilinear interpolant are noisy and its minimiser
     // buys little at this scale, while it makes neighbouring vertices fold; the mass point does
     // not.

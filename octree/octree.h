@@ -79,13 +79,19 @@ struct OctreeStats {
 class Octree {
  public:
   /// Builds the octree of `field` at isovalue `iso` (inside: value >= iso) top-down.
+  /// Stored data (field.dense()) first get, bottom-up, the cells that may be leaves at all (Ju et
+  /// al. 2002, topology-safe simplification): a voxel cell with one sheet, a coarser cell whose
+  /// 8 children may be, whose corners show a sign change, whose corners give one sheet and that
+  /// passes Ju's sign test on its 3 x 3 x 3 lattice. Every other cell crossed by the surface is
+  /// split, so the surface keeps the topology of the voxel-level one.
   /// A cell is never refined when it is homogeneous: for stored data (field.dense()) decided
   /// exactly by a min/max pyramid over 8^3 blocks; for computed fields by the seed samples
   /// (options.seed_level) and the signs of its 3 x 3 x 3 lattice of samples, so only cells near
   /// the surface are sampled. Otherwise it is
   /// refined (up to max_level) while any of these holds: level < min_level or a region of
-  /// interest asks for more; the chosen error (feature-sensitive, in voxels, or QEF residual, in
-  /// voxels^2) or the external field's maximum over its lattice exceeds error_tol; Ju's sign test
+  /// interest asks for more; stored data: a crossing of its 3 x 3 x 3 lattice lies further than
+  /// options.distance_tol from its vertex's tangent plane; the chosen error (feature-sensitive,
+  /// in voxels, or QEF residual, in voxels^2) or the external field's maximum over its lattice exceeds error_tol; Ju's sign test
   /// fails (the middle of an edge, face or the cube differs in sign from all of that element's
   /// corners); the surface crosses its boundary in more than one loop (two sheets; faces decided
   /// by the asymptotic decider); a child holds surface that the child's corners do not show
@@ -140,8 +146,10 @@ class Octree {
   /// sign-change edges); at the voxel level one per sheet of the cell (faces decided by the
   /// asymptotic decider, consistently with the neighbour across each face; several sheets keep
   /// their vertices inside their own crossings' boxes). Stored data (field.dense()) take the mass
-  /// point of the crossings instead of the minimiser: the trilinear normals of image data are
-  /// noisy and their minimisers fold the surface. Each vertex lies
+  /// point of the crossings instead of the minimiser (the trilinear normals of image data are
+  /// noisy and their minimisers fold the surface), moved onto the trilinear isosurface inside
+  /// the cell: along the crossings' mean normal, then by Newton steps (voxel cells with several
+  /// sheets keep the mass point). Each vertex lies
   /// inside the cell shrunk by tol::kOctreeVertexMargin of its size. A leaf without any crossing
   /// gets one vertex at its centre. Thread-safe. Voxel leaves: the faces whose bit is set in
   /// `flipped_faces` (bit f for face f, see cell_face_edges) are decided against the asymptotic
@@ -160,6 +168,8 @@ class Octree {
 
  private:
   void build();
+  void find_blocked_cells();
+  bool blocked(int level, const Index3& index) const;
   void balance();
   void collect_leaves();
   void insert_with_ancestors(int level, const Index3& index);
@@ -179,6 +189,9 @@ class Octree {
   std::vector<float> pyramid_min_, pyramid_max_;
   std::vector<std::int64_t> pyramid_offset_;  // first entry of each pyramid level
   int pyramid_base_ = -1;                     // -1: no pyramid
+  // Stored data: per level, the sorted packed indices of the cells that Ju's topology-safe
+  // simplification may not collapse into one leaf (see build()).
+  std::vector<std::vector<std::uint64_t>> blocked_;
   OctreeStats stats_;
 };
 

@@ -29,6 +29,10 @@ struct OctreeOptions {
   };
   Error error = Error::kFeatureSensitive;
   double error_tol = 1.0;  // a cell is refined while its error exceeds this
+  /// Stored data: a cell crossed by the surface is refined while a crossing of its 3 x 3 x 3
+  /// lattice lies further than this (voxels) from the plane through its vertex (the crossings'
+  /// mass point moved onto the surface) along their mean normal; 0 disables the test.
+  double distance_tol = 0.5;
   int min_level = 0;       // refine every cell at least to this level
   int max_level = -1;      // refine no cell beyond this level (-1: the voxel level)
   std::vector<RegionOfInterest> regions;

@@ -179,6 +179,7 @@ TEST(ContourAdaptive, Ch2betBrainIsAClosedManifold) {
   SurfaceOptions o;
   o.iso = 60.0;
   o.octree.error_tol = 16.0;
+  o.octree.distance_tol = 0.0;  // the feature-sensitive error alone
   AdaptiveStats st;
   const Mesh m = adaptive_dual_contour(field, o, &st);
   const SurfaceCheck c = check_surface(m);
@@ -190,6 +191,32 @@ TEST(ContourAdaptive, Ch2betBrainIsAClosedManifold) {
   // Mass-point vertices keep the surface nearly free of self-intersections; a handful of pairs
   // between coarse cells remain (6 when this was written): a regression guard, not the goal.
   EXPECT_LE(find_self_intersections(m).pairs, 10u);
+}
+
+TEST(ContourAdaptive, Ch2betBrainKeepsTheUniformTopologyWithinHalfAVoxelOfThePlane) {
+  // The default distance_tol (0.5 voxel): every coarse leaf's crossings lie within half a voxel
+  // of its vertex's tangent plane, and Ju's topology-safe collapse keeps the Euler characteristic
+  // and the components of the voxel-level surface exactly.
+  const Volume v = read_volume(std::string(OCTOMESH_MRICRON_DIR) + "/ch2bet.nii.gz");
+  VolumeField field(v);
+  SurfaceOptions o;
+  o.iso = 60.0;
+  o.octree.error_tol = 16.0;
+  ASSERT_EQ(o.octree.distance_tol, 0.5);
+  const Mesh m = adaptive_dual_contour(field, o);
+  const SurfaceCheck c = check_surface(m);
+  expect_valid_surface(m, c);
+  const Mesh u = extract_surface(field, SurfaceOptions{60.0, false, false, OctreeOptions()});
+  const SurfaceCheck uc = check_surface(u);
+  EXPECT_EQ(c.euler_characteristic, uc.euler_characteristic);  // 1484
+  EXPECT_EQ(c.components, uc.components);                      // 978
+  // 431,168 triangles against 605,332 when this was written.
+  EXPECT_LT(static_cast<double>(m.tris.size()), 0.75 * static_cast<double>(u.tris.size()));
+  const SurfaceErrorStats e = surface_error(m, field, 60.0);
+  EXPECT_LT(e.median, 0.03);  // 0.026
+  EXPECT_LT(e.max, 0.75);     // 0.73: the goal is 0.5
+  // A regression guard (12 pairs when this was written), not the goal of 0.
+  EXPECT_LE(find_self_intersections(m).pairs, 12u);
 }
 
 }  // namespace

@@ -199,6 +199,7 @@ TEST(OctreeAdaptive, StoredAndComputedFieldsGiveTheSameTree) {
   ImplicitField computed(f, g);
   OctreeOptions o;
   o.seed_level = 19;
+  o.distance_tol = 0.0;  // a test on stored data only
   const Octree a(stored, 0.0, o), b(computed, 0.0, o);
   ASSERT_EQ(a.leaf_count(), b.leaf_count());
   for (size_t i = 0; i < a.leaf_count(); ++i) ASSERT_EQ(a.leaf_key(i), b.leaf_key(i));
