@@ -14,9 +14,7 @@ namespace {
 constexpr double kEps = std::numeric_limits<double>::epsilon() * 0.5;
 // Shewchuk's static relative bounds for the double evaluation of the determinants below.
 constexpr double kOrient2dBound = (3.0 + 16.0 * kEps) * kEps;
-constexpr double kOrient3dBound = (7.0 + 56.0 * kEps) * kEps;
-// Absolute slack covering gradual underflow in the products (each loses at most 2^-1075).
-constexpr double kUnderflowSlack = 1e-300;
+using detail::kUnderflowSlack;
 
 // Exact integer arithmetic wide enough for the determinants of 40-bit inputs: 3 x 41-bit factors
 // and a sum of 6 terms need 126 bits. (__extension__ keeps -Wpedantic quiet about __int128.)
@@ -86,7 +84,162 @@ int orient2d_sign(const T (&v)[6]) {
   return sign_of(det);
 }
 
+// ---- floating-point expansions (Shewchuk 1997, sections 2.3 to 2.6) ------------------------
+// An expansion is a sum of doubles, stored by increasing magnitude without zeros, whose
+// components do not overlap; its sign is the sign of its largest component. The operations below
+// are exact for round-to-nearest-even doubles as long as no product underflows or overflows;
+// the callers guarantee that by bounding the magnitudes of their inputs.
+
+// a + b = sum + err exactly.
+inline void two_sum(double a, double b, double& sum, double& err) {
+  sum = a + b;
+  const double b_virtual = sum - a;
+  const double a_virtual = sum - b_virtual;
+  err = (a - a_virtual) + (b - b_virtual);
+}
+
+// The same when |a| >= |b| (or a == 0).
+inline void fast_two_sum(double a, double b, double& sum, double& err) {
+  sum = a + b;
+  err = b - (sum - a);
+}
+
+// a - b, and whether the rounded difference is exact.
+inline bool exact_difference(double a, double b, double& diff) {
+  diff = a - b;
+  const double b_virtual = a - diff;
+  const double a_virtual = diff + b_virtual;
+  return (a - a_virtual) + (b_virtual - b) == 0.0;
+}
+
+// a * b = product + err exactly (the fused multiply-add rounds once).
+inline void two_product(double a, double b, double& product, double& err) {
+  product = a * b;
+  err = std::fma(a, b, -product);
+}
+
+// h = e + f (lengths m, n; h has room for m + n). Returns the length of h (>= 1; h = {0} for a
+// zero sum).
+int expansion_sum(const double* e, int m, const double* f, int n, double* h) {
+  // Merge by magnitude, then carry the running sum upwards (Fast-Expansion-Sum).
+  double g[32];
+  int i = 0, j = 0, k = 0;
+  while (i < m && j < n) g[k++] = std::fabs(f[j]) < std::fabs(e[i]) ? f[j++] : e[i++];
+  while (i < m) g[k++] = e[i++];
+  while (j < n) g[k++] = f[j++];
+  int length = 0;
+  if (k == 0) {
+    h[0] = 0.0;
+    return 1;
+  }
+  double q = g[0];
+  int next = 1;
+  if (k > 1) {
+    double err = 0.0;
+    fast_two_sum(g[1], q, q, err);
+    if (err != 0.0) h[length++] = err;
+    next = 2;
+  }
+  for (; next < k; ++next) {
+    double err = 0.0;
+    two_sum(q, g[next], q, err);
+    if (err != 0.0) h[length++] = err;
+  }
+  if (q != 0.0 || length == 0) h[length++] = q;
+  return length;
+}
+
+// h = e * b (length m; h has room for 2 m). Returns the length of h.
+int scale_expansion(const double* e, int m, double b, double* h) {
+  int length = 0;
+  double q = 0.0, err = 0.0;
+  two_product(e[0], b, q, err);
+  if (err != 0.0) h[length++] = err;
+  for (int i = 1; i < m; ++i) {
+    double product = 0.0, product_err = 0.0, sum = 0.0;
+    two_product(e[i], b, product, product_err);
+    two_sum(q, product_err, sum, err);
+    if (err != 0.0) h[length++] = err;
+    fast_two_sum(product, sum, q, err);
+    if (err != 0.0) h[length++] = err;
+  }
+  if (q != 0.0 || length == 0) h[length++] = q;
+  return length;
+}
+
+int expansion_sign(const double* e, int m) { return (e[m - 1] > 0.0) - (e[m - 1] < 0.0); }
+
+// x y - z w exactly, as an expansion of at most 4 components in h.
+int two_by_two(double x, double y, double z, double w, double* h) {
+  double p[2], q[2];
+  two_product(x, y, p[1], p[0]);
+  two_product(z, w, q[1], q[0]);
+  q[0] = -q[0];
+  q[1] = -q[1];
+  const double* pp = p[0] == 0.0 ? p + 1 : p;
+  const double* qq = q[0] == 0.0 ? q + 1 : q;
+  return expansion_sum(pp, p[0] == 0.0 ? 1 : 2, qq, q[0] == 0.0 ? 1 : 2, h);
+}
+
+// Magnitudes for which the expansion arithmetic below is exact: a nonzero double of magnitude at
+// least 2^-250 is a multiple of 2^-302, so every component of a product of three of them, and
+// every sum of such components, is a multiple of 2^-906 (a normal double when nonzero), and
+// nothing reaches the overflow threshold.
+constexpr double kExpansionMin = 0x1p-250;
+constexpr double kExpansionMax = 0x1p+250;
+
+bool expansion_safe(double v) {
+  const double m = std::fabs(v);
+  return m == 0.0 || (m >= kExpansionMin && m <= kExpansionMax);
+}
+
+// Exact sign of the orient3d determinant from the differences u = b - a, w = c - a, t = d - a
+// when those are exact doubles of safe magnitude; returns 2 when they are not.
+int orient3d_expansion(const Vec3& a, const Vec3& b, const Vec3& c, const Vec3& d) {
+  double v[9];
+  for (int k = 0; k < 3; ++k) {
+    if (!exact_difference(b[k], a[k], v[k]) || !exact_difference(c[k], a[k], v[3 + k]) ||
+        !exact_difference(d[k], a[k], v[6 + k]))
+      return 2;
+  }
+  for (const double x : v) {
+    if (!expansion_safe(x)) return 2;
+  }
+  const double ux = v[0], uy = v[1], uz = v[2], wx = v[3], wy = v[4], wz = v[5];
+  const double tx = v[6], ty = v[7], tz = v[8];
+  double minor[4], s1[8], s2[8], s3[8], s12[16], det[24];
+  int n = two_by_two(uy, wz, uz, wy, minor);
+  const int n1 = scale_expansion(minor, n, tx, s1);
+  n = two_by_two(uz, wx, ux, wz, minor);
+  const int n2 = scale_expansion(minor, n, ty, s2);
+  n = two_by_two(ux, wy, uy, wx, minor);
+  const int n3 = scale_expansion(minor, n, tz, s3);
+  const int n12 = expansion_sum(s1, n1, s2, n2, s12);
+  const int nd = expansion_sum(s12, n12, s3, n3, det);
+  return expansion_sign(det, nd);
+}
+
+// The same for orient2d: (a - c) x (b - c).
+int orient2d_expansion(const double a[2], const double b[2], const double c[2]) {
+  double v[4];
+  if (!exact_difference(a[0], c[0], v[0]) || !exact_difference(a[1], c[1], v[1]) ||
+      !exact_difference(b[0], c[0], v[2]) || !exact_difference(b[1], c[1], v[3]))
+    return 2;
+  for (const double x : v) {
+    if (!expansion_safe(x)) return 2;
+  }
+  double det[4];
+  const int n = two_by_two(v[0], v[3], v[1], v[2], det);
+  return expansion_sign(det, n);
+}
+
 int orient3d_exact(const Vec3& a, const Vec3& b, const Vec3& c, const Vec3& d) {
+  // Four points in one plane of constant coordinate (flat parts of meshes on a grid).
+  for (int k = 0; k < 3; ++k) {
+    if (a[k] == b[k] && a[k] == c[k] && a[k] == d[k]) return 0;
+  }
+  const int e = orient3d_expansion(a, b, c, d);
+  if (e != 2) return e;
   const double in[12] = {a.x(), a.y(), a.z(), b.x(), b.y(), b.z(),
                          c.x(), c.y(), c.z(), d.x(), d.y(), d.z()};
   Int128 small[12];
@@ -95,6 +248,11 @@ int orient3d_exact(const Vec3& a, const Vec3& b, const Vec3& c, const Vec3& d) {
 }
 
 int orient2d_exact(const double a[2], const double b[2], const double c[2]) {
+  for (int k = 0; k < 2; ++k) {
+    if (a[k] == b[k] && a[k] == c[k]) return 0;
+  }
+  const int e = orient2d_expansion(a, b, c);
+  if (e != 2) return e;
   const double in[6] = {a[0], a[1], b[0], b[1], c[0], c[1]};
   Int128 small[6];
   mpz_class big[6];
@@ -157,22 +315,13 @@ int dominant_axis_exact(const Vec3& a, const Vec3& b, const Vec3& c) {
 
 }  // namespace
 
-int orient3d(const Vec3& a, const Vec3& b, const Vec3& c, const Vec3& d) {
-  const double ux = b.x() - a.x(), uy = b.y() - a.y(), uz = b.z() - a.z();
-  const double wx = c.x() - a.x(), wy = c.y() - a.y(), wz = c.z() - a.z();
-  const double tx = d.x() - a.x(), ty = d.y() - a.y(), tz = d.z() - a.z();
-  const double p1 = uy * wz, p2 = uz * wy;
-  const double p3 = uz * wx, p4 = ux * wz;
-  const double p5 = ux * wy, p6 = uy * wx;
-  const double det = tx * (p1 - p2) + ty * (p3 - p4) + tz * (p5 - p6);
-  const double permanent = (std::fabs(p1) + std::fabs(p2)) * std::fabs(tx) +
-                           (std::fabs(p3) + std::fabs(p4)) * std::fabs(ty) +
-                           (std::fabs(p5) + std::fabs(p6)) * std::fabs(tz);
-  const double bound = kOrient3dBound * permanent + kUnderflowSlack;
-  if (det > bound) return 1;
-  if (-det > bound) return -1;
+namespace detail {
+
+int orient3d_exact_sign(const Vec3& a, const Vec3& b, const Vec3& c, const Vec3& d) {
   return orient3d_exact(a, b, c, d);
 }
+
+}  // namespace detail
 
 int orient2d(const double a[2], const double b[2], const double c[2]) {
   double det = 0.0, bound = 0.0;
