@@ -2,7 +2,6 @@
 
 #include <tbb/enumerable_thread_specific.h>
 #include <tbb/parallel_for.h>
-#include <tbb/parallel_sort.h>
 
 #include <algorithm>
 #include <array>
@@ -86,10 +85,11 @@ bool coplanar_point_in_triangle(const Vec3& p, const Vec3& a, const Vec3& b, con
   return !(has_pos && has_neg);
 }
 
-// Closed segment pq against the closed triangle abc (either may be degenerate).
+// Closed segment pq against the closed triangle abc (either may be degenerate; abc_flat tells
+// whether a, b, c are collinear).
 bool segment_meets_triangle(const Vec3& p, const Vec3& q, const Vec3& a, const Vec3& b,
-                            const Vec3& c) {
-  if (collinear(a, b, c)) {
+                            const Vec3& c, bool abc_flat) {
+  if (abc_flat) {
     return segments_meet(p, q, a, b) || segments_meet(p, q, b, c) || segments_meet(p, q, c, a);
   }
   const int sp = orient3d(a, b, c, p);
@@ -120,18 +120,22 @@ bool strictly_one_side(const Vec3* const t[3], const Vec3& p, const Vec3& q, con
   return orient3d(*t[0], *t[1], *t[2], q) == s && orient3d(*t[0], *t[1], *t[2], r) == s;
 }
 
-// Closed triangles with no common vertex index.
-bool triangles_meet(const Vec3* const x[3], const Vec3* const y[3]) {
-  const bool x_flat = collinear(*x[0], *x[1], *x[2]);
-  const bool y_flat = collinear(*y[0], *y[1], *y[2]);
+// Both points strictly on one side of the plane of the non-degenerate triangle t.
+bool strictly_one_side(const Vec3* const t[3], const Vec3& p, const Vec3& q) {
+  const int s = orient3d(*t[0], *t[1], *t[2], p);
+  return s != 0 && orient3d(*t[0], *t[1], *t[2], q) == s;
+}
+
+// Closed triangles with no common vertex index; x_flat and y_flat tell whether each is collinear.
+bool triangles_meet(const Vec3* const x[3], const Vec3* const y[3], bool x_flat, bool y_flat) {
   if (!y_flat && strictly_one_side(y, *x[0], *x[1], *x[2])) return false;
   if (!x_flat && strictly_one_side(x, *y[0], *y[1], *y[2])) return false;
   // An extreme point of the (convex) intersection lies on an edge of one face inside the other.
   for (int e = 0; e < 3; ++e) {
-    if (segment_meets_triangle(*x[e], *x[(e + 1) % 3], *y[0], *y[1], *y[2])) return true;
+    if (segment_meets_triangle(*x[e], *x[(e + 1) % 3], *y[0], *y[1], *y[2], y_flat)) return true;
   }
   for (int e = 0; e < 3; ++e) {
-    if (segment_meets_triangle(*y[e], *y[(e + 1) % 3], *x[0], *x[1], *x[2])) return true;
+    if (segment_meets_triangle(*y[e], *y[(e + 1) % 3], *x[0], *x[1], *x[2], x_flat)) return true;
   }
   return false;
 }
@@ -158,25 +162,45 @@ bool direction_in_cone(const Vec3& v, const Vec3& p, const Vec3& c, const Vec3& 
 // Their intersection is convex and contains v, so it is more than v iff it has an extreme point
 // other than v; such a point lies on an edge of one face inside the other. An edge from v is
 // inside the other face beyond v iff its direction is in the other face's cone at v.
+// a_flat and b_flat tell whether each face is collinear.
 bool meet_beyond_vertex(const Vec3& v, const Vec3& a1, const Vec3& a2, const Vec3& b1,
-                        const Vec3& b2) {
+                        const Vec3& b2, bool a_flat, bool b_flat) {
   const Vec3* const a[3] = {&v, &a1, &a2};
   const Vec3* const b[3] = {&v, &b1, &b2};
-  const bool a_flat = collinear(v, a1, a2);
-  const bool b_flat = collinear(v, b1, b2);
-  // Every point of a face other than v is strictly on the side of a1 and a2 when both are.
-  if (!b_flat && strictly_one_side(b, a1, a2, a2)) return false;
-  if (!a_flat && strictly_one_side(a, b1, b2, b2)) return false;
+  if (!a_flat && !b_flat) {
+    // s: the sides of a1, a2 against the plane of b; t: those of b1, b2 against the plane of a.
+    // Every point of a face other than v is strictly on the side of its far corners when both
+    // are on one side.
+    const int s1 = orient3d(v, b1, b2, a1);
+    const int s2 = orient3d(v, b1, b2, a2);
+    if (s1 != 0 && s1 == s2) return false;
+    const int t1 = orient3d(v, a1, a2, b1);
+    const int t2 = orient3d(v, a1, a2, b2);
+    if (t1 != 0 && t1 == t2) return false;
+    if (s1 * s2 < 0 && t1 * t2 < 0) {
+      // Transversal: the planes meet in a line L through v, with a ∩ L = [v, pa] (pa inside
+      // the edge a1 a2) and b ∩ L = [v, pb] (pb inside b1 b2). They overlap beyond v iff pa and
+      // pb are on one side of v on L, i.e. iff pb is on a2's side of the line v a1 in the plane
+      // of a. The plane (v, a1, b1) meets the plane of a in that line (b1 is off the plane of
+      // a), and orient3d(v, a1, b1, pb) = lambda orient3d(v, a1, b1, b2) = lambda s1 with
+      // 0 < lambda < 1, while orient3d(v, a1, b1, a2) = -t1.
+      return s1 == -t1;
+    }
+  } else {
+    if (!b_flat && strictly_one_side(b, a1, a2)) return false;
+    if (!a_flat && strictly_one_side(a, b1, b2)) return false;
+  }
   for (int side = 0; side < 2; ++side) {
     const Vec3& p = side == 0 ? a1 : b1;
     const Vec3& q = side == 0 ? a2 : b2;
     const Vec3& c = side == 0 ? b1 : a1;
     const Vec3& d = side == 0 ? b2 : a2;
+    const bool other_flat = side == 0 ? b_flat : a_flat;
     if (p != v && direction_in_cone(v, p, c, d)) return true;
     if (q != v && direction_in_cone(v, q, c, d)) return true;
     // The opposite edge pq; when v is on it the face is the segment pq, already covered by the
     // two edges from v.
-    if (!on_segment(v, p, q) && segment_meets_triangle(p, q, v, c, d)) return true;
+    if (!on_segment(v, p, q) && segment_meets_triangle(p, q, v, c, d, other_flat)) return true;
   }
   return false;
 }
@@ -184,10 +208,11 @@ bool meet_beyond_vertex(const Vec3& v, const Vec3& a1, const Vec3& a2, const Vec
 // Faces (u, v, a) and (u, v, b) sharing the edge uv by index: do they overlap beyond the
 // segment uv? When neither face is flat they do iff they lie in one plane on the same side of
 // the line uv; a flat face is a segment on the line uv or a face with a third point elsewhere.
-bool meet_beyond_edge(const Vec3& u, const Vec3& v, const Vec3& a, const Vec3& b) {
-  if (u == v) return meet_beyond_vertex(u, v, a, v, b);
-  const bool a_flat = collinear(u, v, a);
-  const bool b_flat = collinear(u, v, b);
+// a_flat and b_flat tell whether each face is collinear. With neither flat, a single orient3d
+// decides all but the coplanar case.
+bool meet_beyond_edge(const Vec3& u, const Vec3& v, const Vec3& a, const Vec3& b, bool a_flat,
+                      bool b_flat) {
+  if (u == v) return meet_beyond_vertex(u, v, a, v, b, true, true);
   if (a_flat != b_flat) return false;  // a segment on the line uv meets the other face in uv
   if (a_flat) {
     int axis = 0;
@@ -202,8 +227,39 @@ bool meet_beyond_edge(const Vec3& u, const Vec3& v, const Vec3& a, const Vec3& b
   return orient2d_projected(u, v, a, axis) == orient2d_projected(u, v, b, axis);
 }
 
-// Dispatch on the vertex indices the two faces share.
-bool faces_intersect(const std::vector<Vec3>& pts, const Face& f, const Face& g) {
+// Dispatch on the vertex indices the two faces share; f_flat and g_flat tell whether each face
+// is collinear.
+bool faces_intersect(const std::vector<Vec3>& pts, const Face& f, const Face& g, bool f_flat,
+                     bool g_flat) {
+  auto distinct = [](const Face& h) { return h[0] != h[1] && h[1] != h[2] && h[0] != h[2]; };
+  if (distinct(f) && distinct(g)) {
+    // The common case: slots fi[m] of f and gi[m] of g hold the same index.
+    int fi[3], gi[3], n = 0;
+    for (int i = 0; i < 3; ++i) {
+      for (int j = 0; j < 3; ++j) {
+        if (f[i] == g[j]) {
+          fi[n] = i;
+          gi[n++] = j;
+        }
+      }
+    }
+    if (n == 0) {
+      const Vec3* const x[3] = {&pts[f[0]], &pts[f[1]], &pts[f[2]]};
+      const Vec3* const y[3] = {&pts[g[0]], &pts[g[1]], &pts[g[2]]};
+      return triangles_meet(x, y, f_flat, g_flat);
+    }
+    if (n == 1) {
+      const int i = fi[0], j = gi[0];
+      return meet_beyond_vertex(pts[f[i]], pts[f[(i + 1) % 3]], pts[f[(i + 2) % 3]],
+                                pts[g[(j + 1) % 3]], pts[g[(j + 2) % 3]], f_flat, g_flat);
+    }
+    if (n == 2) {
+      return meet_beyond_edge(pts[f[fi[0]]], pts[f[fi[1]]], pts[f[3 - fi[0] - fi[1]]],
+                              pts[g[3 - gi[0] - gi[1]]], f_flat, g_flat);
+    }
+    return !f_flat;
+  }
+  // Faces with a repeated index (zero area).
   std::array<std::int32_t, 3> shared{};
   int n = 0;
   for (int i = 0; i < 3; ++i) {
@@ -230,43 +286,36 @@ bool faces_intersect(const std::vector<Vec3>& pts, const Face& f, const Face& g)
   if (n == 0) {
     const Vec3* const x[3] = {&pts[f[0]], &pts[f[1]], &pts[f[2]]};
     const Vec3* const y[3] = {&pts[g[0]], &pts[g[1]], &pts[g[2]]};
-    return triangles_meet(x, y);
+    return triangles_meet(x, y, f_flat, g_flat);
   }
   if (n == 1) {
     std::int32_t a[2], b[2];
     others(f, shared[0], -1, false, a);
     others(g, shared[0], -1, false, b);
-    return meet_beyond_vertex(pts[shared[0]], pts[a[0]], pts[a[1]], pts[b[0]], pts[b[1]]);
+    return meet_beyond_vertex(pts[shared[0]], pts[a[0]], pts[a[1]], pts[b[0]], pts[b[1]], f_flat,
+                              g_flat);
   }
   if (n == 2) {
     std::int32_t a[2], b[2];
     others(f, shared[0], shared[1], true, a);
     others(g, shared[0], shared[1], true, b);
-    return meet_beyond_edge(pts[shared[0]], pts[shared[1]], pts[a[0]], pts[b[0]]);
+    return meet_beyond_edge(pts[shared[0]], pts[shared[1]], pts[a[0]], pts[b[0]], f_flat, g_flat);
   }
-  return !collinear(pts[f[0]], pts[f[1]], pts[f[2]]);
+  return !f_flat;
 }
 
-// ---- broad phase: a bounding-volume hierarchy over the faces' boxes --------------------------
+// ---- broad phase: a uniform grid over the faces' boxes -------------------------------------
+// Every face is entered in each grid cell its box touches; two faces are candidates when their
+// boxes overlap, and the pair is tested only in the cell holding the low corner of the boxes'
+// intersection (the componentwise maximum of the two low corners), so each pair is tested once.
+// The cell of a coordinate is a non-decreasing function of it, so overlapping boxes always share
+// that cell. The boxes are the faces' exact bounding boxes (closed: touching counts); the broad
+// phase only discards pairs whose point sets are disjoint, every decision is the narrow phase's.
 
-// Axis-aligned box in float, rounded outwards so that it contains the double box.
 struct Box {
-  std::array<float, 3> lo, hi;
+  std::array<double, 3> lo, hi;
 };
 
-float round_down(double x) {
-  float f = static_cast<float>(x);
-  if (static_cast<double>(f) > x) f = std::nextafter(f, -std::numeric_limits<float>::infinity());
-  return f;
-}
-
-float round_up(double x) {
-  float f = static_cast<float>(x);
-  if (static_cast<double>(f) < x) f = std::nextafter(f, std::numeric_limits<float>::infinity());
-  return f;
-}
-
-// Closed boxes: touching counts as overlapping.
 bool overlap(const Box& a, const Box& b) {
   for (int k = 0; k < 3; ++k) {
     if (a.hi[k] < b.lo[k] || b.hi[k] < a.lo[k]) return false;
@@ -274,80 +323,173 @@ bool overlap(const Box& a, const Box& b) {
   return true;
 }
 
-Box merge(const Box& a, const Box& b) {
-  Box m;
-  for (int k = 0; k < 3; ++k) {
-    m.lo[k] = std::min(a.lo[k], b.lo[k]);
-    m.hi[k] = std::max(a.hi[k], b.hi[k]);
+// Grid cell edge over the mean largest extent of the face boxes (measured on brain surfaces:
+// 1.5 tests fewer pairs than 1 and enters fewer cells than 0.6).
+constexpr double kCellPerExtent = 1.5;
+
+struct Grid {
+  std::array<double, 3> origin{};  // the low corner of all boxes
+  double inverse_cell = 1.0;
+  std::array<std::int64_t, 3> dims{1, 1, 1};
+  // x >= origin[axis], so the truncation is the floor; the cast happens below 2^53.
+  std::int32_t cell(double x, int axis) const {
+    const double t = std::min((x - origin[axis]) * inverse_cell, static_cast<double>(dims[axis] - 1));
+    return static_cast<std::int32_t>(t);
   }
-  return m;
-}
-
-// Spreads the low 21 bits of x to every third bit.
-std::uint64_t spread_bits(std::uint64_t x) {
-  x &= 0x1fffff;
-  x = (x | x << 32) & 0x1f00000000ffffULL;
-  x = (x | x << 16) & 0x1f0000ff0000ffULL;
-  x = (x | x << 8) & 0x100f00f00f00f00fULL;
-  x = (x | x << 4) & 0x10c30c30c30c30c3ULL;
-  x = (x | x << 2) & 0x1249249249249249ULL;
-  return x;
-}
-
-constexpr int kLeafSize = 4;
-
-// Faces sorted along a Morton curve; level 0 holds the boxes of groups of kLeafSize consecutive
-// faces, level l + 1 the union of the pairs of level l. Node j of level l covers the sorted
-// positions [j kLeafSize 2^l, (j + 1) kLeafSize 2^l).
-struct Hierarchy {
-  std::vector<std::int32_t> order;  // sorted position -> face
-  std::vector<Box> face_box;        // by sorted position
-  std::vector<std::vector<Box>> levels;
+  std::uint32_t key(std::int64_t x, std::int64_t y, std::int64_t z) const {
+    return static_cast<std::uint32_t>(x + dims[0] * (y + dims[1] * z));
+  }
 };
 
-Hierarchy build_hierarchy(const std::vector<Box>& boxes) {
-  const std::size_t n = boxes.size();
-  Box all = boxes[0];
-  for (const Box& b : boxes) all = merge(all, b);
-  std::vector<std::pair<std::uint64_t, std::int32_t>> keys(n);
-  tbb::parallel_for(tbb::blocked_range<std::size_t>(0, n), [&](const auto& r) {
-    for (std::size_t i = r.begin(); i != r.end(); ++i) {
-      std::uint64_t code = 0;
-      for (int k = 0; k < 3; ++k) {
-        const double extent = static_cast<double>(all.hi[k]) - all.lo[k];
-        const double centre = 0.5 * (static_cast<double>(boxes[i].lo[k]) + boxes[i].hi[k]);
-        const double t = extent > 0.0 ? (centre - all.lo[k]) / extent : 0.0;
-        const auto cell = static_cast<std::uint64_t>(std::clamp(t, 0.0, 1.0) * 2097151.0);
-        code |= spread_bits(cell) << k;
+// One face in one cell; sorted by (cell, face).
+struct Entry {
+  std::uint32_t cell;
+  std::int32_t face;
+};
+
+// Stable least-significant-digit radix sort of `entries` by cell (`bits` significant bits),
+// with per-chunk histograms so that the passes run in parallel; the chunking does not depend on
+// the thread count, and a stable sort gives one result anyway.
+void radix_sort_by_cell(std::vector<Entry>& entries, int bits) {
+  // Passes of at most 12 bits (a histogram of 4096 counters per chunk), as few as possible.
+  const int passes = (bits + 11) / 12;
+  const int digit_bits = (bits + passes - 1) / passes;
+  const std::size_t buckets = std::size_t{1} << digit_bits;
+  const std::size_t n = entries.size();
+  const std::size_t chunks = std::max<std::size_t>(1, std::min<std::size_t>(64, n / 65536));
+  const std::size_t chunk_size = (n + chunks - 1) / chunks;
+  std::vector<Entry> buffer(n);
+  std::vector<std::size_t> offsets(chunks * buckets);
+  for (int shift = 0; shift < bits; shift += digit_bits) {
+    auto digit = [shift, buckets](const Entry& e) { return (e.cell >> shift) & (buckets - 1); };
+    tbb::parallel_for(std::size_t{0}, chunks, [&](std::size_t c) {
+      std::size_t* count = &offsets[c * buckets];
+      std::fill(count, count + buckets, std::size_t{0});
+      for (std::size_t i = c * chunk_size; i < std::min(n, (c + 1) * chunk_size); ++i)
+        ++count[digit(entries[i])];
+    });
+    std::size_t total = 0;  // exclusive prefix sum, digit-major then chunk
+    for (std::size_t d = 0; d < buckets; ++d) {
+      for (std::size_t c = 0; c < chunks; ++c) {
+        const std::size_t k = offsets[c * buckets + d];
+        offsets[c * buckets + d] = total;
+        total += k;
       }
-      keys[i] = {code, static_cast<std::int32_t>(i)};
+    }
+    tbb::parallel_for(std::size_t{0}, chunks, [&](std::size_t c) {
+      std::size_t* next = &offsets[c * buckets];
+      for (std::size_t i = c * chunk_size; i < std::min(n, (c + 1) * chunk_size); ++i)
+        buffer[next[digit(entries[i])]++] = entries[i];
+    });
+    entries.swap(buffer);
+  }
+}
+
+// The face's cell range along each axis.
+struct CellRange {
+  std::array<std::int32_t, 3> lo, hi;
+  std::size_t count() const {
+    std::size_t c = 1;
+    for (int k = 0; k < 3; ++k) c *= static_cast<std::size_t>(hi[k] - lo[k] + 1);
+    return c;
+  }
+};
+
+// The grid with cells of `cell` edge over the boxes' hull [lo, hi], or none (false) when it has
+// 2^32 cells or more.
+bool make_grid(const std::array<double, 3>& lo, const std::array<double, 3>& hi, double cell,
+               Grid& g) {
+  g.origin = lo;
+  g.inverse_cell = 1.0 / cell;
+  double cells = 1.0;
+  for (int k = 0; k < 3; ++k) {
+    const double d = std::floor((hi[k] - lo[k]) * g.inverse_cell) + 1.0;
+    cells *= d;
+    if (!(cells < 4.0e9)) return false;
+    g.dims[k] = static_cast<std::int64_t>(d);
+  }
+  return true;
+}
+
+// Enters the faces in a grid with cells about kCellPerExtent times the mean face box, coarsened
+// until the cells fit 32-bit keys and the faces have at most 8 entries each on average.
+// Fills `ranges` and returns the entries sorted by (cell, face).
+std::vector<Entry> fill_grid(const std::vector<Box>& boxes, Grid& grid,
+                             std::vector<CellRange>& ranges) {
+  const std::size_t n = boxes.size();
+  struct Hull {
+    std::array<double, 3> lo, hi;
+    double extent_sum;
+  };
+  Hull init;
+  init.lo.fill(std::numeric_limits<double>::infinity());
+  init.hi.fill(-std::numeric_limits<double>::infinity());
+  init.extent_sum = 0.0;
+  // Serial in fixed-size blocks, combined in order: the sum does not depend on the threads.
+  constexpr std::size_t kBlock = 1 << 16;
+  std::vector<Hull> partial((n + kBlock - 1) / kBlock, init);
+  tbb::parallel_for(std::size_t{0}, partial.size(), [&](std::size_t p) {
+    Hull h = init;
+    for (std::size_t f = p * kBlock; f < std::min(n, (p + 1) * kBlock); ++f) {
+      double extent = 0.0;
+      for (int k = 0; k < 3; ++k) {
+        h.lo[k] = std::min(h.lo[k], boxes[f].lo[k]);
+        h.hi[k] = std::max(h.hi[k], boxes[f].hi[k]);
+        extent = std::max(extent, boxes[f].hi[k] - boxes[f].lo[k]);
+      }
+      h.extent_sum += extent;
+    }
+    partial[p] = h;
+  });
+  Hull all = init;
+  for (const Hull& h : partial) {
+    for (int k = 0; k < 3; ++k) {
+      all.lo[k] = std::min(all.lo[k], h.lo[k]);
+      all.hi[k] = std::max(all.hi[k], h.hi[k]);
+    }
+    all.extent_sum += h.extent_sum;
+  }
+  double span = 0.0;
+  for (int k = 0; k < 3; ++k) span = std::max(span, all.hi[k] - all.lo[k]);
+  double cell = kCellPerExtent * all.extent_sum / static_cast<double>(n);
+  if (!(cell > 0.0)) cell = span > 0.0 ? span : 1.0;  // every face is one point
+  cell = std::max(cell, span * 1e-6);                  // at most a million cells per axis
+
+  ranges.resize(n);
+  std::vector<std::size_t> first_entry(n + 1);
+  const std::size_t budget = 8 * n + 1024;
+  for (;; cell *= 1.5) {
+    if (!make_grid(all.lo, all.hi, cell, grid)) continue;
+    first_entry[0] = 0;
+    tbb::parallel_for(tbb::blocked_range<std::size_t>(0, n), [&](const auto& r) {
+      for (std::size_t f = r.begin(); f != r.end(); ++f) {
+        for (int k = 0; k < 3; ++k) {
+          ranges[f].lo[k] = grid.cell(boxes[f].lo[k], k);
+          ranges[f].hi[k] = grid.cell(boxes[f].hi[k], k);
+        }
+        first_entry[f + 1] = ranges[f].count();
+      }
+    });
+    for (std::size_t f = 0; f < n; ++f) first_entry[f + 1] += first_entry[f];
+    if (first_entry[n] <= budget) break;
+  }
+  std::vector<Entry> entries(first_entry[n]);
+  tbb::parallel_for(tbb::blocked_range<std::size_t>(0, n), [&](const auto& r) {
+    for (std::size_t f = r.begin(); f != r.end(); ++f) {
+      const CellRange& c = ranges[f];
+      std::size_t e = first_entry[f];
+      for (std::int32_t z = c.lo[2]; z <= c.hi[2]; ++z)
+        for (std::int32_t y = c.lo[1]; y <= c.hi[1]; ++y)
+          for (std::int32_t x = c.lo[0]; x <= c.hi[0]; ++x)
+            entries[e++] = {grid.key(x, y, z), static_cast<std::int32_t>(f)};
     }
   });
-  tbb::parallel_sort(keys.begin(), keys.end());
-  Hierarchy h;
-  h.order.resize(n);
-  h.face_box.resize(n);
-  for (std::size_t i = 0; i < n; ++i) {
-    h.order[i] = keys[i].second;
-    h.face_box[i] = boxes[static_cast<std::size_t>(keys[i].second)];
-  }
-  std::vector<Box> level((n + kLeafSize - 1) / kLeafSize);
-  tbb::parallel_for(std::size_t{0}, level.size(), [&](std::size_t j) {
-    Box b = h.face_box[j * kLeafSize];
-    for (std::size_t i = j * kLeafSize + 1; i < std::min(n, (j + 1) * kLeafSize); ++i)
-      b = merge(b, h.face_box[i]);
-    level[j] = b;
-  });
-  h.levels.push_back(std::move(level));
-  while (h.levels.back().size() > 1) {
-    const std::vector<Box>& below = h.levels.back();
-    std::vector<Box> above((below.size() + 1) / 2);
-    for (std::size_t j = 0; j < above.size(); ++j) {
-      above[j] = 2 * j + 1 < below.size() ? merge(below[2 * j], below[2 * j + 1]) : below[2 * j];
-    }
-    h.levels.push_back(std::move(above));
-  }
-  return h;
+  const double cells = static_cast<double>(grid.dims[0]) * static_cast<double>(grid.dims[1]) *
+                       static_cast<double>(grid.dims[2]);
+  int bits = 1;
+  while (bits < 32 && std::ldexp(1.0, bits) < cells) ++bits;
+  radix_sort_by_cell(entries, bits);
+  return entries;
 }
 
 // Keeps the smallest `limit` pairs seen.
@@ -402,61 +544,71 @@ SelfIntersection find_self_intersections(const Mesh& mesh, std::size_t max_examp
   const std::vector<Face> faces = collect_faces(mesh);
   SelfIntersection result;
   const std::vector<Vec3>& pts = mesh.points;
-  std::vector<char> flat(faces.size());
-  tbb::parallel_for(std::size_t{0}, faces.size(), [&](std::size_t f) {
-    flat[f] = collinear(pts[faces[f][0]], pts[faces[f][1]], pts[faces[f][2]]) ? 1 : 0;
+  const std::size_t n = faces.size();
+  std::vector<char> flat(n);
+  std::vector<Box> boxes(n);
+  tbb::parallel_for(tbb::blocked_range<std::size_t>(0, n), [&](const auto& r) {
+    for (std::size_t f = r.begin(); f != r.end(); ++f) {
+      const Vec3& a = pts[faces[f][0]];
+      const Vec3& b = pts[faces[f][1]];
+      const Vec3& c = pts[faces[f][2]];
+      flat[f] = collinear(a, b, c) ? 1 : 0;
+      for (int k = 0; k < 3; ++k) {
+        boxes[f].lo[k] = std::min({a[k], b[k], c[k]});
+        boxes[f].hi[k] = std::max({a[k], b[k], c[k]});
+      }
+    }
   });
   result.degenerate_faces = static_cast<std::size_t>(std::count(flat.begin(), flat.end(), 1));
-  if (faces.size() < 2) return result;
+  if (n < 2) return result;
 
-  std::vector<Box> boxes(faces.size());
-  tbb::parallel_for(std::size_t{0}, faces.size(), [&](std::size_t f) {
-    Box b;
-    for (int k = 0; k < 3; ++k) {
-      double lo = pts[faces[f][0]][k], hi = lo;
-      for (int i = 1; i < 3; ++i) {
-        lo = std::min(lo, pts[faces[f][i]][k]);
-        hi = std::max(hi, pts[faces[f][i]][k]);
-      }
-      b.lo[k] = round_down(lo);
-      b.hi[k] = round_up(hi);
-    }
-    boxes[f] = b;
-  });
-  const Hierarchy h = build_hierarchy(boxes);
-  const std::size_t n = faces.size();
-  const int top = static_cast<int>(h.levels.size()) - 1;
+  Grid grid;
+  std::vector<CellRange> ranges;
+  const std::vector<Entry> entries = fill_grid(boxes, grid, ranges);
+  // The runs of equal cells.
+  std::vector<std::size_t> runs;
+  for (std::size_t i = 0; i < entries.size(); ++i) {
+    if (i == 0 || entries[i].cell != entries[i - 1].cell) runs.push_back(i);
+  }
+  runs.push_back(entries.size());
 
+  // The pairs of each run (faces ascending within it), with what the pair loop reads copied
+  // next to each other.
+  struct Local {
+    Box box;
+    std::array<std::int32_t, 3> lo;
+    std::int32_t face;
+  };
   tbb::enumerable_thread_specific<Collector> collectors;
-  tbb::parallel_for(tbb::blocked_range<std::size_t>(0, n, 256), [&](const auto& range) {
+  tbb::enumerable_thread_specific<std::vector<Local>> locals;
+  tbb::parallel_for(tbb::blocked_range<std::size_t>(0, runs.size() - 1, 64), [&](const auto& rr) {
     Collector& out = collectors.local();
-    std::vector<std::pair<int, std::size_t>> stack;
-    for (std::size_t s = range.begin(); s != range.end(); ++s) {
-      const Box& box = h.face_box[s];
-      const Face& face = faces[static_cast<std::size_t>(h.order[s])];
-      // Only partners at later sorted positions, so each pair is seen once.
-      stack.assign(1, {top, 0});
-      while (!stack.empty()) {
-        const auto [level, j] = stack.back();
-        stack.pop_back();
-        const std::size_t span = static_cast<std::size_t>(kLeafSize) << level;
-        if ((j + 1) * span <= s + 1 || !overlap(box, h.levels[level][j])) continue;
-        if (level == 0) {
-          for (std::size_t r = std::max(s + 1, j * kLeafSize); r < std::min(n, (j + 1) * kLeafSize);
-               ++r) {
-            if (!overlap(box, h.face_box[r])) continue;
-            const Face& other = faces[static_cast<std::size_t>(h.order[r])];
-            if (faces_intersect(pts, face, other)) {
-              const bool degenerate = flat[static_cast<std::size_t>(h.order[s])] ||
-                                      flat[static_cast<std::size_t>(h.order[r])];
-              out.add(h.order[s], h.order[r], degenerate, max_examples);
-            }
-          }
-          continue;
+    std::vector<Local>& local = locals.local();
+    for (std::size_t run = rr.begin(); run != rr.end(); ++run) {
+      const std::size_t begin = runs[run], end = runs[run + 1];
+      if (end - begin < 2) continue;
+      const std::int64_t cell = entries[begin].cell;
+      const std::array<std::int32_t, 3> here = {
+          static_cast<std::int32_t>(cell % grid.dims[0]),
+          static_cast<std::int32_t>((cell / grid.dims[0]) % grid.dims[1]),
+          static_cast<std::int32_t>(cell / (grid.dims[0] * grid.dims[1]))};
+      local.clear();
+      for (std::size_t i = begin; i < end; ++i) {
+        const auto f = static_cast<std::size_t>(entries[i].face);
+        local.push_back({boxes[f], ranges[f].lo, entries[i].face});
+      }
+      for (std::size_t i = 0; i + 1 < local.size(); ++i) {
+        const Local& lf = local[i];
+        for (std::size_t j = i + 1; j < local.size(); ++j) {
+          const Local& lg = local[j];
+          // Tested here only if this cell holds the low corner of the boxes' intersection.
+          if (std::max(lf.lo[0], lg.lo[0]) != here[0] || std::max(lf.lo[1], lg.lo[1]) != here[1] ||
+              std::max(lf.lo[2], lg.lo[2]) != here[2] || !overlap(lf.box, lg.box))
+            continue;
+          const auto f = static_cast<std::size_t>(lf.face), g = static_cast<std::size_t>(lg.face);
+          if (faces_intersect(pts, faces[f], faces[g], flat[f] != 0, flat[g] != 0))
+            out.add(lf.face, lg.face, flat[f] || flat[g], max_examples);
         }
-        const std::size_t below = h.levels[level - 1].size();
-        if (2 * j + 1 < below) stack.push_back({level - 1, 2 * j + 1});
-        stack.push_back({level - 1, 2 * j});
       }
     }
   });

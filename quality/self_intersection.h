@@ -41,8 +41,10 @@ struct SelfIntersection {
 
 /// Counts the intersecting face pairs of the mesh's triangles and quads (definitions above) and
 /// returns up to `max_examples` of them (the lexicographically smallest, so the result does not
-/// depend on the thread count). Broad phase: a bounding-volume hierarchy over face boxes;
-/// parallel with TBB.
+/// depend on the thread count). Broad phase: a uniform grid over the face boxes (each pair of
+/// overlapping boxes tested once, in the cell of its boxes' common low corner); narrow phase by
+/// the vertex indices the faces share, with the orientation signs first; parallel with TBB, the
+/// result independent of the thread count.
 /// Throws InputError when a face refers to a point index outside [0, points.size()) or when a
 /// face's point has a non-finite coordinate.
 SelfIntersection find_self_intersections(const Mesh& mesh, std::size_t max_examples = 16);

@@ -36,6 +36,10 @@ octomesh_test_suite(tetmesh octomesh_tetmesh octomesh_contour octomesh_quality o
 octomesh_test_suite(hexmesh octomesh_hexmesh octomesh_contour octomesh_quality octomesh_volume_io
                     octomesh_mesh_io)
 octomesh_test_suite(adapt octomesh_adapt octomesh_quality octomesh_mesh_io octomesh_tetmesh octomesh_volume_io)
+# quality/ against VTK (vtkMeshQuality, vtkFlyingEdges3D): tests/qualityvtk_*.cpp.
+find_package(VTK REQUIRED COMPONENTS FiltersVerdict FiltersCore CommonDataModel)
+octomesh_test_suite(qualityvtk octomesh_quality octomesh_volume_io VTK::FiltersVerdict
+                    VTK::FiltersCore VTK::CommonDataModel)
 octomesh_test_suite(cli octomesh_common octomesh_mesh_io octomesh_volume_io
                     nlohmann_json::nlohmann_json VTK::IOImage)
 add_dependencies(test_cli octomesh)
