@@ -116,12 +116,14 @@ template <typename Pixel>
 GridGeometry geometry_of(const Image3<Pixel>& image) {
   GridGeometry g;
   const auto size = image.GetLargestPossibleRegion().GetSize();
+  Mat3 direction;
   for (unsigned a = 0; a < 3; ++a) {
     g.dims[a] = static_cast<std::int64_t>(size[a]);
     g.spacing[a] = image.GetSpacing()[a];
     g.origin[a] = image.GetOrigin()[a];
-    for (unsigned b = 0; b < 3; ++b) g.direction(a, b) = image.GetDirection()[a][b];
+    for (unsigned b = 0; b < 3; ++b) direction(a, b) = image.GetDirection()[a][b];
   }
+  g.set_direction(direction);
   return g;
 }
 

@@ -98,6 +98,7 @@ Volume read_vdb(const std::string& path, const std::string& grid_name,
   v.pixel_type = "float32";
   GridGeometry& g = v.geometry;
   const openvdb::Vec3d origin = xf.indexToWorld(box.min());
+  Mat3 direction;
   for (int a = 0; a < 3; ++a) {
     g.dims[static_cast<size_t>(a)] = dims[a];
     g.origin[a] = origin[a];
@@ -105,8 +106,9 @@ Volume read_vdb(const std::string& path, const std::string& grid_name,
     step[a] += 1;
     const openvdb::Vec3d axis = xf.indexToWorld(step) - origin;
     g.spacing[a] = axis.length();
-    for (int b = 0; b < 3; ++b) g.direction(b, a) = axis[b] / g.spacing[a];
+    for (int b = 0; b < 3; ++b) direction(b, a) = axis[b] / g.spacing[a];
   }
+  g.set_direction(direction);
   const auto n = static_cast<std::size_t>(g.sample_count());
   std::vector<float> dense_values(n);
   openvdb::tools::Dense<float, openvdb::tools::LayoutXYZ> dense(box, dense_values.data());

@@ -10,13 +10,23 @@ Vec3 GridGeometry::to_physical(const Vec3& index) const {
   return origin + direction * spacing.cwiseProduct(index);
 }
 
+void GridGeometry::set_direction(const Mat3& d) {
+  direction = d;
+  inverse_of_ = d;
+  inverse_ = d.inverse();
+}
+
+Mat3 GridGeometry::inverse_direction() const {
+  return direction == inverse_of_ ? inverse_ : Mat3(direction.inverse());
+}
+
 Vec3 GridGeometry::to_index(const Vec3& physical) const {
-  return (direction.inverse() * (physical - origin)).cwiseQuotient(spacing);
+  return (inverse_direction() * (physical - origin)).cwiseQuotient(spacing);
 }
 
 Vec3 GridGeometry::gradient_to_physical(const Vec3& g) const {
   // f(x_phys) = f_index(S^-1 D^-1 (x - o)), so grad_phys = D^-T S^-1 grad_index.
-  return direction.inverse().transpose() * g.cwiseQuotient(spacing);
+  return inverse_direction().transpose() * g.cwiseQuotient(spacing);
 }
 
 namespace {

@@ -20,11 +20,21 @@ using Index3 = std::array<std::int64_t, 3>;
 /// Placement of a regular grid: dims (samples per axis), spacing (mm), origin (mm, physical
 /// position of sample (0,0,0)), direction (columns are the physical directions of the i, j, k
 /// axes).
+///
+/// The inverse of `direction` is cached: set_direction() sets both. Writing `direction` directly
+/// stays correct (to_index and gradient_to_physical notice that the cache belongs to another
+/// matrix and invert per call), only slower; the readers and every maker of oblique grids in
+/// the library use set_direction().
 struct GridGeometry {
   Index3 dims{0, 0, 0};
   Vec3 spacing{1.0, 1.0, 1.0};
   Vec3 origin{0.0, 0.0, 0.0};
   Mat3 direction = Mat3::Identity();
+
+  /// direction = d, and its inverse cached.
+  void set_direction(const Mat3& d);
+  /// direction^-1 (the cached one while it belongs to `direction`).
+  Mat3 inverse_direction() const;
 
   std::int64_t sample_count() const { return dims[0] * dims[1] * dims[2]; }
   std::int64_t flat_index(std::int64_t i, std::int64_t j, std::int64_t k) const {
@@ -36,6 +46,10 @@ struct GridGeometry {
   Vec3 to_index(const Vec3& physical) const;
   /// A gradient taken in index space (per voxel) -> the physical gradient (per mm).
   Vec3 gradient_to_physical(const Vec3& index_gradient) const;
+
+ private:
+  Mat3 inverse_ = Mat3::Identity();     // inverse_of_^-1
+  Mat3 inverse_of_ = Mat3::Identity();  // the direction inverse_ was computed from
 };
 
 /// Dense samples: either float values or int32 labels (exactly one of the two is non-empty).

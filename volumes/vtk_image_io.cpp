@@ -130,11 +130,13 @@ Volume read_vti(const std::string& path, const VolumeReadOptions& options) {
   double first[3];
   image->TransformIndexToPhysicalPoint(extent[0], extent[2], extent[4], first);
   const double* spacing = image->GetSpacing();
+  Mat3 direction;
   for (int a = 0; a < 3; ++a) {
     g.spacing[a] = spacing[a];
     g.origin[a] = first[a];
-    for (int b = 0; b < 3; ++b) g.direction(a, b) = image->GetDirectionMatrix()->GetElement(a, b);
+    for (int b = 0; b < 3; ++b) direction(a, b) = image->GetDirectionMatrix()->GetElement(a, b);
   }
+  g.set_direction(direction);
   const int type = array->GetDataType();
   const bool is_float = type == VTK_FLOAT || type == VTK_DOUBLE;
   v.pixel_type = pixel_type_name(is_float, vtk_type_is_signed(type),
