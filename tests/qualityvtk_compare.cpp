@@ -150,6 +150,9 @@ TEST(QualityVtkCompare, TetMinDihedralIsTheGeometricAngleWhereVtk91Departs) {
   const double expected = std::acos(1.0 / 3.0) * 180.0 / kPi;
   EXPECT_NEAR(tet_metrics(positive).min_dihedral, expected, 1e-12);
   EXPECT_NEAR(vtkMeshQuality::TetMinAngle(cell), expected, 1e-12);
+  // VTK 9.1's TetMinAngle is the minimum over four of the six edges only (01, 03, 12, 23: the
+  // dihedral angles at edges 02 and 13 are left out), so it departs exactly when the smallest
+  // angle sits at edge 02 or 13.
   int departs = 0;
   for (const auto& p : random_tets(rng)) {
     set_points(*cell, p);
@@ -158,10 +161,16 @@ TEST(QualityVtkCompare, TetMinDihedralIsTheGeometricAngleWhereVtk91Departs) {
       for (int j = i + 1; j < 4; ++j) reference = std::min(reference, dihedral(p, i, j));
     const double ours = tet_metrics(p).min_dihedral;
     ASSERT_TRUE(close(ours, reference, 1e-10)) << ours << " " << reference;
-    if (!close(vtkMeshQuality::TetMinAngle(cell), reference, 1e-6)) ++departs;
+    const double four = std::min({dihedral(p, 0, 1), dihedral(p, 0, 3), dihedral(p, 1, 2),
+                                  dihedral(p, 2, 3)});
+    const double vtk = vtkMeshQuality::TetMinAngle(cell);
+    ASSERT_TRUE(close(vtk, four, 1e-10)) << vtk << " " << four;
+    if (!close(vtk, reference, 1e-10)) ++departs;
   }
-  // VTK 9.1 departs on general tets (most of them).
-  EXPECT_GT(departs, kSamples / 2);
+  // With random tets the smallest angle is at one of the two left-out edges about a third of
+  // the time.
+  EXPECT_GT(departs, kSamples / 5);
+  EXPECT_LT(departs, kSamples / 2);
 }
 
 struct HexCompared {
@@ -230,18 +239,22 @@ TEST(QualityVtkCompare, HexVolumeAndEdgeRatioWhereVtk91Departs) {
     ASSERT_TRUE(close(vtk_volume, centre)) << vtk_volume << " " << centre;
     ASSERT_TRUE(close(m.volume, hex_volume(p)));
     if (!close(m.volume, vtk_volume, 1e-9)) ++volume_departs;
-    // Edge ratio: ours over all 12 edges.
-    double lo = 1e300, hi = 0;
-    for (const auto& e : kHexEdges) {
-      const double l = (p[e[1]] - p[e[0]]).norm();
+    // Edge ratio: ours the longest over the shortest of all 12 edges; VTK 9.1 takes the longest
+    // of the first six only (01 12 23 30 45 56) over the shortest of all 12.
+    double lo = 1e300, hi = 0, hi6 = 0;
+    for (std::size_t e = 0; e < kHexEdges.size(); ++e) {
+      const double l = (p[kHexEdges[e][1]] - p[kHexEdges[e][0]]).norm();
       lo = std::min(lo, l);
       hi = std::max(hi, l);
+      if (e < 6) hi6 = std::max(hi6, l);
     }
     ASSERT_TRUE(close(m.edge_ratio, hi / lo));
-    if (!close(m.edge_ratio, vtkMeshQuality::HexEdgeRatio(cell), 1e-9)) ++edge_ratio_departs;
+    const double vtk_edge_ratio = vtkMeshQuality::HexEdgeRatio(cell);
+    ASSERT_TRUE(close(vtk_edge_ratio, hi6 / lo)) << vtk_edge_ratio << " " << hi6 / lo;
+    if (!close(m.edge_ratio, vtk_edge_ratio, 1e-9)) ++edge_ratio_departs;
   }
   EXPECT_GT(volume_departs, kSamples * 9 / 10);
-  EXPECT_GT(edge_ratio_departs, 0);
+  EXPECT_GT(edge_ratio_departs, kSamples / 10);  // whenever the longest edge is a vertical one
   // On parallelepipeds (affine images of the cube) det X / 64 is the volume: both agree.
   const std::array<Vec3, 8> cube = {Vec3(0, 0, 0), Vec3(1, 0, 0), Vec3(1, 1, 0), Vec3(0, 1, 0),
                                     Vec3(0, 0, 1), Vec3(1, 0, 1), Vec3(1, 1, 1), Vec3(0, 1, 1)};
