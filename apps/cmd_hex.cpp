@@ -14,7 +14,6 @@
 #include "common/errors.h"
 #include "common/progress.h"
 #include "hexmesh/hexahedralize.h"
-#include "mesh/mesh_io.h"
 #include "quality/hex_improve.h"
 #include "quality/pillow.h"
 #include "quality/report.h"
@@ -114,12 +113,7 @@ void run_hex(HexCli& cli) {
                          (q.problems.empty() ? std::string("?") : q.problems.front()));
     }
   }
-  apply_output_frame(mesh, input.geometry(), cli.frame);
-  {
-    PhaseTimer t(report, "write");
-    write_mesh(mesh, cli.output);
-  }
-  report.json()["output"] = cli.output;
+  write_in_frame(mesh, input.geometry(), cli.frame, cli.output, report);
   report.json()["counts"] = {{"points", mesh.points.size()}, {"hexes", mesh.hexes.size()}};
   rusage usage{};
   getrusage(RUSAGE_SELF, &usage);

@@ -15,7 +15,6 @@
 #include "common/progress.h"
 #include "contour/labels_dc.h"
 #include "contour/surface.h"
-#include "mesh/mesh_io.h"
 #include "quality/report.h"
 #include "quality/validate.h"
 
@@ -95,12 +94,7 @@ void run_label_surface(SurfaceCli& cli, LoadedInput& input, Report& report) {
     report.json()["quality"] = to_json(q);
     valid = label_regions_report(input.volume, contour, q, report.json()["regions"]);
   }
-  apply_output_frame(mesh, input.geometry(), cli.frame);
-  {
-    PhaseTimer t(report, "write");
-    write_mesh(mesh, cli.output);
-  }
-  report.json()["output"] = cli.output;
+  write_in_frame(mesh, input.geometry(), cli.frame, cli.output, report);
   report.json()["valid"] = valid;
   report.json()["counts"] = {{"points", mesh.points.size()},
                              {"triangles", mesh.tris.size()},
@@ -149,12 +143,7 @@ void run_surface(SurfaceCli& cli) {
     const QualityReport q = compute_quality_report(mesh);
     report.json()["quality"] = to_json(q);
   }
-  apply_output_frame(mesh, input.geometry(), cli.frame);
-  {
-    PhaseTimer t(report, "write");
-    write_mesh(mesh, cli.output);
-  }
-  report.json()["output"] = cli.output;
+  write_in_frame(mesh, input.geometry(), cli.frame, cli.output, report);
   report.json()["counts"] = {{"points", mesh.points.size()},
                              {"triangles", mesh.tris.size()},
                              {"quads", mesh.quads.size()}};

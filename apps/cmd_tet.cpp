@@ -16,7 +16,6 @@
 #include "common/errors.h"
 #include "common/progress.h"
 #include "hexmesh/hexahedralize.h"
-#include "mesh/mesh_io.h"
 #include "quality/report.h"
 #include "quality/tet_improve.h"
 #include "tetmesh/tetrahedralize.h"
@@ -131,12 +130,7 @@ void run_tet(TetCli& cli) {
     const QualityReport q = compute_quality_report(mesh);
     report.json()["quality"] = to_json(q);
   }
-  apply_output_frame(mesh, input.geometry(), cli.frame);
-  {
-    PhaseTimer t(report, "write");
-    write_mesh(mesh, cli.output);
-  }
-  report.json()["output"] = cli.output;
+  write_in_frame(mesh, input.geometry(), cli.frame, cli.output, report);
   report.json()["counts"] = {{"points", mesh.points.size()}, {"tets", mesh.tets.size()}};
   report.write(cli.report);
   if (!progress_quiet()) {

@@ -4,6 +4,9 @@
 #include <map>
 #include <utility>
 
+#include "apps/report.h"
+#include "mesh/mesh_io.h"
+
 namespace octomesh {
 
 void add_output_frame_option(CLI::App* cmd, OutputFrame& frame) {
@@ -43,6 +46,16 @@ void apply_output_frame(Mesh& mesh, const GridGeometry& grid, OutputFrame frame)
       return;
     }
   }
+}
+
+void write_in_frame(Mesh& mesh, const GridGeometry& grid, OutputFrame frame,
+                    const std::string& path, Report& report) {
+  apply_output_frame(mesh, grid, frame);
+  {
+    PhaseTimer t(report, "write");
+    write_mesh(mesh, path);
+  }
+  report.json()["output"] = path;
 }
 
 }  // namespace octomesh

@@ -20,4 +20,12 @@ void add_output_frame_option(CLI::App* cmd, OutputFrame& frame);
 /// reordered so that surfaces stay outward and volume cells positive.
 void apply_output_frame(Mesh& mesh, const GridGeometry& grid, OutputFrame frame);
 
+class Report;
+
+/// The last step of every meshing command: maps `mesh` into `frame` (apply_output_frame),
+/// writes it to `path` (mesh/mesh_io.h) in a timed "write" phase of `report`, and records the
+/// path as report["output"].
+void write_in_frame(Mesh& mesh, const GridGeometry& grid, OutputFrame frame,
+                    const std::string& path, Report& report);
+
 }  // namespace octomesh
