@@ -2,14 +2,56 @@
 #include <tbb/global_control.h>
 
 #include <CLI/CLI.hpp>
+#include <algorithm>
+#include <cctype>
 #include <cstdio>
+#include <filesystem>
 #include <memory>
 #include <new>
+#include <string>
 #include <vector>
 
 #include "apps/commands.h"
 #include "common/errors.h"
 #include "common/progress.h"
+
+namespace {
+
+// "3,7,12": integers separated by commas (a label list, never a file name we would accept).
+bool is_label_list(const std::string& s) {
+  bool digit = false;
+  for (size_t i = 0; i < s.size(); ++i) {
+    const char c = s[i];
+    if (std::isdigit(static_cast<unsigned char>(c))) {
+      digit = true;
+    } else if (c == ',' && digit) {
+      digit = false;
+    } else if (!(c == '-' && (i == 0 || s[i - 1] == ','))) {
+      return false;
+    }
+  }
+  return digit;
+}
+
+// --labels is a flag with an optional value, so CLI11 only takes its list as --labels=3,7. Users
+// write `--labels 3,7` too: join such a pair into one argument before parsing (unless the next
+// argument names an existing file, which then stays the positional input).
+std::vector<std::string> join_label_lists(int argc, char** argv) {
+  std::vector<std::string> args(argv + 1, argv + argc);
+  std::vector<std::string> out;
+  for (size_t i = 0; i < args.size(); ++i) {
+    if (args[i] == "--labels" && i + 1 < args.size() && is_label_list(args[i + 1]) &&
+        !std::filesystem::exists(args[i + 1])) {
+      out.push_back("--labels=" + args[i + 1]);
+      ++i;
+    } else {
+      out.push_back(args[i]);
+    }
+  }
+  return out;
+}
+
+}  // namespace
 
 int main(int argc, char** argv) {
   CLI::App app{"octomesh: adaptive surface, tetrahedral and hexahedral meshes from images "
@@ -31,7 +73,10 @@ int main(int argc, char** argv) {
   };
 
   try {
-    app.parse(argc, argv);
+    std::vector<std::string> args = join_label_lists(argc, argv);
+    std::reverse(args.begin(), args.end());  // CLI11 takes a vector in reverse order
+    app.name(std::filesystem::path(argv[0]).filename().string());
+    app.parse(args);
     octomesh::set_progress_quiet(quiet);
     std::unique_ptr<tbb::global_control> thread_limit;
     if (threads > 0) {

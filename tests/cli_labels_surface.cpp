@@ -1,6 +1,6 @@
 // surface --labels end to end: the file keeps material / other_material, the report's per-region
 // checks match the file, --labels=LIST selects labels, and a label the image lacks is an error
-// that names the labels it holds.
+// that names the labels it holds; `--labels 9,6` (with a space) means --labels=9,6.
 #include <gtest/gtest.h>
 
 #include <algorithm>
@@ -73,6 +73,16 @@ TEST(CliLabelsSurface, SelectedLabels) {
   ASSERT_FALSE(m.tris.empty());
   std::set<int> materials(m.tris.material.begin(), m.tris.material.end());
   EXPECT_EQ(materials, (std::set<int>{6, 9}));
+
+  // The list may also follow --labels after a space, before or after the input.
+  for (const std::string& args : {"surface " + dir + "/l.nrrd --labels 9,6 -o " + dir + "/t.mesh",
+                                 "surface --labels 9,6 " + dir + "/l.nrrd -o " + dir + "/t.mesh"}) {
+    const RunResult spaced = run_octomesh(args + " --quiet", dir);
+    ASSERT_EQ(spaced.code, 0) << args << ": " << spaced.err;
+    const Mesh t = read_mesh(dir + "/t.mesh");
+    EXPECT_EQ(t.tris.size(), m.tris.size()) << args;
+    EXPECT_EQ(std::set<int>(t.tris.material.begin(), t.tris.material.end()), materials) << args;
+  }
 }
 
 TEST(CliLabelsSurface, MissingLabelNamesTheLabelsThatExist) {
