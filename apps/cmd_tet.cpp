@@ -1,5 +1,6 @@
 // octomesh tet: tetrahedral meshes of the region inside an isosurface, outside it (--exterior) or
-// between two isosurfaces (--interval LO HI) (tetmesh/tetrahedralize.h),
+// between two isosurfaces (--interval LO HI) (tetmesh/tetrahedralize.h), or of every label
+// region of a label image (--labels, apps/tet_labels.h),
 // then quality improvement (quality/tet_improve.h) unless --no-improve.
 #include <cstdio>
 #include <memory>
@@ -12,6 +13,7 @@
 #include "apps/octree_cli.h"
 #include "apps/output_frame.h"
 #include "apps/report.h"
+#include "apps/tet_labels.h"
 #include "common/atomic_file.h"
 #include "common/errors.h"
 #include "common/progress.h"
@@ -38,9 +40,6 @@ struct TetCli {
 };
 
 void check_region_options(TetCli& cli) {
-  if (cli.input.labels) {
-    throw InputError("tet --labels (multi-material tets) is not available yet");
-  }
   if (cli.exterior && !cli.interval.empty()) {
     throw InputError("--exterior and --interval: choose one region");
   }
@@ -64,6 +63,13 @@ void run_tet(TetCli& cli) {
   Report report("tet");
   check_output_path(cli.output);
   if (!cli.report.empty()) check_output_path(cli.report);
+  if (cli.input.labels) {
+    // Multi-material tets (apps/tet_labels.h).
+    if (cli.iso || cli.exterior || !cli.interval.empty() || cli.tet.adaptive)
+      throw InputError("tet --labels takes neither --iso, --exterior, --interval nor --adaptive");
+    run_tet_labels({cli.input, !cli.no_improve, cli.output, cli.report, cli.frame}, report);
+    return;
+  }
   check_region_options(cli);
   LoadedInput input = [&] {
     PhaseTimer t(report, "read");

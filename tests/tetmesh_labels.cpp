@@ -1,0 +1,358 @@
+// tetrahedralize_labels: multi-material tets of label images, conforming at the interfaces of the
+// label surface (contour/labels_dc.h). On nested spheres, a split box, three sectors meeting at a
+// junction line, random label volumes (pinched tet cells, several components per cell, mirrored
+// grids) and the AAL atlas: every tet positive, every interior face in exactly two tets, the
+// faces between two materials exactly the surface's interface triangles (same ids, oriented from
+// the lower label to the higher), the boundary exactly its background triangles, per-label
+// volumes against the exact or the voxel volume.
+#include <gtest/gtest.h>
+
+#include <Eigen/Geometry>
+
+#include <algorithm>
+#include <array>
+#include <chrono>
+#include <cmath>
+#include <cstdint>
+#include <functional>
+#include <iostream>
+#include <map>
+#include <random>
+#include <vector>
+
+#include "common/errors.h"
+#include "quality/predicates.h"
+#include "quality/tet_improve.h"
+#include "quality/validate.h"
+#include "tetmesh/label_tets.h"
+#include "volumes/read_volume.h"
+
+namespace octomesh {
+namespace {
+
+constexpr double kPi = 3.14159265358979323846;
+
+Volume label_volume(int nx, int ny, int nz, const std::function<int(int, int, int)>& f,
+                    const Vec3& spacing = Vec3::Ones()) {
+  Volume v;
+  v.geometry.dims = {nx, ny, nz};
+  v.geometry.spacing = spacing;
+  v.geometry.origin = Vec3(-3.0, 2.0, 1.5);
+  v.labels.resize(static_cast<size_t>(nx * ny * nz));
+  for (int k = 0; k < nz; ++k)
+    for (int j = 0; j < ny; ++j)
+      for (int i = 0; i < nx; ++i)
+        v.labels[static_cast<size_t>(v.geometry.flat_index(i, j, k))] = f(i, j, k);
+  return v;
+}
+
+using Key = std::array<std::int32_t, 3>;
+Key sorted(std::array<std::int32_t, 3> t) {
+  std::sort(t.begin(), t.end());
+  return t;
+}
+// Same cyclic order (orientation) of two triangles on the same vertices.
+bool same_orientation(const std::array<std::int32_t, 3>& a, const std::array<std::int32_t, 3>& b) {
+  for (int r = 0; r < 3; ++r)
+    if (a[0] == b[r] && a[1] == b[(r + 1) % 3] && a[2] == b[(r + 2) % 3]) return true;
+  return false;
+}
+
+struct Checked {
+  std::map<std::int32_t, double> volume;  // per material, mm^3
+  std::int64_t interface_faces = 0;
+};
+
+// Validity, conformity, interfaces and boundary against the label surface; volumes per material.
+Checked check_label_tets(const Mesh& mesh, const Mesh& surface) {
+  Checked out;
+  const VolumeCheck vc = check_volume(mesh);
+  EXPECT_EQ(vc.inverted, 0);
+  EXPECT_TRUE(vc.conforming());
+  EXPECT_TRUE(vc.valid());
+  EXPECT_EQ(vc.overshared_faces, 0);
+  EXPECT_EQ(mesh.tets.material.size(), mesh.tets.size());
+  // Every face of every tet (outward), sorted by its vertex set; the surface's triangles alike.
+  struct Side {
+    Key key;
+    std::array<std::int32_t, 3> face;
+    std::int32_t material;
+  };
+  std::vector<Side> sides;
+  sides.reserve(4 * mesh.tets.size());
+  for (size_t t = 0; t < mesh.tets.size(); ++t) {
+    const auto& c = mesh.tets.cells[t];
+    const std::int32_t m = mesh.tets.material[t];
+    const Vec3& a = mesh.points[static_cast<size_t>(c[0])];
+    const Vec3& b = mesh.points[static_cast<size_t>(c[1])];
+    const Vec3& cc = mesh.points[static_cast<size_t>(c[2])];
+    const Vec3& d = mesh.points[static_cast<size_t>(c[3])];
+    out.volume[m] += (b - a).cross(cc - a).dot(d - a) / 6.0;
+    for (const auto& f : kTetFaces) {
+      const std::array<std::int32_t, 3> tri{c[static_cast<size_t>(f[0])], c[static_cast<size_t>(f[1])],
+                                            c[static_cast<size_t>(f[2])]};
+      sides.push_back({sorted(tri), tri, m});
+    }
+  }
+  std::sort(sides.begin(), sides.end(), [](const Side& x, const Side& y) { return x.key < y.key; });
+  std::vector<std::pair<Key, size_t>> surface_of;
+  for (size_t t = 0; t < surface.tris.size(); ++t) surface_of.push_back({sorted(surface.tris.cells[t]), t});
+  std::sort(surface_of.begin(), surface_of.end());
+  for (size_t i = 1; i < surface_of.size(); ++i)
+    EXPECT_NE(surface_of[i].first, surface_of[i - 1].first) << "a repeated surface triangle";
+  std::int64_t interfaces = 0, boundary = 0, bad = 0;
+  for (size_t i = 0; i < sides.size();) {
+    size_t j = i;
+    while (j < sides.size() && sides[j].key == sides[i].key) ++j;
+    const auto it = std::lower_bound(surface_of.begin(), surface_of.end(),
+                                     std::pair<Key, size_t>{sides[i].key, 0});
+    const bool on_surface = it != surface_of.end() && it->first == sides[i].key;
+    const size_t n = j - i;
+    if (n > 2) {
+      ++bad;
+    } else if (n == 2 && sides[i].material == sides[i + 1].material) {
+      bad += on_surface;  // inside one material: no surface triangle there
+    } else if (!on_surface) {
+      ++bad;
+    } else {
+      const size_t t = it->second;
+      const auto& tri = surface.tris.cells[t];
+      const std::int32_t m = surface.tris.material[t], o = surface.tris.other_material[t];
+      if (n == 1) {
+        // Boundary: the surface's background triangle, facing out of the same material.
+        ++boundary;
+        bad += !(o == -1 && sides[i].material == m && same_orientation(sides[i].face, tri));
+      } else {
+        ++interfaces;
+        // The tet of material m faces along the triangle (from m to o), the other one against it.
+        const Side& sm = sides[i].material == m ? sides[i] : sides[i + 1];
+        const Side& so = sides[i].material == m ? sides[i + 1] : sides[i];
+        bad += !(sm.material == m && so.material == o && same_orientation(sm.face, tri) &&
+                 !same_orientation(so.face, tri));
+      }
+    }
+    i = j;
+  }
+  EXPECT_EQ(bad, 0);
+  EXPECT_EQ(interfaces + boundary, static_cast<std::int64_t>(surface.tris.size()));
+  EXPECT_EQ(vc.boundary_faces, boundary);
+  out.interface_faces = interfaces;
+  return out;
+}
+
+std::map<std::int32_t, double> voxel_volumes(const Volume& v) {
+  std::map<std::int32_t, double> out;
+  const double voxel = v.geometry.spacing.prod();
+  for (std::int32_t l : v.labels)
+    if (l != 0) out[l] += voxel;
+  return out;
+}
+
+TEST(TetmeshLabels, NestedSpheres) {
+  // Label 2 inside r = 10, label 1 between r = 10 and r = 18, background outside (voxels, 1 mm).
+  const double c = 23.5;
+  const Volume v = label_volume(48, 48, 48, [&](int i, int j, int k) {
+    const double r = std::sqrt((i - c) * (i - c) + (j - c) * (j - c) + (k - c) * (k - c));
+    return r < 10.0 ? 2 : (r < 18.0 ? 1 : 0);
+  });
+  Mesh surface;
+  LabelTetStats stats;
+  const Mesh mesh = tetrahedralize_labels(v, {}, &stats, &surface);
+  EXPECT_EQ(stats.non_positive_tets, 0);
+  EXPECT_GT(stats.interface_triangles, 0);
+  const Checked ch = check_label_tets(mesh, surface);
+  EXPECT_EQ(ch.interface_faces, stats.interface_triangles);
+  const double inner = 4.0 / 3.0 * kPi * 1000.0, outer = 4.0 / 3.0 * kPi * 18.0 * 18.0 * 18.0;
+  EXPECT_NEAR(ch.volume.at(2), inner, 0.01 * inner);
+  EXPECT_NEAR(ch.volume.at(1), outer - inner, 0.01 * (outer - inner));
+  std::cout << "nested spheres: " << mesh.tets.size() << " tets, label 2 "
+            << ch.volume.at(2) / inner - 1.0 << ", label 1 "
+            << ch.volume.at(1) / (outer - inner) - 1.0 << " off the exact volume\n";
+}
+
+TEST(TetmeshLabels, SplitBoxOnAnAnisotropicMirroredGrid) {
+  // A box of 24 x 20 x 16 voxels split in two at i = 14, on 0.8 x 1.1 x 1.3 mm voxels with the
+  // first axis mirrored (tets must be flipped to stay positive). The label surface lies half a
+  // voxel out of the voxel centres, so each part is its voxel volume but for the box's corners
+  // and edges, which the one-vertex cells cut.
+  Volume v = label_volume(30, 26, 22, [](int i, int j, int k) {
+    if (i < 3 || i >= 27 || j < 3 || j >= 23 || k < 3 || k >= 19) return 0;
+    return i < 14 ? 5 : 8;
+  }, Vec3(0.8, 1.1, 1.3));
+  Mat3 d = Mat3::Identity();
+  d(0, 0) = -1.0;
+  v.geometry.set_direction(d);
+  Mesh surface;
+  LabelTetStats stats;
+  const Mesh mesh = tetrahedralize_labels(v, {}, &stats, &surface);
+  EXPECT_EQ(stats.non_positive_tets, 0);
+  const Checked ch = check_label_tets(mesh, surface);
+  const auto vox = voxel_volumes(v);
+  EXPECT_NEAR(ch.volume.at(5), vox.at(5), 0.01 * vox.at(5));
+  EXPECT_NEAR(ch.volume.at(8), vox.at(8), 0.01 * vox.at(8));
+  // The interface between 5 and 8 is the 20 x 16 voxel plane at i = 13.5: its triangles' area.
+  EXPECT_EQ(ch.interface_faces, stats.interface_triangles);
+  EXPECT_GT(stats.interface_triangles, 0);
+}
+
+TEST(TetmeshLabels, ThreeSectorsMeetAtAJunctionLine) {
+  // A ball of radius 14 cut into three 120-degree sectors about the z axis (labels 1, 2, 3): the
+  // three interfaces meet along the axis. Each sector is a third of the ball.
+  const double c = 19.5;
+  const Volume v = label_volume(40, 40, 40, [&](int i, int j, int k) {
+    const double x = i - c, y = j - c, z = k - c;
+    if (x * x + y * y + z * z >= 14.0 * 14.0) return 0;
+    const double a = std::atan2(y, x) + kPi;  // [0, 2 pi]
+    return 1 + std::min(2, static_cast<int>(a / (2.0 * kPi / 3.0)));
+  });
+  Mesh surface;
+  LabelTetStats stats;
+  const Mesh mesh = tetrahedralize_labels(v, {}, &stats, &surface);
+  EXPECT_EQ(stats.non_positive_tets, 0);
+  const Checked ch = check_label_tets(mesh, surface);
+  const double third = 4.0 / 3.0 * kPi * 14.0 * 14.0 * 14.0 / 3.0;
+  for (int l = 1; l <= 3; ++l) {
+    EXPECT_NEAR(ch.volume.at(l), third, 0.01 * third) << "label " << l;
+    std::cout << "sector " << l << ": " << ch.volume.at(l) / third - 1.0 << " off a third\n";
+  }
+  // Edges where three materials meet: the junction line along the axis.
+  std::map<std::array<std::int32_t, 2>, std::vector<std::int32_t>> edge_materials;
+  for (size_t t = 0; t < mesh.tets.size(); ++t) {
+    const auto& tt = mesh.tets.cells[t];
+    for (int a = 0; a < 4; ++a)
+      for (int b = a + 1; b < 4; ++b) {
+        auto& m = edge_materials[{std::min(tt[a], tt[b]), std::max(tt[a], tt[b])}];
+        if (std::find(m.begin(), m.end(), mesh.tets.material[t]) == m.end())
+          m.push_back(mesh.tets.material[t]);
+      }
+  }
+  std::int64_t triple = 0;
+  for (const auto& [e, m] : edge_materials) triple += m.size() == 3;
+  EXPECT_GE(triple, 27);  // at least one per voxel layer of the 28 the ball spans
+}
+
+TEST(TetmeshLabels, RandomLabelVolumes) {
+  // Random labels voxel by voxel: pinched cells (split into 12 tets), cells with several
+  // components, three- and four-label junctions, every other grid mirrored.
+  LabelTetStats total;
+  for (unsigned seed = 1; seed <= 24; ++seed) {
+    std::mt19937 rng(seed);
+    const int labels = 3 + static_cast<int>(seed % 4);  // background included
+    std::uniform_int_distribution<int> pick(0, labels - 1);
+    Volume v = label_volume(7, 6, 5, [&](int, int, int) { return pick(rng); }, Vec3(1.0, 0.8, 1.3));
+    if (seed % 2) {
+      Mat3 d = Mat3::Identity();
+      d(0, 0) = -1.0;
+      v.geometry.set_direction(d);
+    }
+    SCOPED_TRACE("seed " + std::to_string(seed));
+    Mesh surface;
+    LabelTetStats stats;
+    const Mesh mesh = tetrahedralize_labels(v, {}, &stats, &surface);
+    EXPECT_EQ(stats.non_positive_tets, 0);
+    check_label_tets(mesh, surface);
+    total.tet_cells += stats.tet_cells;
+    total.apex_fans += stats.apex_fans;
+    total.added_points += stats.added_points;
+  }
+  EXPECT_GT(total.tet_cells, 0);
+  EXPECT_GT(total.apex_fans + total.added_points, 0);  // regions touching several components
+  std::cout << "random volumes: " << total.tet_cells << " tet cells, regions touching several "
+            << "components fanned from one of their vertices " << total.apex_fans
+            << ", from an added point " << total.added_points << "\n";
+}
+
+TEST(TetmeshLabels, SelectedLabelsAndErrors) {
+  const Volume v = label_volume(8, 6, 6, [](int i, int, int) { return i < 3 ? 4 : (i < 5 ? 9 : 11); });
+  LabelTetOptions o;
+  o.labels = {9, 11};
+  Mesh surface;
+  const Mesh mesh = tetrahedralize_labels(v, o, nullptr, &surface);
+  for (std::int32_t m : mesh.tets.material) EXPECT_TRUE(m == 9 || m == 11);
+  check_label_tets(mesh, surface);
+  // One label only (with or without background): an InputError.
+  const Volume one = label_volume(5, 5, 5, [](int i, int, int) { return i < 2 ? 0 : 3; });
+  EXPECT_THROW(tetrahedralize_labels(one), InputError);
+  const Volume empty = label_volume(5, 5, 5, [](int, int, int) { return 0; });
+  EXPECT_THROW(tetrahedralize_labels(empty), InputError);
+  o.labels = {7};
+  EXPECT_THROW(tetrahedralize_labels(v, o), InputError);
+}
+
+TEST(TetmeshLabels, ImprovementKeepsInterfaces) {
+  // Interface and boundary vertices are fixed and no operation crosses materials: after
+  // improve_tets the interfaces and the boundary are the same triangles, the volumes per
+  // material the same, and the minimum dihedral angle no smaller.
+  const double c = 15.5;
+  const Volume v = label_volume(32, 32, 32, [&](int i, int j, int k) {
+    const double r = std::sqrt((i - c) * (i - c) + (j - c) * (j - c) + 0.5 * (k - c) * (k - c));
+    return r < 6.0 ? 3 : (r < 12.0 ? (i < 16 ? 1 : 2) : 0);
+  });
+  Mesh surface;
+  Mesh mesh = tetrahedralize_labels(v, {}, nullptr, &surface);
+  const Checked before = check_label_tets(mesh, surface);
+  const TetImproveStats s = improve_tets(mesh);
+  ASSERT_TRUE(s.point_map.empty() ||
+              std::all_of(s.point_map.begin(),
+                          s.point_map.begin() + static_cast<std::ptrdiff_t>(surface.points.size()),
+                          [&](std::int32_t x) { return x >= 0; }));
+  // Surface points keep their ids (they come first and are never removed).
+  for (size_t p = 0; p < surface.points.size() && !s.point_map.empty(); ++p)
+    ASSERT_EQ(s.point_map[p], static_cast<std::int32_t>(p));
+  const Checked after = check_label_tets(mesh, surface);
+  EXPECT_GE(s.min_dihedral_after, s.min_dihedral_before);
+  for (const auto& [m, vol] : before.volume) EXPECT_NEAR(after.volume.at(m), vol, 1e-9 * vol);
+  std::cout << "improvement: min dihedral " << s.min_dihedral_before << " -> "
+            << s.min_dihedral_after << " deg, " << s.tets_before << " -> " << s.tets_after
+            << " tets\n";
+}
+
+std::vector<std::int32_t> labels_present_in(const Volume& v) {
+  std::vector<std::int32_t> l;
+  for (const auto& [label, volume] : voxel_volumes(v)) l.push_back(label);
+  return l;
+}
+
+Volume read_labels(const std::string& name) {
+  VolumeReadOptions o;
+  o.labels = true;
+  return read_volume(std::string(OCTOMESH_MRICRON_DIR) + "/" + name, o);
+}
+
+TEST(TetmeshLabelsRealData, AalAtlasLabelsWithinTwoPercentOfTheirVoxels) {
+  // Every 8th of the 116 AAL labels (15 regions, the others background) so that the test takes
+  // seconds; `octomesh tet aal.nii.gz --labels` meshes all 116 (figures in the report).
+  const Volume v = read_labels("aal.nii.gz");
+  std::vector<std::int32_t> present = labels_present_in(v);
+  ASSERT_EQ(present.size(), 116u);
+  LabelTetOptions o;
+  for (size_t i = 0; i < present.size(); i += 8) o.labels.push_back(present[i]);
+  Mesh surface;
+  LabelTetStats stats;
+  const auto start = std::chrono::steady_clock::now();
+  const Mesh mesh = tetrahedralize_labels(v, o, &stats, &surface);
+  const double seconds =
+      std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+  EXPECT_EQ(stats.non_positive_tets, 0);
+  const Checked ch = check_label_tets(mesh, surface);
+  EXPECT_GT(ch.interface_faces, 0);  // some chosen regions touch each other
+  const auto vox = voxel_volumes(v);
+  ASSERT_EQ(ch.volume.size(), o.labels.size());
+  double worst = 0.0;
+  std::int32_t worst_label = 0;
+  for (std::int32_t l : o.labels) {
+    const double dev = std::fabs(ch.volume.at(l) / vox.at(l) - 1.0);
+    EXPECT_LE(dev, 0.02) << "label " << l;
+    if (dev > worst) {
+      worst = dev;
+      worst_label = l;
+    }
+  }
+  std::cout << "AAL, " << o.labels.size() << " labels: " << mesh.tets.size() << " tets, "
+            << stats.interface_triangles << " interface triangles, " << stats.apex_fans
+            << " apex fans, " << stats.added_points << " added points, worst label " << worst_label
+            << " " << worst << " off its voxel volume, " << seconds << " s\n";
+}
+
+}  // namespace
+}  // namespace octomesh

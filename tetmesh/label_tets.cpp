@@ -1,0 +1,806 @@
+#include "tetmesh/label_tets.h"
+
+#include <Eigen/LU>
+#include <algorithm>
+#include <array>
+#include <chrono>
+#include <cmath>
+#include <limits>
+#include <string>
+#include <unordered_map>
+#include <vector>
+
+#include "common/errors.h"
+#include "contour/labels_dc.h"
+#include "quality/predicates.h"
+
+namespace octomesh {
+
+namespace {
+
+using Tet = std::array<std::int32_t, 4>;
+
+// Every point this file looks up (voxel centres, edge and diagonal midpoints, junctions at
+// triangle centroids, a tet cell's centre, its tetrahedra's centroids, their edge midpoints and
+// junctions) has padded index coordinates that are multiples of 1/24: times 24 they are exact
+// integer keys (labels_dc computes them from integers, far within 1/48 of the lattice).
+constexpr double kLattice = 24.0;
+constexpr int kLatticeBits = 21;
+
+struct L3 {
+  std::int64_t x = 0, y = 0, z = 0;
+  std::int64_t operator[](int a) const { return a == 0 ? x : (a == 1 ? y : z); }
+};
+
+[[noreturn]] void mismatch(const std::string& what) {
+  throw MeshingError("tetrahedralize_labels: the label surface does not match the cells (" + what +
+                     ")");
+}
+
+L3 lattice_of(const Vec3& p) {
+  std::int64_t r[3];
+  for (int a = 0; a < 3; ++a) {
+    const double s = p[a] * kLattice;
+    r[a] = std::llround(s);
+    if (std::fabs(s - static_cast<double>(r[a])) > 1e-6) mismatch("a point off the 1/24 lattice");
+  }
+  return {r[0], r[1], r[2]};
+}
+
+std::uint64_t key_of(const L3& l) {
+  return static_cast<std::uint64_t>(l.x) << (2 * kLatticeBits) |
+         static_cast<std::uint64_t>(l.y) << kLatticeBits | static_cast<std::uint64_t>(l.z);
+}
+
+// A polygon vertex: ref >= 0 a label-surface point, kCentreRef the current tet cell's centre,
+// otherwise -(flat padded sample + 1) a voxel centre. `at`: lattice coordinates.
+constexpr std::int64_t kCentreRef = std::numeric_limits<std::int64_t>::min();
+constexpr std::int64_t kSplicedRef = std::numeric_limits<std::int64_t>::min() + 1;
+struct PV {
+  std::int64_t ref = 0;
+  L3 at;
+};
+
+struct Poly {
+  std::vector<PV> v;  // counter-clockwise in the view of its face
+  int slot = 0;       // a corner of the polygon (the caller's corner ids)
+  int tri = 0;        // which triangle of a cube face (-1: both, glued across the diagonal)
+};
+struct FaceTri {
+  PV v[3];
+  int slot = 0;
+  int tri = 0;
+};
+struct FaceSeg {
+  std::int64_t u = 0, w = 0;  // label-surface point ids
+  int left = 0, right = 0;    // corners on its left / right in the face's view
+  int tri = 0;
+};
+
+// Integer orientation of (a, b, c) about the face normal n (> 0: counter-clockwise).
+std::int64_t orient(const L3& a, const L3& b, const L3& c, const std::int64_t n[3]) {
+  const std::int64_t u[3] = {b.x - a.x, b.y - a.y, b.z - a.z};
+  const std::int64_t w[3] = {c.x - a.x, c.y - a.y, c.z - a.z};
+  const std::int64_t x[3] = {u[1] * w[2] - u[2] * w[1], u[2] * w[0] - u[0] * w[2],
+                             u[0] * w[1] - u[1] * w[0]};
+  return x[0] * n[0] + x[1] * n[1] + x[2] * n[2];
+}
+
+// Ear clipping, trying the ear at vertex 1 first: a convex polygon becomes the fan from its first
+// vertex. Deterministic, so both cells of a face get the same triangles.
+void triangulate(const Poly& p, const std::int64_t n[3], std::vector<FaceTri>& out) {
+  std::vector<PV> v = p.v;
+  while (v.size() > 3) {
+    const size_t m = v.size();
+    bool clipped = false;
+    for (size_t s = 1; s <= m && !clipped; ++s) {
+      const size_t i = s % m, a = (i + m - 1) % m, b = (i + 1) % m;
+      if (orient(v[a].at, v[i].at, v[b].at, n) <= 0) continue;
+      bool empty = true;
+      for (size_t k = 0; k < m && empty; ++k) {
+        if (k == a || k == i || k == b) continue;
+        const L3& q = v[k].at;
+        if (orient(v[a].at, v[i].at, q, n) >= 0 && orient(v[i].at, v[b].at, q, n) >= 0 &&
+            orient(v[b].at, v[a].at, q, n) >= 0)
+          empty = false;
+      }
+      if (!empty) continue;
+      out.push_back({{v[a], v[i], v[b]}, p.slot, p.tri});
+      v.erase(v.begin() + static_cast<std::ptrdiff_t>(i));
+      clipped = true;
+    }
+    if (!clipped) mismatch("a face polygon with no ear");
+  }
+  if (orient(v[0].at, v[1].at, v[2].at, n) <= 0) mismatch("a degenerate face triangle");
+  out.push_back({{v[0], v[1], v[2]}, p.slot, p.tri});
+}
+
+// The pieces of triangle c[0..2] (counter-clockwise) cut by its marching-triangles graph, as
+// labels_dc cuts it: e[k] is the crossing of edge (k, k + 1) (used where its labels differ), J the
+// junction (three labels). Segments are directed with corner `left` on their left.
+void triangle_pieces(const PV c[3], const std::int32_t lab[3], const int slot[3], const PV e[3],
+                     const PV& junction, int tri, std::vector<Poly>& polys,
+                     std::vector<FaceSeg>& segs) {
+  const bool change[3] = {lab[0] != lab[1], lab[1] != lab[2], lab[2] != lab[0]};
+  const int changes = change[0] + change[1] + change[2];
+  if (changes == 0) {
+    polys.push_back({{c[0], c[1], c[2]}, slot[0], tri});
+    return;
+  }
+  if (changes == 2) {
+    const int j = !change[0] ? 2 : (!change[1] ? 0 : 1);  // the odd corner
+    const int i = (j + 2) % 3, k = (j + 1) % 3;
+    polys.push_back({{c[j], e[j], e[i]}, slot[j], tri});
+    polys.push_back({{c[i], e[i], e[j], c[k]}, slot[i], tri});
+    segs.push_back({e[i].ref, e[j].ref, slot[i], slot[j], tri});
+    return;
+  }
+  for (int v = 0; v < 3; ++v) {
+    polys.push_back({{c[v], e[v], junction, e[(v + 2) % 3]}, slot[v], tri});
+    segs.push_back({e[v].ref, junction.ref, slot[v], slot[(v + 1) % 3], tri});
+  }
+}
+
+// The diagonal of a face (labels_dc.h): 0 joins slots 0-2, 1 joins slots 1-3.
+int face_diagonal(const std::int32_t lab[4]) {
+  const bool d0 = lab[0] == lab[2], d1 = lab[1] == lab[3];
+  if (d0 && d1) return lab[0] < lab[1] ? 0 : 1;
+  if (d1) return 1;
+  return 0;
+}
+constexpr int kFaceTriangles[2][2][3] = {{{0, 1, 2}, {0, 2, 3}}, {{0, 1, 3}, {1, 2, 3}}};
+constexpr int kSlotUV[4][2] = {{0, 0}, {1, 0}, {1, 1}, {0, 1}};
+
+inline int corner_bit(int corner, int axis) { return (corner >> axis) & 1; }
+
+// The cube corner of face (axis a, side s) slot x (slots counter-clockwise seen from +a).
+int face_slot_corner(int a, int s, int x) {
+  const int p = (a + 1) % 3, q = (a + 2) % 3;
+  return (s << a) | (kSlotUV[x][0] << p) | (kSlotUV[x][1] << q);
+}
+
+bool has_ref(const Poly& p, std::int64_t ref) {
+  for (const PV& v : p.v)
+    if (v.ref == ref) return true;
+  return false;
+}
+
+// Glues two counter-clockwise polygons along their common edge {x, y} and drops the vertex
+// `drop` (the spliced diagonal midpoint).
+Poly glue(const Poly& a, const Poly& b, std::int64_t x, std::int64_t y, std::int64_t drop) {
+  auto rotate_to = [](std::vector<PV> v, std::int64_t first_ref, std::int64_t last_ref) {
+    // rotate so that v starts at first_ref and ends at last_ref (the edge last -> first is the
+    // shared one)
+    const size_t m = v.size();
+    for (size_t s = 0; s < m; ++s) {
+      if (v[s].ref == first_ref && v[(s + m - 1) % m].ref == last_ref) {
+        std::rotate(v.begin(), v.begin() + static_cast<std::ptrdiff_t>(s), v.end());
+        return v;
+      }
+    }
+    mismatch("glued polygons without a common edge");
+  };
+  // In a the edge runs p -> q, in b q -> p, for {p, q} = {x, y}.
+  std::int64_t p = x, q = y;
+  {
+    const size_t m = a.v.size();
+    bool found = false;
+    for (size_t s = 0; s < m && !found; ++s)
+      if (a.v[s].ref == y && a.v[(s + 1) % m].ref == x) found = true;
+    if (found) std::swap(p, q);
+  }
+  const std::vector<PV> ra = rotate_to(a.v, q, p);  // q ... p
+  const std::vector<PV> rb = rotate_to(b.v, p, q);  // p ... q
+  Poly out;
+  out.slot = a.slot;
+  out.tri = -1;
+  for (const PV& v : ra)
+    if (v.ref != drop) out.v.push_back(v);
+  for (size_t s = 1; s + 1 < rb.size(); ++s)
+    if (rb[s].ref != drop) out.v.push_back(rb[s]);
+  return out;
+}
+
+class LabelTetBuilder {
+ public:
+  LabelTetBuilder(const Volume& volume, LabelContour& lc, LabelTetStats& stats)
+      : geo_(volume.geometry), lc_(lc), stats_(stats) {
+    for (int a = 0; a < 3; ++a) {
+      n_[a] = lc.padded_dims[static_cast<size_t>(a)];
+      c_[a] = n_[a] - 1;
+      if (n_[a] * kLattice >= static_cast<double>(1 << kLatticeBits))
+        throw InputError("tetrahedralize_labels: the image is too large for the label tets (" +
+                         std::to_string(n_[a] - 2) + " samples along an axis)");
+    }
+    const Mat3 frame = geo_.direction * geo_.spacing.asDiagonal();
+    flip_ = frame.determinant() < 0;
+    points_ = lc.mesh.points;
+    grid_id_.assign(static_cast<size_t>(n_[0] * n_[1] * n_[2]), -1);
+    // Label-surface points on edges and faces, by lattice key.
+    for (size_t v = 0; v < lc.vertex_kind.size(); ++v) {
+      const auto kind = lc.vertex_kind[v];
+      if (kind == LabelContour::kEdgeVertex || kind == LabelContour::kFaceVertex)
+        global_.emplace(key_of(lattice_of(lc.padded_index[v])), static_cast<std::int32_t>(v));
+    }
+    // The cell entry of every crossed cell, and the triangles of each entry (contiguous: labels_dc
+    // emits a cell's points, then its triangles, cell after cell; the cone vertex comes first).
+    entry_of_.assign(static_cast<size_t>(c_[0] * c_[1] * c_[2]), -1);
+    for (size_t e = 0; e < lc.cells.size(); ++e)
+      entry_of_[static_cast<size_t>(lc.cells[e].cell)] = static_cast<std::int32_t>(e);
+    tri_begin_.assign(lc.cells.size() + 1, 0);
+    std::vector<std::int32_t> first(lc.cells.size());
+    for (size_t e = 0; e < lc.cells.size(); ++e) first[e] = lc.cells[e].first_vertex;
+    std::ptrdiff_t previous = 0;
+    for (size_t t = 0; t < lc.mesh.tris.size(); ++t) {
+      const std::int32_t apex = lc.mesh.tris.cells[t][0];
+      const std::ptrdiff_t e = std::upper_bound(first.begin(), first.end(), apex) - first.begin() - 1;
+      if (e < previous) mismatch("triangles out of cell order");
+      const auto& c = lc.cells[static_cast<size_t>(e)];
+      if (apex >= c.first_vertex + c.vertex_count)
+        mismatch("a triangle whose first vertex is not in its cell");
+      previous = e;
+      ++tri_begin_[static_cast<size_t>(e) + 1];
+    }
+    for (size_t e = 1; e <= lc.cells.size(); ++e) tri_begin_[e] += tri_begin_[e - 1];
+  }
+
+  void run() {
+    for (std::int64_t k = 0; k < c_[2]; ++k)
+      for (std::int64_t j = 0; j < c_[1]; ++j)
+        for (std::int64_t i = 0; i < c_[0]; ++i) {
+          bool any = false;
+          for (int b = 0; b < 8 && !any; ++b)
+            any = lab(i + corner_bit(b, 0), j + corner_bit(b, 1), k + corner_bit(b, 2)) != 0;
+          if (!any) continue;
+          const std::int32_t e = entry_of_[static_cast<size_t>(cell_flat(i, j, k))];
+          base_[0] = i;
+          base_[1] = j;
+          base_[2] = k;
+          if (e >= 0 && lc_.cells[static_cast<size_t>(e)].tets) {
+            tet_cell(e);
+            ++stats_.tet_cells;
+          } else {
+            cone_cell(e);
+            ++(e >= 0 ? stats_.cone_cells : stats_.plain_cells);
+          }
+        }
+  }
+
+  std::vector<Vec3>& points() { return points_; }
+  std::vector<Tet>& tets() { return tets_; }
+  std::vector<std::int32_t>& materials() { return material_; }
+
+ private:
+  std::int64_t flat(std::int64_t i, std::int64_t j, std::int64_t k) const {
+    return i + n_[0] * (j + n_[1] * k);
+  }
+  std::int64_t cell_flat(std::int64_t i, std::int64_t j, std::int64_t k) const {
+    return i + c_[0] * (j + c_[1] * k);
+  }
+  std::int32_t lab(std::int64_t i, std::int64_t j, std::int64_t k) const {
+    return lc_.padded_labels[static_cast<size_t>(flat(i, j, k))];
+  }
+  bool is_tet_cell(std::int64_t i, std::int64_t j, std::int64_t k) const {
+    if (i < 0 || j < 0 || k < 0 || i >= c_[0] || j >= c_[1] || k >= c_[2]) return false;
+    const std::int32_t e = entry_of_[static_cast<size_t>(cell_flat(i, j, k))];
+    return e >= 0 && lc_.cells[static_cast<size_t>(e)].tets;
+  }
+
+  PV grid_pv(std::int64_t i, std::int64_t j, std::int64_t k) const {
+    return {-(flat(i, j, k) + 1), {i * 24, j * 24, k * 24}};
+  }
+  PV surface_pv(const L3& at) const {
+    const auto it = global_.find(key_of(at));
+    if (it == global_.end()) mismatch("no label-surface point on an edge or face that needs one");
+    return {it->second, at};
+  }
+  PV inner_pv(const L3& at) const {
+    const std::uint64_t key = key_of(at);
+    for (const auto& e : inner_)
+      if (e.first == key) return {e.second, at};
+    mismatch("no inner point of a tet cell where one is needed");
+  }
+  static L3 mid(const L3& a, const L3& b) {
+    return {(a.x + b.x) / 2, (a.y + b.y) / 2, (a.z + b.z) / 2};
+  }
+  static L3 centroid3(const L3& a, const L3& b, const L3& c) {
+    return {(a.x + b.x + c.x) / 3, (a.y + b.y + c.y) / 3, (a.z + b.z + c.z) / 3};
+  }
+
+  // Face of axis a whose lowest corner is padded sample (b0, b1, b2), seen from +a: its pieces
+  // triangulated, and its segments (slots 0-3).
+  void face_pieces(int a, const std::int64_t b[3], bool triangle_mode, std::vector<FaceTri>& tris,
+                   std::vector<FaceSeg>& segs) {
+    const int p = (a + 1) % 3, q = (a + 2) % 3;
+    PV corner[4];
+    std::int32_t labs[4];
+    for (int x = 0; x < 4; ++x) {
+      std::int64_t s[3] = {b[0], b[1], b[2]};
+      s[p] += kSlotUV[x][0];
+      s[q] += kSlotUV[x][1];
+      corner[x] = grid_pv(s[0], s[1], s[2]);
+      labs[x] = lab(s[0], s[1], s[2]);
+    }
+    PV edge[4];
+    for (int x = 0; x < 4; ++x)
+      if (labs[x] != labs[(x + 1) % 4]) edge[x] = surface_pv(mid(corner[x].at, corner[(x + 1) % 4].at));
+    const int d = face_diagonal(labs);
+    const bool diagonal_crossed = labs[d] != labs[d + 2];
+    PV diag;
+    if (diagonal_crossed) {
+      // Spliced out of the surface unless the face is in triangle mode: then only a placeholder.
+      const L3 at = mid(corner[d].at, corner[d + 2].at);
+      diag = triangle_mode ? surface_pv(at) : PV{kSplicedRef, at};
+    }
+    polys_.clear();
+    segs.clear();
+    for (int t = 0; t < 2; ++t) {
+      const int* c = kFaceTriangles[d][t];
+      PV tc[3], te[3], junction;
+      std::int32_t tl[3];
+      int slot[3];
+      for (int v = 0; v < 3; ++v) {
+        tc[v] = corner[c[v]];
+        tl[v] = labs[c[v]];
+        slot[v] = c[v];
+      }
+      for (int v = 0; v < 3; ++v) {
+        const int x = c[v], y = c[(v + 1) % 3];
+        if (tl[v] == tl[(v + 1) % 3]) continue;
+        if ((x + 1) % 4 == y) {
+          te[v] = edge[x];
+        } else if ((y + 1) % 4 == x) {
+          te[v] = edge[y];
+        } else {
+          te[v] = diag;
+        }
+      }
+      if (tl[0] != tl[1] && tl[1] != tl[2] && tl[2] != tl[0])
+        junction = surface_pv(centroid3(tc[0].at, tc[1].at, tc[2].at));
+      triangle_pieces(tc, tl, slot, te, junction, t, polys_, segs);
+    }
+    if (!triangle_mode && diagonal_crossed) {
+      // The diagonal's midpoint is spliced out: the pieces at its two ends are glued across it,
+      // and its two segments become one.
+      for (int end : {d, d + 2}) {
+        int pa = -1, pb = -1;
+        for (size_t s = 0; s < polys_.size(); ++s) {
+          if (!has_ref(polys_[s], corner[end].ref)) continue;
+          (polys_[s].tri == 0 ? pa : pb) = static_cast<int>(s);
+        }
+        if (pa < 0 || pb < 0) mismatch("a crossed diagonal without pieces on both sides");
+        Poly g = glue(polys_[static_cast<size_t>(pa)], polys_[static_cast<size_t>(pb)],
+                      corner[end].ref, diag.ref, diag.ref);
+        g.slot = end;
+        polys_[static_cast<size_t>(pa)] = std::move(g);
+        polys_.erase(polys_.begin() + pb);
+      }
+      int sa = -1, sb = -1;
+      for (size_t s = 0; s < segs.size(); ++s)
+        if (segs[s].u == diag.ref || segs[s].w == diag.ref) (sa < 0 ? sa : sb) = static_cast<int>(s);
+      if (sb < 0) mismatch("a crossed diagonal without two segments");
+      auto reverse = [](FaceSeg& s) {
+        std::swap(s.u, s.w);
+        std::swap(s.left, s.right);
+      };
+      FaceSeg& x = segs[static_cast<size_t>(sa)];
+      FaceSeg y = segs[static_cast<size_t>(sb)];
+      if (x.u == diag.ref) reverse(x);
+      if (y.w == diag.ref) reverse(y);
+      x.w = y.w;
+      x.tri = -1;
+      segs.erase(segs.begin() + sb);
+    }
+    std::int64_t normal[3] = {0, 0, 0};
+    normal[a] = 1;
+    tris.clear();
+    for (const Poly& poly : polys_) triangulate(poly, normal, tris);
+  }
+
+  // The cell's triangles (lo, hi, apex) sorted, for matching segments.
+  void load_cell_triangles(std::int32_t e) {
+    cell_tris_.clear();
+    if (e < 0) return;
+    for (std::int64_t t = tri_begin_[static_cast<size_t>(e)]; t < tri_begin_[static_cast<size_t>(e) + 1];
+         ++t) {
+      const auto& c = lc_.mesh.tris.cells[static_cast<size_t>(t)];
+      cell_tris_.push_back({std::min(c[1], c[2]), std::max(c[1], c[2]), c[0]});
+    }
+    std::sort(cell_tris_.begin(), cell_tris_.end());
+  }
+  // The apex of the cell's triangle over segment (u, w) (apex < 0: the only one).
+  std::int32_t find_apex(std::int64_t u, std::int64_t w, std::int32_t apex) const {
+    const std::int32_t lo = static_cast<std::int32_t>(std::min(u, w)),
+                       hi = static_cast<std::int32_t>(std::max(u, w));
+    auto it = std::lower_bound(cell_tris_.begin(), cell_tris_.end(),
+                               std::array<std::int32_t, 3>{lo, hi, std::numeric_limits<std::int32_t>::min()});
+    std::int32_t found = -1;
+    int count = 0;
+    for (; it != cell_tris_.end() && (*it)[0] == lo && (*it)[1] == hi; ++it) {
+      if (apex >= 0 && (*it)[2] != apex) continue;
+      found = (*it)[2];
+      ++count;
+    }
+    if (count != 1) mismatch("a segment without exactly one surface triangle in its cell");
+    return found;
+  }
+
+  std::int32_t resolve(const PV& v) {
+    if (v.ref >= 0) return static_cast<std::int32_t>(v.ref);
+    if (v.ref == kCentreRef) {
+      if (centre_id_ < 0) {
+        centre_id_ = add_index_point(Vec3(base_[0] + 0.5, base_[1] + 0.5, base_[2] + 0.5));
+      }
+      return centre_id_;
+    }
+    const std::int64_t s = -(v.ref + 1);
+    std::int32_t& id = grid_id_[static_cast<size_t>(s)];
+    if (id < 0) {
+      id = add_index_point(Vec3(static_cast<double>(v.at.x) / kLattice,
+                                static_cast<double>(v.at.y) / kLattice,
+                                static_cast<double>(v.at.z) / kLattice));
+    }
+    return id;
+  }
+  std::int32_t add_index_point(const Vec3& padded) {
+    points_.push_back(geo_.to_physical(padded - Vec3::Ones()));
+    return static_cast<std::int32_t>(points_.size() - 1);
+  }
+  Vec3 index_point(std::int32_t id) const {
+    if (static_cast<size_t>(id) < lc_.padded_index.size()) return lc_.padded_index[static_cast<size_t>(id)];
+    return geo_.to_index(points_[static_cast<size_t>(id)]) + Vec3::Ones();
+  }
+
+  // The tet over outward face (f0, f1, f2) from x, in physical orientation.
+  Tet make_tet(std::int32_t f0, std::int32_t f1, std::int32_t f2, std::int32_t x) const {
+    return flip_ ? Tet{f2, f0, f1, x} : Tet{f0, f2, f1, x};
+  }
+  bool positive(const Tet& t) const {
+    return orient3d(points_[static_cast<size_t>(t[0])], points_[static_cast<size_t>(t[1])],
+                    points_[static_cast<size_t>(t[2])], points_[static_cast<size_t>(t[3])]) > 0;
+  }
+  void emit(const Tet& t, std::int32_t material) {
+    if (!positive(t)) ++stats_.non_positive_tets;
+    tets_.push_back(t);
+    material_.push_back(material);
+  }
+
+  struct Region {
+    std::int32_t label = 0;
+    std::vector<std::array<PV, 3>> faces;                // outward
+    std::vector<std::int32_t> apexes;                    // distinct
+    std::vector<std::array<std::int32_t, 3>> sheets;     // outward surface triangles
+  };
+
+  // Corner regions of a cell: corners joined by an equal-label edge or chosen diagonal.
+  void corner_regions(const std::int32_t lab8[8], int region[8]) const {
+    for (int b = 0; b < 8; ++b) region[b] = b;
+    auto find = [&](int x) {
+      while (region[x] != x) x = region[x];
+      return x;
+    };
+    auto unite = [&](int x, int y) {
+      x = find(x);
+      y = find(y);
+      if (x != y) region[std::max(x, y)] = std::min(x, y);
+    };
+    for (int b = 0; b < 8; ++b)
+      for (int a = 0; a < 3; ++a)
+        if (!corner_bit(b, a) && lab8[b] == lab8[b | (1 << a)]) unite(b, b | (1 << a));
+    for (int a = 0; a < 3; ++a)
+      for (int s = 0; s < 2; ++s) {
+        std::int32_t l[4];
+        int corner[4];
+        for (int x = 0; x < 4; ++x) {
+          corner[x] = face_slot_corner(a, s, x);
+          l[x] = lab8[corner[x]];
+        }
+        const int d = face_diagonal(l);
+        if (l[d] == l[d + 2]) unite(corner[d], corner[d + 2]);
+      }
+    for (int b = 0; b < 8; ++b) region[b] = find(b);
+  }
+
+  void cell_labels(std::int32_t lab8[8]) const {
+    for (int b = 0; b < 8; ++b)
+      lab8[b] = lab(base_[0] + corner_bit(b, 0), base_[1] + corner_bit(b, 1), base_[2] + corner_bit(b, 2));
+  }
+
+  // A cone cell (entry e) or a cell no interface crosses (e < 0).
+  void cone_cell(std::int32_t e) {
+    centre_id_ = -1;
+    std::int32_t lab8[8];
+    cell_labels(lab8);
+    int region[8];
+    corner_regions(lab8, region);
+    Region regions[8];
+    for (int b = 0; b < 8; ++b) regions[b].label = lab8[b];
+    load_cell_triangles(e);
+    size_t matched = 0;
+    for (int a = 0; a < 3; ++a)
+      for (int s = 0; s < 2; ++s) {
+        std::int64_t fb[3] = {base_[0], base_[1], base_[2]};
+        fb[a] += s;
+        std::int64_t nb[3] = {base_[0], base_[1], base_[2]};
+        nb[a] += s ? 1 : -1;
+        face_pieces(a, fb, is_tet_cell(nb[0], nb[1], nb[2]), face_tris_, face_segs_);
+        for (const FaceTri& f : face_tris_) {
+          const int corner = face_slot_corner(a, s, f.slot);
+          if (lab8[corner] == 0) continue;
+          Region& r = regions[region[corner]];
+          r.faces.push_back(s ? std::array<PV, 3>{f.v[0], f.v[1], f.v[2]}
+                              : std::array<PV, 3>{f.v[0], f.v[2], f.v[1]});
+        }
+        for (const FaceSeg& sg : face_segs_) {
+          int l = face_slot_corner(a, s, sg.left), r = face_slot_corner(a, s, sg.right);
+          if (s == 0) std::swap(l, r);  // seen from outside the cell
+          const std::int32_t apex = find_apex(sg.u, sg.w, -1);
+          ++matched;
+          const auto u = static_cast<std::int32_t>(sg.u), w = static_cast<std::int32_t>(sg.w);
+          for (int side = 0; side < 2; ++side) {
+            const int corner = side ? r : l;
+            if (lab8[corner] == 0) continue;
+            Region& rg = regions[region[corner]];
+            if (std::find(rg.apexes.begin(), rg.apexes.end(), apex) == rg.apexes.end())
+              rg.apexes.push_back(apex);
+            // A segment with the region on its left is coned as (apex, w, u), facing out of it.
+            rg.sheets.push_back(side ? std::array<std::int32_t, 3>{apex, u, w}
+                                     : std::array<std::int32_t, 3>{apex, w, u});
+          }
+        }
+      }
+    if (matched != cell_tris_.size()) mismatch("surface triangles of a cell without a segment");
+    for (int b = 0; b < 8; ++b) {
+      if (region[b] != b || lab8[b] == 0) continue;
+      Region& r = regions[b];
+      if (r.apexes.size() <= 1) {
+        std::int32_t apex = -1;
+        if (r.apexes.empty()) {
+          if (e >= 0) mismatch("a label region of a crossed cell touching no interface");
+          apex = resolve({kCentreRef, {}});
+        } else {
+          apex = r.apexes[0];
+        }
+        for (const auto& f : r.faces) emit(make_tet(resolve(f[0]), resolve(f[1]), resolve(f[2]), apex), r.label);
+      } else {
+        fan_region(r);
+      }
+    }
+  }
+
+  // A region touching several components: one added point coned to all its faces.
+  void fan_region(const Region& r) {
+    std::vector<std::array<std::int32_t, 3>> faces;
+    for (const auto& f : r.faces) faces.push_back({resolve(f[0]), resolve(f[1]), resolve(f[2])});
+    faces.insert(faces.end(), r.sheets.begin(), r.sheets.end());
+    Vec3 face_mean = Vec3::Zero(), apex_mean = Vec3::Zero();
+    int count = 0;
+    for (const auto& f : faces)
+      for (std::int32_t v : f) {
+        face_mean += index_point(v);
+        ++count;
+      }
+    face_mean /= count;
+    for (std::int32_t v : r.apexes) apex_mean += index_point(v);
+    apex_mean /= static_cast<double>(r.apexes.size());
+    const Vec3 centre(base_[0] + 0.5, base_[1] + 0.5, base_[2] + 0.5);
+    std::vector<Vec3> candidates{face_mean, 0.5 * (face_mean + centre), centre,
+                                 0.5 * (face_mean + apex_mean), apex_mean};
+    for (double z : {0.5, 0.3, 0.7, 0.15, 0.85})
+      for (double y : {0.5, 0.3, 0.7, 0.15, 0.85})
+        for (double x : {0.5, 0.3, 0.7, 0.15, 0.85})
+          candidates.push_back(Vec3(base_[0] + x, base_[1] + y, base_[2] + z));
+    // The component vertices themselves first (no added point: their own triangles drop out),
+    // then added points.
+    std::vector<Tet> split;
+    for (std::int32_t v : r.apexes) {
+      split.clear();
+      bool ok = true;
+      for (const auto& f : faces) {
+        if (f[0] == v || f[1] == v || f[2] == v) continue;
+        split.push_back(make_tet(f[0], f[1], f[2], v));
+        if (!positive(split.back())) {
+          ok = false;
+          break;
+        }
+      }
+      if (ok) {
+        ++stats_.apex_fans;
+        for (const Tet& t : split) emit(t, r.label);
+        return;
+      }
+    }
+    const std::int32_t id = add_index_point(candidates[0]);
+    for (const Vec3& c : candidates) {
+      points_.back() = geo_.to_physical(c - Vec3::Ones());
+      split.clear();
+      bool ok = true;
+      for (const auto& f : faces) {
+        split.push_back(make_tet(f[0], f[1], f[2], id));
+        if (!positive(split.back())) {
+          ok = false;
+          break;
+        }
+      }
+      if (ok) break;
+      split.clear();
+    }
+    if (split.empty()) {
+      points_.back() = geo_.to_physical(candidates[0] - Vec3::Ones());
+      for (const auto& f : faces) split.push_back(make_tet(f[0], f[1], f[2], id));
+    }
+    ++stats_.added_points;
+    for (const Tet& t : split) emit(t, r.label);
+  }
+
+  // The pieces of the triangle (x, y, centre) of a tet cell in its canonical view (x < y).
+  void inner_face_pieces(const PV cpv[9], const std::int32_t lab9[9], int x, int y) {
+    const PV c[3] = {cpv[x], cpv[y], cpv[8]};
+    const std::int32_t l[3] = {lab9[x], lab9[y], lab9[8]};
+    const int slot[3] = {x, y, 8};
+    PV e[3], junction;
+    if (l[0] != l[1]) e[0] = surface_pv(mid(c[0].at, c[1].at));  // a grid edge or a diagonal
+    if (l[1] != l[2]) e[1] = inner_pv(mid(c[1].at, c[2].at));
+    if (l[2] != l[0]) e[2] = inner_pv(mid(c[2].at, c[0].at));
+    if (l[0] != l[1] && l[1] != l[2] && l[2] != l[0]) junction = inner_pv(centroid3(c[0].at, c[1].at, c[2].at));
+    polys_.clear();
+    inner_segs_.clear();
+    triangle_pieces(c, l, slot, e, junction, 0, polys_, inner_segs_);
+    // Normal of the canonical view: (y - x) x (centre - x).
+    const L3 u{c[1].at.x - c[0].at.x, c[1].at.y - c[0].at.y, c[1].at.z - c[0].at.z};
+    const L3 w{c[2].at.x - c[0].at.x, c[2].at.y - c[0].at.y, c[2].at.z - c[0].at.z};
+    const std::int64_t normal[3] = {u.y * w.z - u.z * w.y, u.z * w.x - u.x * w.z, u.x * w.y - u.y * w.x};
+    inner_tris_.clear();
+    for (const Poly& poly : polys_) triangulate(poly, normal, inner_tris_);
+  }
+
+  void tet_cell(std::int32_t e) {
+    centre_id_ = -1;
+    const LabelContour::Cell& cell = lc_.cells[static_cast<size_t>(e)];
+    std::int32_t lab9[9];
+    cell_labels(lab9);
+    lab9[8] = cell.centre_label;
+    PV cpv[9];
+    for (int b = 0; b < 8; ++b)
+      cpv[b] = grid_pv(base_[0] + corner_bit(b, 0), base_[1] + corner_bit(b, 1), base_[2] + corner_bit(b, 2));
+    cpv[8] = {kCentreRef, {base_[0] * 24 + 12, base_[1] * 24 + 12, base_[2] * 24 + 12}};
+    inner_.clear();
+    for (std::int32_t v = cell.first_vertex; v < cell.first_vertex + cell.vertex_count; ++v)
+      inner_.emplace_back(key_of(lattice_of(lc_.padded_index[static_cast<size_t>(v)])), v);
+    load_cell_triangles(e);
+    size_t matched = 0;
+    for (int a = 0; a < 3; ++a)
+      for (int s = 0; s < 2; ++s) {
+        std::int64_t fb[3] = {base_[0], base_[1], base_[2]};
+        fb[a] += s;
+        face_pieces(a, fb, true, face_tris_, face_segs_);
+        int sc[4];
+        std::int32_t fl[4];
+        for (int x = 0; x < 4; ++x) {
+          sc[x] = face_slot_corner(a, s, x);
+          fl[x] = lab9[sc[x]];
+        }
+        const int d = face_diagonal(fl);
+        for (int t = 0; t < 2; ++t) {
+          const int* c = kFaceTriangles[d][t];
+          const int oc[3] = {sc[c[0]], s ? sc[c[1]] : sc[c[2]], s ? sc[c[2]] : sc[c[1]]};
+          // Outward faces of this tetrahedron with the corner that gives their label.
+          std::vector<std::pair<std::array<PV, 3>, int>> faces;
+          std::vector<std::pair<std::int64_t, std::int64_t>> segs;
+          for (const FaceTri& f : face_tris_) {
+            if (f.tri != t) continue;
+            faces.push_back({s ? std::array<PV, 3>{f.v[0], f.v[1], f.v[2]}
+                               : std::array<PV, 3>{f.v[0], f.v[2], f.v[1]},
+                             sc[f.slot]});
+          }
+          for (const FaceSeg& sg : face_segs_)
+            if (sg.tri == t) segs.push_back({sg.u, sg.w});
+          for (int k = 0; k < 3; ++k) {
+            const int x = oc[k], y = oc[(k + 1) % 3];  // outward inner face (y, x, centre)
+            const int lo = std::min(x, y), hi = std::max(x, y);
+            inner_face_pieces(cpv, lab9, lo, hi);
+            const bool same = (y == lo);  // canonical (lo, hi, centre) is the outward order
+            for (const FaceTri& f : inner_tris_)
+              faces.push_back({same ? std::array<PV, 3>{f.v[0], f.v[1], f.v[2]}
+                                    : std::array<PV, 3>{f.v[0], f.v[2], f.v[1]},
+                               f.slot});
+            for (const FaceSeg& sg : inner_segs_) segs.push_back({sg.u, sg.w});
+          }
+          const bool uniform = lab9[oc[0]] == lab9[oc[1]] && lab9[oc[1]] == lab9[oc[2]] &&
+                               lab9[oc[2]] == lab9[8];
+          if (uniform) {
+            if (!segs.empty()) mismatch("segments on a tetrahedron of one label");
+            if (lab9[8] != 0)
+              emit(make_tet(resolve(cpv[oc[0]]), resolve(cpv[oc[1]]), resolve(cpv[oc[2]]),
+                            resolve(cpv[8])),
+                   lab9[8]);
+            continue;
+          }
+          const L3 g{(cpv[oc[0]].at.x + cpv[oc[1]].at.x + cpv[oc[2]].at.x + cpv[8].at.x) / 4,
+                     (cpv[oc[0]].at.y + cpv[oc[1]].at.y + cpv[oc[2]].at.y + cpv[8].at.y) / 4,
+                     (cpv[oc[0]].at.z + cpv[oc[1]].at.z + cpv[oc[2]].at.z + cpv[8].at.z) / 4};
+          const std::int32_t apex = static_cast<std::int32_t>(inner_pv(g).ref);
+          for (const auto& sg : segs) {
+            find_apex(sg.first, sg.second, apex);
+            ++matched;
+          }
+          for (const auto& f : faces) {
+            const std::int32_t label = lab9[f.second];
+            if (label == 0) continue;
+            emit(make_tet(resolve(f.first[0]), resolve(f.first[1]), resolve(f.first[2]), apex), label);
+          }
+        }
+      }
+    if (matched != cell_tris_.size()) mismatch("surface triangles of a tet cell without a segment");
+  }
+
+  const GridGeometry& geo_;
+  LabelContour& lc_;
+  LabelTetStats& stats_;
+  std::int64_t n_[3] = {0, 0, 0}, c_[3] = {0, 0, 0};
+  bool flip_ = false;
+  std::vector<Vec3> points_;
+  std::vector<Tet> tets_;
+  std::vector<std::int32_t> material_;
+  std::vector<std::int32_t> grid_id_;
+  std::unordered_map<std::uint64_t, std::int32_t> global_;
+  std::vector<std::int32_t> entry_of_;
+  std::vector<std::int64_t> tri_begin_;
+  std::vector<std::array<std::int32_t, 3>> cell_tris_;
+  std::vector<std::pair<std::uint64_t, std::int32_t>> inner_;
+  std::vector<Poly> polys_;
+  std::vector<FaceTri> face_tris_, inner_tris_;
+  std::vector<FaceSeg> face_segs_, inner_segs_;
+  std::int64_t base_[3] = {0, 0, 0};
+  std::int32_t centre_id_ = -1;
+};
+
+double seconds_since(std::chrono::steady_clock::time_point t) {
+  return std::chrono::duration<double>(std::chrono::steady_clock::now() - t).count();
+}
+
+}  // namespace
+
+Mesh tetrahedralize_labels(const Volume& volume, const LabelTetOptions& options,
+                           LabelTetStats* stats, Mesh* surface) {
+  const auto start = std::chrono::steady_clock::now();
+  LabelTetStats local;
+  LabelContourOptions lo;
+  lo.labels = options.labels;
+  if (volume.is_labels()) {
+    std::vector<std::int32_t> present = labels_present(volume);
+    present.erase(std::remove(present.begin(), present.end(), 0), present.end());
+    if (present.size() == 1) {
+      throw InputError("tet --labels: the label image holds one label only (" +
+                       std::to_string(present[0]) +
+                       " besides the background 0), so there are no interfaces to mesh; use "
+                       "tet --iso for one region");
+    }
+  }
+  LabelContour lc = contour_labels(volume, lo);
+  local.seconds_contour = seconds_since(start);
+  const auto tets_start = std::chrono::steady_clock::now();
+  local.surface_points = static_cast<std::int64_t>(lc.mesh.points.size());
+  local.surface_triangles = static_cast<std::int64_t>(lc.mesh.tris.size());
+  for (std::int32_t o : lc.mesh.tris.other_material) (o >= 0 ? local.interface_triangles : local.boundary_triangles)++;
+
+  LabelTetBuilder builder(volume, lc, local);
+  builder.run();
+  Mesh mesh;
+  mesh.points = std::move(builder.points());
+  mesh.tets.cells = std::move(builder.tets());
+  mesh.tets.material = std::move(builder.materials());
+  mesh.point_tags.assign(mesh.points.size(), 0);
+  for (size_t t = 0; t < lc.mesh.tris.size(); ++t) {
+    const std::uint32_t tag = lc.mesh.tris.other_material[t] >= 0 ? kTagInterface : kTagBoundary;
+    for (std::int32_t v : lc.mesh.tris.cells[t]) mesh.point_tags[static_cast<size_t>(v)] |= tag;
+  }
+  local.points = static_cast<std::int64_t>(mesh.points.size());
+  local.tets = static_cast<std::int64_t>(mesh.tets.size());
+  local.seconds_tets = seconds_since(tets_start);
+  if (surface != nullptr) *surface = std::move(lc.mesh);
+  if (stats != nullptr) *stats = local;
+  return mesh;
+}
+
+}  // namespace octomesh

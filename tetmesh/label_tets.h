@@ -1,0 +1,75 @@
+// Multi-material tetrahedral meshes of a label image, conforming at the interfaces of the label
+// surface of contour/labels_dc.h (the same points, its triangles as the faces between materials).
+//
+// The label surface is made of triangles that join a vertex inside a cell (a "cone" cell's
+// component vertex, or the centroid of one of the 12 tetrahedra of a pinched "tet" cell) to a
+// segment of the interface graph on that cell's (or tetrahedron's) boundary. The graph splits
+// every cell face into polygons, one per label piece, each holding one or more corners of that
+// label. So the tets are built cell by cell, by cones over these face polygons:
+//  - every cell face is cut into polygons exactly as labels_dc cuts it (the documented diagonal,
+//    edge midpoints, three-label junctions; the diagonal's midpoint kept next to tet cells and
+//    spliced out elsewhere), and each polygon is triangulated by a rule that depends on the face
+//    only (fans from a corner for the convex pieces, ear clipping of the two pieces glued across
+//    a spliced diagonal), so the two cells of a face use the same triangles;
+//  - a cone cell's label region (its corners joined by equal-label edges and diagonals) that
+//    touches one component is the cone from that component's vertex over the region's face
+//    triangles (the vertex lies strictly inside the cell, so every such tet is positive, and its
+//    sides over the graph segments are exactly the surface triangles); a region that touches two
+//    or more components gets one added point, coned to its face triangles and to the surface
+//    triangles of those components on its side (the first candidate position where every tet is
+//    positive); a cell no interface crosses gets its centre as the vertex (12 tets);
+//  - a tet cell's 12 tetrahedra are treated alike: each is the cone from its centroid over the
+//    polygons of its four faces (marching triangles with the cell centre's label), or itself
+//    when its four corners share a label.
+// Regions of label 0 (the background, and the labels not selected) get no tets. Every surface
+// segment is checked against the surface's triangles of that cell (MeshingError on a mismatch).
+// Cells are independent, so the mesh is conforming (every interior face in two tets), the faces
+// between two materials are exactly the surface's interface triangles and the boundary is
+// exactly its background triangles.
+#pragma once
+
+#include <cstdint>
+#include <vector>
+
+#include "mesh/mesh.h"
+#include "volumes/volume.h"
+
+namespace octomesh {
+
+struct LabelTetOptions {
+  /// The labels to mesh (none: every non-zero label of the image). The others become background.
+  std::vector<std::int32_t> labels;
+};
+
+struct LabelTetStats {
+  std::int64_t points = 0;
+  std::int64_t surface_points = 0;     // = the label surface's points (ids 0 .. surface_points-1)
+  std::int64_t surface_triangles = 0;  // all of the label surface
+  std::int64_t interface_triangles = 0;   // of those, between two meshed labels
+  std::int64_t boundary_triangles = 0;    // between a meshed label and the background
+  std::int64_t tets = 0;
+  std::int64_t cone_cells = 0, tet_cells = 0, plain_cells = 0;  // plain: no interface inside
+  std::int64_t apex_fans = 0;     // regions of a cone cell touching several components, fanned
+                                  // from one of their component vertices
+  std::int64_t added_points = 0;  // ... fanned from an added point
+  std::int64_t non_positive_tets = 0;  // left at the end (exact orient3d); 0 on every input tested
+  double seconds_contour = 0.0;
+  double seconds_tets = 0.0;
+};
+
+/// The tets of every label region of `volume` (options.labels, or all non-zero labels), in
+/// physical coordinates (mm); material = the label of each tet. Points: first the points of
+/// contour_labels(volume, {options.labels}).mesh, in the same order and at the same positions
+/// (tagged kTagInterface when on a triangle between two meshed labels, kTagBoundary when on one
+/// between a meshed label and the background), then the voxel centres, cell centres and added
+/// points. The mesh has tets only. When `surface` is given it receives that label surface.
+/// Throws what contour_labels throws (InputError: not a label image, negative labels, unknown
+/// or background labels asked for, nothing but background), and InputError when the image holds
+/// one non-zero label only (a mask, not a label image: use `tet --iso` for one region; one
+/// label chosen by options.labels from an image of several is meshed); MeshingError when the
+/// surface does not match the cells.
+/// `stats` may be null.
+Mesh tetrahedralize_labels(const Volume& volume, const LabelTetOptions& options = {},
+                           LabelTetStats* stats = nullptr, Mesh* surface = nullptr);
+
+}  // namespace octomesh
