@@ -98,9 +98,9 @@ VolumeCheck expect_valid_and_matching(const GridField& field, const TetOptions& 
     EXPECT_LT(check.total_volume, s.enclosed_volume * (1.0 + 1e-9));
     EXPECT_GT(check.total_volume, s.enclosed_volume * (1.0 - 1e-3));
   }
-  // Tet count: two per quad (one per triangle), four per diamond, plus the fans.
+  // Tet count: two per quad (one per triangle), four per diamond, the bands' tets, plus the fans.
   if (stats.steiner_points == 0 && stats.split_across == 0 && stats.cavities == 0) {
-    EXPECT_EQ(stats.tets, stats.boundary_triangles + stats.diamond_ring_points);
+    EXPECT_EQ(stats.tets, stats.boundary_triangles + stats.diamond_ring_points + stats.band_tets);
   }
   return check;
 }

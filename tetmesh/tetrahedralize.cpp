@@ -2,11 +2,13 @@
 
 #include <tbb/parallel_for.h>
 
+#include <Eigen/Geometry>
 #include <Eigen/LU>
 #include <algorithm>
 #include <chrono>
 #include <cmath>
 #include <cstring>
+#include <limits>
 #include <sstream>
 #include <unordered_map>
 #include <unordered_set>
@@ -94,26 +96,23 @@ class TetBuilder {
     ++stats_->unresolved_pyramids;
   }
 
-  // The pyramid of a sign-change edge whose side faces use other points than the surface
-  // vertices `ring` (the base): the side face of ring edge q -> q + 1 is (apex, at[q][0],
-  // at[q][1]), at[q][0] in ring cell q and at[q][1] in ring cell q + 1 (the points its slot uses,
-  // see tetrahedralize_uniform). Where they differ from (ring[q], ring[q + 1]) the band between
-  // the side polygon and the base is closed by the triangles of the quad (v_{q+1}, v_q, a_q,
-  // a_{q+1}) (a triangle where one end agrees; a quad is split along its diagonal with the
-  // smaller end id), which the pyramid across the same surface edge shares; the element is
-  // fanned from the apex.
-  void pyramid_with_band(std::int32_t apex, bool apex_is_start, const std::int32_t* ring,
-                         const std::array<std::int32_t, 2>* at, int diagonal) {
+  // The tets of pyramid_with_band's fan from the apex (index-space orientation), and the faces
+  // of its cap (the base and the band, outward) in `faces`.
+  std::vector<Tet> band_fan(std::int32_t apex, bool apex_is_start, const std::int32_t* ring,
+                            const std::array<std::int32_t, 2>* at, int diagonal, int count,
+                            std::vector<Tri>* faces) const {
     std::vector<Tri> cap;
-    if (diagonal == 0) {
+    if (count == 3) {
+      cap.push_back({ring[0], ring[1], ring[2]});
+    } else if (diagonal == 0) {
       cap.push_back({ring[0], ring[1], ring[2]});
       cap.push_back({ring[0], ring[2], ring[3]});
     } else {
       cap.push_back({ring[1], ring[2], ring[3]});
       cap.push_back({ring[1], ring[3], ring[0]});
     }
-    for (int q = 0; q < 4; ++q) {
-      const int n = (q + 1) % 4;
+    for (int q = 0; q < count; ++q) {
+      const int n = (q + 1) % count;
       const std::int32_t vq = ring[q], vn = ring[n], rq = at[q][0], rn = at[q][1];
       if (rq == vq && rn == vn) continue;
       if (rn == vn) {
@@ -128,18 +127,48 @@ class TetBuilder {
         cap.push_back({vn, rq, rn});
       }
     }
-    std::vector<Tri> faces;  // outward, index-space orientation
     std::vector<Tet> fanned;
     for (Tri t : cap) {
       if (!apex_is_start) std::swap(t[1], t[2]);
-      faces.push_back(t);
+      if (faces != nullptr) faces->push_back(t);
       fanned.push_back({t[0], t[2], t[1], apex});
     }
-    if (commit_if_positive(fanned)) return;
+    return fanned;
+  }
+
+  // A tet in index-space orientation (as pyramid / diamond build them): positive, and a size-free
+  // shape measure (signed volume over the cube of the mean edge length; > 0 when positive).
+  bool positive_as_built(const Tet& t) const { return positive(oriented(t)); }
+  double shape_as_built(const Tet& t) const {
+    const Tet o = oriented(t);
+    const Vec3 &a = point(o[0]), &b = point(o[1]), &c = point(o[2]), &d = point(o[3]);
+    const double volume = (b - a).dot((c - a).cross(d - a)) / 6.0;
+    const double mean = ((b - a).norm() + (c - a).norm() + (d - a).norm() + (c - b).norm() +
+                         (d - b).norm() + (d - c).norm()) / 6.0;
+    return mean > 0.0 ? volume / (mean * mean * mean) : 0.0;
+  }
+
+  // The pyramid of a sign-change edge whose side faces use other points than the surface
+  // vertices `ring` (the base): the side face of ring edge q -> q + 1 is (apex, at[q][0],
+  // at[q][1]), at[q][0] in ring cell q and at[q][1] in ring cell q + 1 (the points its slot uses,
+  // see tetrahedralize_uniform). Where they differ from (ring[q], ring[q + 1]) the band between
+  // the side polygon and the base is closed by the triangles of the quad (v_{q+1}, v_q, a_q,
+  // a_{q+1}) (a triangle where one end agrees; a quad is split along its diagonal with the
+  // smaller end id), which the pyramid across the same surface edge shares; the element is
+  // fanned from the apex.
+  // `ring` has n = 3 or 4 distinct ids (the adaptive octree's 3-leaf rings give triangles).
+  void pyramid_with_band(std::int32_t apex, bool apex_is_start, const std::int32_t* ring,
+                         const std::array<std::int32_t, 2>* at, int diagonal, int count = 4) {
+    std::vector<Tri> faces;  // outward, index-space orientation
+    const std::vector<Tet> fanned = band_fan(apex, apex_is_start, ring, at, diagonal, count, &faces);
+    if (commit_if_positive(fanned)) {
+      stats_->band_tets += static_cast<std::int64_t>(fanned.size()) - (count - 2);
+      return;
+    }
     // The side polygon: per ring edge its two points, and between consecutive ring edges the
     // edge within their common cell where the two slots use different points of it.
     std::vector<std::int32_t> polygon;
-    for (int q = 0; q < 4; ++q) {
+    for (int q = 0; q < count; ++q) {
       for (std::int32_t v : at[q])
         if (polygon.empty() || polygon.back() != v) polygon.push_back(v);
     }
@@ -739,6 +768,7 @@ void tetrahedralize_adaptive(const GridField& field, const TetOptions& options, 
     std::vector<std::int32_t> ids;
     std::array<std::int8_t, 12> edge_vertex{};
     CornerVertices corner{};
+    Vec3 vertex = Vec3::Zero();  // index coordinates of the first vertex
     bool conflict = false;
     bool unknown = false;
   };
@@ -752,6 +782,7 @@ void tetrahedralize_adaptive(const GridField& field, const TetOptions& options, 
       if (c.ids.back() < 0) c.unknown = true;
     }
     c.edge_vertex = ls.edge_vertex;
+    if (!ls.vertices.empty()) c.vertex = ls.vertices[0];
     if (ls.vertices.size() <= 1) return;
     const Index3 o = tree.leaf_origin(l);
     const std::int64_t h = tree.leaf_size(l);
@@ -813,30 +844,87 @@ void tetrahedralize_adaptive(const GridField& field, const TetOptions& options, 
     return centre_id[l];
   };
 
+  // A crossed leaf that is the doubled leaf of a diamond's ring (an inside minimal edge along the
+  // middle line of one of its faces, finer leaves on the other side) would put its surface vertex
+  // on the wrong side of that edge when the vertex lies far from the middle of the face. Such a
+  // leaf gets one added point, its surface vertex moved onto the middle planes of the leaf that
+  // those edges need (bit a of mid_axes: the plane normal to axis a through the centre): there
+  // every diamond around such an edge winds around it. Diamonds and the side faces of pyramids
+  // use the added point; the pyramids keep the surface vertex in their base and close the band
+  // between the two (pyramid_with_band), like the uniform grid's added points.
+  std::vector<std::uint8_t> mid_axes(crossed.size(), 0);
   for (const MinimalEdge& e : edges) {
-    if (!e.start_inside && !e.end_inside) continue;
-    std::int32_t ring[4];
+    if (!e.start_inside || !e.end_inside) continue;
+    for (int q = 0; q < 4; ++q) {
+      if (e.ring[q] != e.ring[(q + 1) % 4]) continue;
+      const std::int32_t s = slot[static_cast<size_t>(e.ring[q])];
+      if (s < 0 || info[static_cast<size_t>(s)].ids.size() != 1) continue;
+      // Positions q, q + 1 share the side -v (q = 0), +u (1), +v (2) or -u (3): the leaf's
+      // middle plane through the edge is normal to u for q even, to v for q odd.
+      mid_axes[static_cast<size_t>(s)] |= static_cast<std::uint8_t>(1u << ((e.axis + 1 + q % 2) % 3));
+    }
+  }
+  std::vector<std::int32_t> band_id(crossed.size(), -1);
+  for (size_t s = 0; s < crossed.size(); ++s) {
+    if (mid_axes[s] == 0) continue;
+    const size_t l = crossed[s];
+    const Index3 o = tree.leaf_origin(l);
+    const double h = 0.5 * static_cast<double>(tree.leaf_size(l));
+    Vec3 at = info[s].vertex;
+    for (int a = 0; a < 3; ++a)
+      if (mid_axes[s] >> a & 1u) at[a] = Octree::to_index(Vec3::Constant(static_cast<double>(o[a]) + h))[a];
+    band_id[s] = out.add_point(g.to_physical(at));
+    ++stats.band_points;
+  }
+
+  // The ring of minimal edge e: per position the point in the surface (`base`) and the point
+  // that the side faces use (`side`).
+  auto ring_points = [&](const MinimalEdge& e, std::int32_t* base, std::int32_t* side) {
     for (int q = 0; q < 4; ++q) {
       const size_t l = static_cast<size_t>(e.ring[q]);
       const std::int32_t s = slot[l];
       if (s < 0) {
-        ring[q] = leaf_centre(l);
+        base[q] = side[q] = leaf_centre(l);
         continue;
       }
       const Crossed& c = info[static_cast<size_t>(s)];
       if (c.ids.size() == 1) {
-        ring[q] = c.ids[0];
+        base[q] = c.ids[0];
       } else if (e.sign_change()) {
-        ring[q] = c.ids[static_cast<size_t>(c.edge_vertex[4 * e.axis + kRingLocalEdge[q]])];
+        base[q] = c.ids[static_cast<size_t>(c.edge_vertex[4 * e.axis + kRingLocalEdge[q]])];
       } else {
         const Index3 o = tree.leaf_origin(l);
-        ring[q] = c.corner[corner_of(e.start, o)];
+        base[q] = c.corner[corner_of(e.start, o)];
       }
+      side[q] = band_id[static_cast<size_t>(s)] >= 0 ? band_id[static_cast<size_t>(s)] : base[q];
     }
-    std::int32_t poly[4];
+  };
+  struct PendingPyramid {
+    std::int32_t apex;
+    bool start_in;
+    int diagonal;
+    int count;
+    std::int32_t base[4];
+    std::int32_t side[4];
+  };
+  std::vector<PendingPyramid> pyramids;
+  struct PendingDiamond {
+    std::int32_t s, e;
+    int count;
+    std::int32_t ring[4];
+  };
+  std::vector<PendingDiamond> diamonds;
+  for (const MinimalEdge& e : edges) {
+    if (!e.start_inside && !e.end_inside) continue;
+    std::int32_t ring[4], side_ring[4];
+    ring_points(e, ring, side_ring);
+    std::int32_t poly[4], side[4];
     int m = 0;
     for (int q = 0; q < 4; ++q)
-      if (ring[q] != ring[(q + 3) % 4]) poly[m++] = ring[q];
+      if (ring[q] != ring[(q + 3) % 4]) {
+        side[m] = side_ring[q];
+        poly[m++] = ring[q];
+      }
     if (m < 3) surface_mismatch("a minimal edge with fewer than three ring points");
     Index3 end = e.start;
     end[e.axis] += std::int64_t{1} << (tree.voxel_level() - e.level);
@@ -853,14 +941,138 @@ void tetrahedralize_adaptive(const GridField& field, const TetOptions& options, 
       } else if (!has_tri(poly[0], poly[1], poly[2])) {
         surface_mismatch("a sign-change edge whose triangle is not in the surface");
       }
-      out.pyramid(lattice_vertex(e.start_inside ? e.start : end), e.start_inside, poly, m,
-                  diagonal);
-      ++stats.pyramids;
+      PendingPyramid pp;
+      pp.apex = lattice_vertex(e.start_inside ? e.start : end);
+      pp.start_in = e.start_inside;
+      pp.diagonal = diagonal;
+      pp.count = m;
+      std::copy(poly, poly + 4, pp.base);
+      std::copy(side, side + 4, pp.side);
+      pyramids.push_back(pp);
     } else {
-      out.diamond(lattice_vertex(e.start), lattice_vertex(end), poly, m);
-      ++stats.diamonds;
-      stats.diamond_ring_points += m;
+      std::int32_t dpoly[4];
+      int dm = 0;
+      for (int q = 0; q < 4; ++q)
+        if (side_ring[q] != side_ring[(q + 3) % 4]) dpoly[dm++] = side_ring[q];
+      if (dm < 3) surface_mismatch("a minimal edge with fewer than three ring points");
+      PendingDiamond pd;
+      pd.s = lattice_vertex(e.start);
+      pd.e = lattice_vertex(end);
+      pd.count = dm;
+      std::copy(dpoly, dpoly + 4, pd.ring);
+      diamonds.push_back(pd);
     }
+  }
+  // A side face of a pyramid is shared with the element of the other minimal edge from its apex
+  // between the same two leaves. When that element is a pyramid too (both bases hold the surface
+  // edge and the apexes agree), the face uses the surface edge; otherwise the side points.
+  auto edge_key = [](std::int32_t a, std::int32_t b) {
+    return static_cast<std::uint64_t>(std::min(a, b)) << 32 |
+           static_cast<std::uint64_t>(std::max(a, b));
+  };
+  std::unordered_map<std::uint64_t, std::vector<std::int32_t>> edge_apexes;
+  std::vector<char> banded(pyramids.size(), 0);
+  for (size_t i = 0; i < pyramids.size(); ++i) {
+    const PendingPyramid& pp = pyramids[i];
+    for (int q = 0; q < pp.count; ++q)
+      if (pp.side[q] != pp.base[q]) banded[i] = 1;
+    if (!banded[i]) continue;
+    for (int q = 0; q < pp.count; ++q) edge_apexes[edge_key(pp.base[q], pp.base[(q + 1) % pp.count])];
+  }
+  if (!edge_apexes.empty()) {
+    for (const PendingPyramid& pp : pyramids)
+      for (int q = 0; q < pp.count; ++q) {
+        const auto it = edge_apexes.find(edge_key(pp.base[q], pp.base[(q + 1) % pp.count]));
+        if (it != edge_apexes.end()) it->second.push_back(pp.apex);
+      }
+  }
+  std::vector<std::array<std::array<std::int32_t, 2>, 4>> pyramid_at(pyramids.size());
+  for (size_t i = 0; i < pyramids.size(); ++i) {
+    if (!banded[i]) continue;
+    const PendingPyramid& pp = pyramids[i];
+    for (int q = 0; q < pp.count; ++q) {
+      const int next = (q + 1) % pp.count;
+      const auto& apexes = edge_apexes[edge_key(pp.base[q], pp.base[next])];
+      if (apexes.size() != 2) surface_mismatch("a surface edge not in two polygons");
+      if (apexes[0] == apexes[1]) {
+        pyramid_at[i][static_cast<size_t>(q)] = {pp.base[q], pp.base[next]};
+      } else {
+        pyramid_at[i][static_cast<size_t>(q)] = {pp.side[q], pp.side[next]};
+      }
+    }
+  }
+  // Each added point is then moved to the candidate position in its leaf (its start and a 5^3
+  // lattice of the leaf) where the most of the tets it will be in are positive (exact predicate),
+  // the best shape of the worst one breaking ties. Two sweeps: neighbouring added points share
+  // tets.
+  if (stats.band_points > 0) {
+    std::unordered_map<std::int32_t, size_t> band_slot;
+    for (size_t s = 0; s < crossed.size(); ++s)
+      if (band_id[s] >= 0) band_slot.emplace(band_id[s], s);
+    std::vector<std::vector<Tet>> tets_of(crossed.size());
+    auto note = [&](const Tet& t) {
+      for (std::int32_t v : t) {
+        const auto it = band_slot.find(v);
+        if (it != band_slot.end()) tets_of[it->second].push_back(t);
+      }
+    };
+    for (const PendingDiamond& pd : diamonds)
+      for (int i = 0; i < pd.count; ++i) note({pd.s, pd.e, pd.ring[i], pd.ring[(i + 1) % pd.count]});
+    for (size_t i = 0; i < pyramids.size(); ++i) {
+      if (!banded[i]) continue;
+      const PendingPyramid& pp = pyramids[i];
+      for (const Tet& t : out.band_fan(pp.apex, pp.start_in, pp.base, pyramid_at[i].data(),
+                                       pp.diagonal, pp.count, nullptr))
+        note(t);
+    }
+    constexpr double kLattice[] = {0.1, 0.3, 0.5, 0.7, 0.9};
+    for (int sweep = 0; sweep < 2; ++sweep)
+      for (size_t s = 0; s < crossed.size(); ++s) {
+        if (band_id[s] < 0 || tets_of[s].empty()) continue;
+        Vec3& x = out.points()[static_cast<size_t>(band_id[s])];
+        auto score = [&] {
+          int positive = 0;
+          double worst = std::numeric_limits<double>::infinity();
+          for (const Tet& t : tets_of[s]) {
+            positive += out.positive_as_built(t) ? 1 : 0;
+            worst = std::min(worst, out.shape_as_built(t));
+          }
+          return std::make_pair(positive, worst);
+        };
+        Vec3 best_at = x;
+        auto best = score();
+        const size_t l = crossed[s];
+        const Index3 o = tree.leaf_origin(l);
+        const double size = static_cast<double>(tree.leaf_size(l));
+        for (double fz : kLattice)
+          for (double fy : kLattice)
+            for (double fx : kLattice) {
+              x = g.to_physical(Octree::to_index(Vec3(static_cast<double>(o[0]) + fx * size,
+                                                      static_cast<double>(o[1]) + fy * size,
+                                                      static_cast<double>(o[2]) + fz * size)));
+              const auto sc = score();
+              if (sc > best) {
+                best = sc;
+                best_at = x;
+              }
+            }
+        x = best_at;
+      }
+  }
+  for (size_t i = 0; i < pyramids.size(); ++i) {
+    const PendingPyramid& pp = pyramids[i];
+    ++stats.pyramids;
+    if (!banded[i]) {
+      out.pyramid(pp.apex, pp.start_in, pp.base, pp.count, pp.diagonal);
+    } else {
+      out.pyramid_with_band(pp.apex, pp.start_in, pp.base, pyramid_at[i].data(), pp.diagonal,
+                            pp.count);
+    }
+  }
+  for (const PendingDiamond& pd : diamonds) {
+    out.diamond(pd.s, pd.e, pd.ring, pd.count);
+    ++stats.diamonds;
+    stats.diamond_ring_points += pd.count;
   }
 }
 

@@ -60,6 +60,10 @@ struct TetStats {
   std::int64_t sheet_conflicts = 0;      // uniform: inside components of a cell touching two or
                                          // more sheets (each gets an added point); adaptive:
                                          // cells where one inside corner touches two sheets
+  std::int64_t band_tets = 0;            // tets of the bands of pyramids whose side faces use
+                                         // added points (beyond one per base triangle)
+  std::int64_t band_points = 0;          // adaptive: added points of crossed leaves that are the
+                                         // doubled leaf of a diamond's 3-leaf ring
   std::int64_t leaves = 0;               // adaptive: leaves of the final octree
   int surface_match_rounds = 0;  // adaptive: refinement rounds to reach the surface's octree
   double seconds_surface = 0.0;  // dual contouring
