@@ -203,6 +203,11 @@ std::int64_t separate_sheets(const Octree& tree, const std::vector<std::size_t>&
 
 Mesh adaptive_dual_contour(const GridField& field, const SurfaceOptions& options,
                            AdaptiveStats* stats) {
+  return adaptive_dual_contour(field, options, stats, nullptr);
+}
+
+Mesh adaptive_dual_contour(const GridField& field, const SurfaceOptions& options,
+                           AdaptiveStats* stats, AdaptiveSurfaceMap* map) {
   Octree tree(field, options.iso, options.octree);
   const GridGeometry& grid = field.geometry();
   std::unordered_map<std::uint64_t, LeafSurface> cache;   // unflipped surfaces by leaf key
@@ -372,6 +377,12 @@ Mesh adaptive_dual_contour(const GridField& field, const SurfaceOptions& options
         ++local.surface_leaves_per_level[static_cast<size_t>(tree.leaf_level(l))];
       local.octree = tree.stats();
       if (stats != nullptr) *stats = local;
+      if (map != nullptr) {
+        map->leaf_slot = std::move(slot);
+        map->surfaces = std::move(surfaces);
+        map->first_vertex.assign(base.begin(), base.end() - 1);
+        map->tree = std::make_unique<Octree>(std::move(tree));
+      }
       return mesh;
     }
 

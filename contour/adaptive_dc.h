@@ -4,6 +4,8 @@
 
 #include <array>
 #include <cstdint>
+#include <memory>
+#include <vector>
 
 #include "contour/surface_options.h"
 #include "mesh/mesh.h"
@@ -43,5 +45,21 @@ struct AdaptiveStats {
 /// grid or when a non-manifold vertex remains among voxel-level leaves.
 Mesh adaptive_dual_contour(const GridField& field, const SurfaceOptions& options,
                            AdaptiveStats* stats = nullptr);
+
+/// What the surface was built from, for meshes that share its vertices (tetmesh/): the final
+/// octree and, per surface leaf (a leaf in the ring of a sign-change minimal edge), the
+/// LeafSurface used (voxel faces flipped by the sheet separation applied; vertex positions as
+/// computed there, before folds moved some back to their mass points) and the mesh id of its
+/// first vertex (vertex k of the leaf has id first_vertex + k).
+struct AdaptiveSurfaceMap {
+  std::unique_ptr<Octree> tree;
+  std::vector<std::int32_t> leaf_slot;  // per leaf of *tree: index into the arrays below, or -1
+  std::vector<LeafSurface> surfaces;
+  std::vector<std::int32_t> first_vertex;
+};
+
+/// As above, and fills `map` (not null) with the leaf -> vertex map of the returned surface.
+Mesh adaptive_dual_contour(const GridField& field, const SurfaceOptions& options,
+                           AdaptiveStats* stats, AdaptiveSurfaceMap* map);
 
 }  // namespace octomesh

@@ -7,7 +7,6 @@
 #include <algorithm>
 #include <chrono>
 #include <cmath>
-#include <cstring>
 #include <limits>
 #include <sstream>
 #include <unordered_map>
@@ -15,6 +14,7 @@
 #include <vector>
 
 #include "common/errors.h"
+#include "contour/adaptive_dc.h"
 #include "contour/surface.h"
 #include "octree/octree.h"
 #include "quality/predicates.h"
@@ -690,62 +690,13 @@ void tetrahedralize_uniform(const GridField& field, const TetOptions& options, c
 
 // ---- adaptive: the octree of adaptive_dual_contour ------------------------------------------
 
-struct PointKeyHash {
-  size_t operator()(const std::array<std::uint64_t, 3>& k) const {
-    std::uint64_t h = k[0] * 0x9E3779B97F4A7C15ull;
-    h ^= (k[1] + 0x632BE59BD9B4E019ull + (h << 6) + (h >> 2));
-    h ^= (k[2] + 0x85EBCA77C2B2AE63ull + (h << 6) + (h >> 2));
-    return static_cast<size_t>(h);
-  }
-};
-using PointMap = std::unordered_map<std::array<std::uint64_t, 3>, std::int32_t, PointKeyHash>;
-
-std::array<std::uint64_t, 3> bits_of(const Vec3& p) {
-  std::array<std::uint64_t, 3> k{};
-  for (int a = 0; a < 3; ++a) {
-    const double x = p[a] == 0.0 ? 0.0 : p[a];  // -0 and +0 are one point
-    std::memcpy(&k[static_cast<size_t>(a)], &x, sizeof(double));
-  }
-  return k;
-}
-
-void tetrahedralize_adaptive(const GridField& field, const TetOptions& options, const Mesh& surface,
-                             TetBuilder& out, TetStats& stats, std::vector<std::int32_t>& marked) {
+// The adaptive surface's octree and leaf -> vertex map come from contour/ (AdaptiveSurfaceMap):
+// the vertex ids are taken from there, never recovered by comparing coordinates.
+void tetrahedralize_adaptive(const GridField& field, const AdaptiveSurfaceMap& map,
+                             const Mesh& surface, TetBuilder& out, TetStats& stats,
+                             std::vector<std::int32_t>& marked) {
   const GridGeometry& g = field.geometry();
-  PointMap surface_id;
-  surface_id.reserve(surface.points.size());
-  for (size_t v = 0; v < surface.points.size(); ++v)
-    surface_id.emplace(bits_of(surface.points[v]), static_cast<std::int32_t>(v));
-  auto find_surface_vertex = [&](const Vec3& index_point) -> std::int32_t {
-    const auto it = surface_id.find(bits_of(g.to_physical(index_point)));
-    return it == surface_id.end() ? -1 : it->second;
-  };
-
-  // Refine a fresh octree until its surface leaves give exactly the surface's vertices, which is
-  // where adaptive_dual_contour's manifold repair left its octree.
-  Octree tree(field, options.iso, options.octree);
-  for (int round = 0;; ++round) {
-    const std::vector<MinimalEdge> edges = tree.minimal_edges(true);
-    std::vector<char> used(tree.leaf_count(), 0);
-    for (const MinimalEdge& e : edges)
-      for (std::int32_t l : e.ring) used[static_cast<size_t>(l)] = 1;
-    std::vector<size_t> leaves;
-    for (size_t l = 0; l < used.size(); ++l)
-      if (used[l]) leaves.push_back(l);
-    std::vector<char> missing(leaves.size(), 0);
-    tbb::parallel_for(size_t{0}, leaves.size(), [&](size_t s) {
-      const LeafSurface ls = tree.leaf_surface(leaves[s]);
-      for (const Vec3& v : ls.vertices)
-        if (find_surface_vertex(v) < 0) missing[s] = 1;
-    });
-    std::vector<size_t> split;
-    for (size_t s = 0; s < leaves.size(); ++s)
-      if (missing[s]) split.push_back(leaves[s]);
-    if (split.empty()) break;
-    if (round > kOctreeMaxLevel + 2) surface_mismatch("the octree's surface leaves");
-    tree.refine(split);
-    stats.surface_match_rounds = round + 1;
-  }
+  const Octree& tree = *map.tree;
   stats.leaves = static_cast<std::int64_t>(tree.leaf_count());
 
   const std::vector<MinimalEdge> edges = tree.minimal_edges(false);
@@ -775,12 +726,15 @@ void tetrahedralize_adaptive(const GridField& field, const TetOptions& options, 
   std::vector<Crossed> info(crossed.size());
   tbb::parallel_for(size_t{0}, crossed.size(), [&](size_t s) {
     const size_t l = crossed[s];
-    const LeafSurface ls = tree.leaf_surface(l);
     Crossed& c = info[s];
-    for (const Vec3& v : ls.vertices) {
-      c.ids.push_back(find_surface_vertex(v));
-      if (c.ids.back() < 0) c.unknown = true;
+    const std::int32_t m = map.leaf_slot[l];
+    if (m < 0) {
+      c.unknown = true;
+      return;
     }
+    const LeafSurface& ls = map.surfaces[static_cast<size_t>(m)];
+    for (size_t k = 0; k < ls.vertices.size(); ++k)
+      c.ids.push_back(map.first_vertex[static_cast<size_t>(m)] + static_cast<std::int32_t>(k));
     c.edge_vertex = ls.edge_vertex;
     if (!ls.vertices.empty()) c.vertex = ls.vertices[0];
     if (ls.vertices.size() <= 1) return;
@@ -805,7 +759,7 @@ void tetrahedralize_adaptive(const GridField& field, const TetOptions& options, 
     if (!spread_over_components(in, c.corner)) c.conflict = true;
   });
   for (const Crossed& c : info) {
-    if (c.unknown) surface_mismatch("a crossed leaf whose vertex is not on the surface");
+    if (c.unknown) surface_mismatch("a crossed leaf that is not a surface leaf");
     if (c.conflict) {
       ++stats.sheet_conflicts;
       marked.insert(marked.end(), c.ids.begin(), c.ids.end());
@@ -1398,8 +1352,15 @@ Mesh tetrahedralize_inside(const GridField& field, const TetOptions& options, Te
   const auto start = std::chrono::steady_clock::now();
   TetStats local;
   Mesh surface;
+  AdaptiveSurfaceMap map;
   try {
-    surface = extract_surface(field, surface_options(options));
+    if (options.adaptive) {
+      AdaptiveStats adaptive;
+      surface = adaptive_dual_contour(field, surface_options(options), &adaptive, &map);
+      local.surface_match_rounds = adaptive.repair_rounds;
+    } else {
+      surface = extract_surface(field, surface_options(options));
+    }
   } catch (const MeshingError&) {
     if (!any_sample_inside(field, options.iso)) throw EmptyRegionError(region_name + " is empty");
     throw;
@@ -1412,7 +1373,7 @@ Mesh tetrahedralize_inside(const GridField& field, const TetOptions& options, Te
   TetBuilder builder(surface.points, grid_flips_orientation(field.geometry()), &local);
   std::vector<std::int32_t> marked;
   if (options.adaptive) {
-    tetrahedralize_adaptive(field, options, surface, builder, local, marked);
+    tetrahedralize_adaptive(field, map, surface, builder, local, marked);
   } else {
     tetrahedralize_uniform(field, options, surface, builder, local, marked);
   }

@@ -65,7 +65,8 @@ struct TetStats {
   std::int64_t band_points = 0;          // adaptive: added points of crossed leaves that are the
                                          // doubled leaf of a diamond's 3-leaf ring
   std::int64_t leaves = 0;               // adaptive: leaves of the final octree
-  int surface_match_rounds = 0;  // adaptive: refinement rounds to reach the surface's octree
+  int surface_match_rounds = 0;  // adaptive: the surface's manifold repair rounds (its octree
+                                 // and leaf -> vertex map are the tets' octree)
   double seconds_surface = 0.0;  // dual contouring
   double seconds_tets = 0.0;     // everything else
 };
