@@ -1143,27 +1143,51 @@ void dense_block_faces(const DenseContext& ctx, std::int64_t b, const std::vecto
 int better_diagonal(const Vec3& a, const Vec3& b, const Vec3& c, const Vec3& d) {
   // Minimum angle of a triangle compared through its cotangent: the smallest angle is opposite
   // the shortest side; cot = dot / |cross| of the two sides meeting there (larger cot = smaller
-  // angle). Returns the cotangent, +inf for a degenerate triangle.
-  // (The apex is selected, not branched to: the shortest side is unpredictable.)
-  auto min_angle_cot = [](const Vec3& p0, const Vec3& p1, const Vec3& p2) {
-    const double l0 = (p1 - p2).squaredNorm(), l1 = (p2 - p0).squaredNorm(),
-                 l2 = (p0 - p1).squaredNorm();
-    const Vec3* corner[3] = {&p0, &p1, &p2};
-    const bool at1 = l1 <= l0 && l1 <= l2;
-    const bool at2 = !at1 && l2 <= l0 && l2 <= l1;
+  // angle), +inf for a degenerate triangle.
+  // The quad's six side and diagonal vectors are formed once; each triangle takes its three
+  // sides from them. A vector enters with its sign reversed where the triangle runs it the other
+  // way: negation is exact, and so are the negated cross and dot products it gives, so every
+  // value is the one the per-triangle formula (p1 - p0, p2 - p1, p0 - p2) gives, bit for bit.
+  const Vec3 ab = b - a, bc = c - b, cd = d - c, da = a - d, ac = c - a, bd = d - b;
+  const double lab = ab.squaredNorm(), lbc = bc.squaredNorm(), lcd = cd.squaredNorm(),
+               lda = da.squaredNorm(), lac = ac.squaredNorm(), lbd = bd.squaredNorm();
+  // Triangle (p0, p1, p2) with sides s0 = p1 - p0, s1 = p2 - p1, s2 = p0 - p2 given as
+  // s_i = sign_i * v_i and their squared lengths l_i. The apex (smallest angle) is p1 when s2 is
+  // shortest, else p2 when s0 is, else p0 (the tie order of the per-triangle formula); the
+  // sides meeting at apex p_i are s_i and -s_(i+2).
+  auto min_angle_cot = [](const Vec3* v[3], const bool negated[3], const double l[3]) {
+    const bool at1 = l[2] <= l[1] && l[2] <= l[0];
+    const bool at2 = !at1 && l[0] <= l[1] && l[0] <= l[2];
     const int apex = at1 ? 1 : (at2 ? 2 : 0);
-    const int u = apex == 2 ? 0 : apex + 1, w = apex == 0 ? 2 : apex - 1;
-    const Vec3 e1 = *corner[u] - *corner[apex], e2 = *corner[w] - *corner[apex];
-    const double cr = e1.cross(e2).norm();
-    const double dot = e1.dot(e2);
-    return cr > 0.0 ? dot / cr : std::numeric_limits<double>::infinity();
+    const int prev = apex == 0 ? 2 : apex - 1;
+    // e1 = s_apex, e2 = -s_prev: cross and dot carry the sign (-1)^(1 + negated_apex +
+    // negated_prev); the norm does not.
+    const Vec3& x = *v[apex];
+    const Vec3& y = *v[prev];
+    const double cr = x.cross(y).norm();
+    const double dot = x.dot(y);
+    const bool minus = negated[apex] == negated[prev];
+    return cr > 0.0 ? (minus ? -dot : dot) / cr : std::numeric_limits<double>::infinity();
   };
-  const Vec3 n0a = (b - a).cross(c - a), n0b = (c - a).cross(d - a);
-  const Vec3 n1a = (b - a).cross(d - a), n1b = (c - b).cross(d - b);
+  // abc: s = (ab, bc, -ac); acd: (ac, cd, da); abd: (ab, bd, da); bcd: (bc, cd, -bd).
+  const Vec3* v_abc[3] = {&ab, &bc, &ac};
+  const Vec3* v_acd[3] = {&ac, &cd, &da};
+  const Vec3* v_abd[3] = {&ab, &bd, &da};
+  const Vec3* v_bcd[3] = {&bc, &cd, &bd};
+  const bool n_abc[3] = {false, false, true}, n_plain[3] = {false, false, false},
+             n_bcd[3] = {false, false, true};
+  const double l_abc[3] = {lab, lbc, lac}, l_acd[3] = {lac, lcd, lda}, l_abd[3] = {lab, lbd, lda},
+               l_bcd[3] = {lbc, lcd, lbd};
+  // Folds: normals (b - a) x (c - a), (c - a) x (d - a), (b - a) x (d - a), (c - b) x (d - b).
+  const Vec3 mda = -da;
+  const Vec3 n0a = ab.cross(ac), n0b = ac.cross(mda);
+  const Vec3 n1a = ab.cross(mda), n1b = bc.cross(bd);
   const bool fold0 = !(n0a.dot(n0b) > 0.0), fold1 = !(n1a.dot(n1b) > 0.0);
   if (fold0 != fold1) return fold0 ? 1 : 0;
-  const double cot0 = std::max(min_angle_cot(a, b, c), min_angle_cot(a, c, d));
-  const double cot1 = std::max(min_angle_cot(a, b, d), min_angle_cot(b, c, d));
+  const double cot0 =
+      std::max(min_angle_cot(v_abc, n_abc, l_abc), min_angle_cot(v_acd, n_plain, l_acd));
+  const double cot1 =
+      std::max(min_angle_cot(v_abd, n_plain, l_abd), min_angle_cot(v_bcd, n_bcd, l_bcd));
   return cot1 < cot0 ? 1 : 0;
 }
 
