@@ -24,6 +24,7 @@
 #include "common/errors.h"
 #include "common/progress.h"
 #include "common/tolerances.h"
+#include "contour/quad_diagonal.h"
 #include "octree/hermite.h"
 #include "octree/qef.h"
 
@@ -857,8 +858,50 @@ inline int row_config(const CellRow& r, int i) {
 // The flat records of the surface cells, indexed by BlockMask::first_surface + rank.
 struct SurfaceCells {
   std::unique_ptr<std::uint8_t[]> config, ambiguous, decisions;
-  std::unique_ptr<std::uint32_t[]> components;  // edge -> component bits
-  std::unique_ptr<std::int32_t[]> first_vertex;
+};
+
+// What the face pass needs of the cells of the two z-slabs of blocks it works on (the slab and
+// the one below): per cell of those 16 z layers (dense, layer z at z mod 16), the first vertex
+// and the edge -> component bits (set for surface cells only), and per slab the vertices'
+// index-space positions (slab z's at pos[z & 1], vertex id minus the slab's first).
+struct SlabRing {
+  struct Cell {
+    std::int32_t first_vertex;
+    std::uint32_t components;
+  };
+  static constexpr int kLayers = 2 * kB;
+  std::int64_t nx = 0, ny = 0;  // cells per row, rows per layer
+  std::unique_ptr<Cell[]> cells;  // pad + kLayers * nx * ny entries
+  std::int64_t pad = 0;           // entries before layer 0 (rows at x - 1, y - 1 of layer 0)
+  std::vector<Vec3> pos[2];
+  std::vector<std::int64_t> slab_first;  // first vertex of every slab, and the total at the end
+
+  SlabRing(const Grid& g, const std::vector<BlockMask>& masks)
+      : nx(kB * g.blocks[0]), ny(kB * g.blocks[1]), pad(nx + 1) {
+    cells.reset(new Cell[static_cast<size_t>(pad + kLayers * nx * ny)]);
+    const std::int64_t per_slab = g.blocks[0] * g.blocks[1];
+    slab_first.assign(static_cast<size_t>(g.blocks[2]) + 1, 0);
+    std::int64_t most = 0;
+    for (std::int64_t z = 0; z < g.blocks[2]; ++z) {
+      std::int64_t n = 0;
+      for (std::int64_t b = z * per_slab; b < (z + 1) * per_slab; ++b)
+        n += masks[static_cast<size_t>(b)].vertex_count;
+      slab_first[static_cast<size_t>(z) + 1] = slab_first[static_cast<size_t>(z)] + n;
+      most = std::max(most, n);
+    }
+    pos[0].resize(static_cast<size_t>(most));
+    pos[1].resize(static_cast<size_t>(most));
+  }
+  // Entry index of the cell at extended x = 0 of row (y, z).
+  std::int64_t row(std::int64_t y, std::int64_t z) const {
+    return pad + nx * (y + ny * (z % kLayers));
+  }
+  // Index-space positions of the vertices of z layer z, and the vertex id that is their 0.
+  Vec3* layer_pos(std::int64_t z, std::int64_t* first) {
+    const std::int64_t slab = z / kB;
+    *first = slab_first[static_cast<size_t>(slab)];
+    return pos[slab & 1].data();
+  }
 };
 
 struct DenseContext {
@@ -1027,36 +1070,45 @@ void dense_block_vertex_count(const DenseContext& ctx, std::int64_t b) {
 }
 
 // Pass 5: block b's vertices: the mass point of each sheet's crossings, in index coordinates
-// (pos) and physical ones (points); the cells' first vertex and edge components.
+// (the ring's slab positions) and physical ones (points); the cells' first vertex and edge
+// components in the ring.
 void dense_block_vertices(const DenseContext& ctx, const GridGeometry& geo, std::int64_t b,
-                          std::vector<Vec3>& pos, std::vector<Vec3>& points) {
+                          SlabRing& ring, std::vector<Vec3>& points) {
   const BlockMask& m = ctx.masks[static_cast<size_t>(b)];
   const TopologyTable& topo = topology();
   const ConfigTable& table = config_table();
   const Grid& g = ctx.g;
-  SurfaceCells& cells = ctx.cells;
+  const SurfaceCells& cells = ctx.cells;
   std::int64_t o[3];
   block_origin(g, b, o);
+  std::int64_t slab_first = 0;
+  Vec3* pos = ring.layer_pos(o[2], &slab_first);
   std::int64_t idx = m.first_surface, vertex = m.first_vertex;
-  for (int k = 0; k < kB; ++k)
+  for (int k = 0; k < kB; ++k) {
+    SlabRing::Cell* layer = ring.cells.get() + ring.row(o[1], o[2] + k) + o[0];
     for (std::uint64_t s = m.surface[k]; s != 0; s &= s - 1, ++idx) {
       const int bit = lowest_bit(s);
       const int i = bit & 7, j = bit >> 3;
       const size_t x = static_cast<size_t>(idx);
       const int config = cells.config[x];
       const CellTopology& t = topo.get(config, cells.decisions[x] & cells.ambiguous[x]);
-      cells.first_vertex[x] = static_cast<std::int32_t>(vertex);
-      cells.components[x] = t.edge_component;
+      layer[i + ring.nx * j] = {static_cast<std::int32_t>(vertex), t.edge_component};
       float v[8];
       const std::int64_t cx = o[0] + i, cy = o[1] + j, cz = o[2] + k;
       ctx.corner_values(cx, cy, cz, v);
-      double sum[4][3] = {{0, 0, 0}, {0, 0, 0}, {0, 0, 0}, {0, 0, 0}};
-      int count[4] = {0, 0, 0, 0};
       // Image index of the cell's corner 0.
       const double base[3] = {static_cast<double>(cx - 1), static_cast<double>(cy - 1),
                               static_cast<double>(cz - 1)};
-      // Edges in order 0 .. 11, axis by axis, so the coordinate that moves is known statically.
+      // Edges in order 0 .. 11, axis by axis, so the coordinate that moves is known statically;
+      // each crossing is added to its sheet's sum (one sheet: all to sum 0, in the same order).
       const unsigned crossing = table.crossing[config];
+      const bool one_sheet = t.components == 1;
+      double sum[4][3];
+      int count[4];
+      for (int c = 0; c < t.components; ++c) {
+        sum[c][0] = sum[c][1] = sum[c][2] = 0.0;
+        count[c] = 0;
+      }
       auto add_axis = [&](auto axis) {
         constexpr int a = decltype(axis)::value;
         for (unsigned edges = (crossing >> (4 * a)) & 15u; edges != 0; edges &= edges - 1) {
@@ -1070,7 +1122,7 @@ void dense_block_vertices(const DenseContext& ctx, const GridGeometry& geo, std:
           } else {
             p[a] += linear_crossing(f0, f1, g.iso);
           }
-          const int comp = edge_component(t.edge_component, e);
+          const int comp = one_sheet ? 0 : edge_component(t.edge_component, e);
           sum[comp][0] += p[0];
           sum[comp][1] += p[1];
           sum[comp][2] += p[2];
@@ -1088,107 +1140,173 @@ void dense_block_vertices(const DenseContext& ctx, const GridGeometry& geo, std:
           return std::min(std::max(sum[c][a] / n, lo), hi);
         };
         const Vec3 q(clamped(0), clamped(1), clamped(2));
-        pos[static_cast<size_t>(vertex)] = q;
+        pos[static_cast<size_t>(vertex - slab_first)] = q;
         points[static_cast<size_t>(vertex)] = geo.to_physical(q);
-      }
-    }
-}
-
-// Pass 6: block b's faces: one quad per sign-change edge at a surface cell's corner 0, split
-// along its better diagonal unless quads are asked for; written at the block's offset.
-void dense_block_faces(const DenseContext& ctx, std::int64_t b, const std::vector<Vec3>& pos,
-                       bool quads, bool mirror, Mesh& mesh) {
-  const BlockMask& m = ctx.masks[static_cast<size_t>(b)];
-  const SurfaceCells& cells = ctx.cells;
-  std::int64_t o[3];
-  block_origin(ctx.g, b, o);
-  std::int64_t out = m.first_quad;
-  for (int k = 0; k < kB; ++k) {
-    if (m.surface[k] == 0) continue;
-    for (int j = 0; j < kB; ++j) {
-      if (((m.surface[k] >> (8 * j)) & 0xFFu) == 0) continue;
-      const CellRow r = cell_row(ctx.bits, o, j, k);
-      const std::uint32_t edge[3] = {(r.a ^ r.a >> 1) & 0xFFu, (r.a ^ r.b) & 0xFFu,
-                                     (r.a ^ r.c) & 0xFFu};
-      for (std::uint32_t any = edge[0] | edge[1] | edge[2]; any != 0; any &= any - 1) {
-        const int i = lowest_bit(any);
-        const std::int64_t c[3] = {o[0] + i, o[1] + j, o[2] + k};
-        const bool in0 = (r.a >> i) & 1u;
-        for (int a = 0; a < 3; ++a) {
-          if (!((edge[a] >> i) & 1u)) continue;
-          const int p = (a + 1) % 3, q = (a + 2) % 3;
-          std::array<std::int32_t, 4> ids;
-          const int du[4] = {1, 0, 0, 1}, dv[4] = {1, 1, 0, 0};
-          for (int n = 0; n < 4; ++n) {
-            std::int64_t x[3] = {c[0], c[1], c[2]};
-            x[p] -= du[n];
-            x[q] -= dv[n];
-            const size_t sc = static_cast<size_t>(ctx.surface_index(x));
-            ids[static_cast<size_t>(n)] =
-                cells.first_vertex[sc] +
-                edge_component(cells.components[sc], 4 * a + du[n] + 2 * dv[n]);
-          }
-          // Counter-clockwise around +a; the outward normal is +a when corner 0 is inside.
-          if (!in0) ids = {ids[3], ids[2], ids[1], ids[0]};
-          const std::uint8_t dir = static_cast<std::uint8_t>(2 * a + (in0 ? 0 : 1));
-          write_face(pos, mesh, ids, dir, quads, mirror, out++);
-        }
       }
     }
   }
 }
 
+// Whether triangle (x, y, z) of index-space points faces along +axis (sign > 0) or -axis: the
+// axis component of (y - x) x (z - x), times the sign, is positive.
+template <int axis>
+inline bool faces_along(const Vec3& x, const Vec3& y, const Vec3& z, bool negative) {
+  constexpr int p = (axis + 1) % 3, q = (axis + 2) % 3;
+  const double u_p = y[p] - x[p], u_q = y[q] - x[q], v_p = z[p] - x[p], v_q = z[q] - x[q];
+  const double c = u_p * v_q - u_q * v_p;
+  return negative ? c < 0.0 : c > 0.0;
+}
+
+// The two triangles of quad q split along diagonal 0 (a-c) or 1 (b-d), as faces 2 out and
+// 2 out + 1; mirror reverses them.
+inline void write_split(const std::array<std::int32_t, 4>& q, int diagonal, bool mirror,
+                        std::int64_t out, Mesh& mesh) {
+  std::array<std::int32_t, 3> ta, tb;
+  if (diagonal == 0) {
+    ta = {q[0], q[1], q[2]};
+    tb = {q[0], q[2], q[3]};
+  } else {
+    ta = {q[0], q[1], q[3]};
+    tb = {q[1], q[2], q[3]};
+  }
+  if (mirror) {
+    std::swap(ta[1], ta[2]);
+    std::swap(tb[1], tb[2]);
+  }
+  mesh.tris.cells[static_cast<size_t>(2 * out)] = ta;
+  mesh.tris.cells[static_cast<size_t>(2 * out + 1)] = tb;
+}
+
+// Quads whose split is left to better_diagonal (both diagonals or neither face outward),
+// decided two at a time in the lanes of quad_diagonal::choose and written at their offsets.
+class PendingQuads {
+ public:
+  void push(const std::array<std::int32_t, 4>& q, std::int64_t out, const Vec3* points,
+            bool mirror, Mesh& mesh) {
+    quad_[size_] = q;
+    out_[size_] = out;
+    if (++size_ == kSize) flush(points, mirror, mesh);
+  }
+  void flush(const Vec3* points, bool mirror, Mesh& mesh) {
+    int i = 0;
+#if defined(__SSE2__)
+    using quad_diagonal::v3;
+    for (; i + 1 < size_; i += 2) {
+      const std::array<std::int32_t, 4>&q = quad_[i], &r = quad_[i + 1];
+      const int bits = quad_diagonal::lane_bits(quad_diagonal::choose(
+          v3(points[q[0]], points[r[0]]), v3(points[q[1]], points[r[1]]),
+          v3(points[q[2]], points[r[2]]), v3(points[q[3]], points[r[3]])));
+      write_split(q, bits & 1, mirror, out_[i], mesh);
+      write_split(r, (bits >> 1) & 1, mirror, out_[i + 1], mesh);
+    }
+#endif
+    for (; i < size_; ++i) {
+      const std::array<std::int32_t, 4>& q = quad_[i];
+      write_split(q, better_diagonal(points[q[0]], points[q[1]], points[q[2]], points[q[3]]),
+                  mirror, out_[i], mesh);
+    }
+    size_ = 0;
+  }
+
+ private:
+  static constexpr int kSize = 32;
+  std::array<std::int32_t, 4> quad_[kSize];
+  std::int64_t out_[kSize];
+  int size_ = 0;
+};
+
+// Pass 6: block b's faces: one quad per sign-change edge at a surface cell's corner 0, split
+// along its better diagonal unless quads are asked for; written at the block's offset. The four
+// cells around an edge are read from the ring: rows (y, z), (y - 1, z), (y, z - 1) and
+// (y - 1, z - 1) at x and x - 1 (an edge on the virtual layer never changes sign, so the
+// neighbours below the grid are never read).
+void dense_block_faces(const DenseContext& ctx, std::int64_t b, SlabRing& ring, bool quads,
+                       bool mirror, Mesh& mesh) {
+  const BlockMask& m = ctx.masks[static_cast<size_t>(b)];
+  std::int64_t o[3];
+  block_origin(ctx.g, b, o);
+  std::int64_t out = m.first_quad;
+  const SlabRing::Cell* cells = ring.cells.get();
+  const Vec3* points = mesh.points.data();
+  PendingQuads pending;
+  for (int k = 0; k < kB; ++k) {
+    if (m.surface[k] == 0) continue;
+    const std::int64_t z = o[2] + k;
+    std::int64_t first_here = 0, first_below = 0;
+    const Vec3* pos_here = ring.layer_pos(z, &first_here);
+    const Vec3* pos_below = z > 0 ? ring.layer_pos(z - 1, &first_below) : pos_here;
+    for (int j = 0; j < kB; ++j) {
+      if (((m.surface[k] >> (8 * j)) & 0xFFu) == 0) continue;
+      const CellRow r = cell_row(ctx.bits, o, j, k);
+      const std::uint32_t edge[3] = {(r.a ^ r.a >> 1) & 0xFFu, (r.a ^ r.b) & 0xFFu,
+                                     (r.a ^ r.c) & 0xFFu};
+      const std::int64_t y = o[1] + j;
+      // Rows: here (y, z), y - 1, z - 1, both. (Row y - 1 of y = 0 and layer z - 1 of z = 0
+      // are only formed, never read.)
+      const std::int64_t here = ring.row(y, z) + o[0], ym = here - ring.nx;
+      const std::int64_t zm = (z > 0 ? ring.row(y, z - 1) : ring.row(y, z)) + o[0];
+      const std::int64_t yzm = zm - ring.nx;
+      for (std::uint32_t any = edge[0] | edge[1] | edge[2]; any != 0; any &= any - 1) {
+        const int i = lowest_bit(any);
+        const bool in0 = (r.a >> i) & 1u;
+        // Vertex n of the quad around the edge of axis a: cell (entry, layer below?) and the
+        // cell's edge (4 a + du + 2 dv for the cell at -du along p, -dv along q).
+        auto emit = [&](auto axis, std::int64_t c0, std::int64_t c1, std::int64_t c2,
+                        std::int64_t c3, bool below0, bool below1, bool below2, bool below3) {
+          constexpr int a = decltype(axis)::value;
+          const std::int64_t entry[4] = {c0 + i, c1 + i, c2 + i, c3 + i};
+          const bool below[4] = {below0, below1, below2, below3};
+          constexpr int edge_of[4] = {4 * a + 3, 4 * a + 2, 4 * a, 4 * a + 1};
+          std::array<std::int32_t, 4> ids;
+          const Vec3* p[4];
+          for (int n = 0; n < 4; ++n) {
+            const SlabRing::Cell& c = cells[entry[n]];
+            const std::int32_t id = c.first_vertex + edge_component(c.components, edge_of[n]);
+            // Counter-clockwise around +a; the outward normal is +a when corner 0 is inside.
+            const int slot = in0 ? n : 3 - n;
+            ids[static_cast<size_t>(slot)] = id;
+            p[slot] = below[n] ? pos_below + (id - first_below) : pos_here + (id - first_here);
+          }
+          if (quads) {
+            mesh.quads.cells[static_cast<size_t>(out++)] =
+                mirror ? std::array<std::int32_t, 4>{ids[3], ids[2], ids[1], ids[0]} : ids;
+            return;
+          }
+          // The diagonals whose two triangles face the quad's outward direction (index space),
+          // as facing_diagonals; both or neither: the better one in physical space.
+          const bool neg = !in0;
+          const bool f0 = faces_along<a>(*p[0], *p[1], *p[2], neg) &&
+                          faces_along<a>(*p[0], *p[2], *p[3], neg);
+          const bool f1 = faces_along<a>(*p[0], *p[1], *p[3], neg) &&
+                          faces_along<a>(*p[1], *p[2], *p[3], neg);
+          if (f0 != f1) {
+            write_split(ids, f1 ? 1 : 0, mirror, out++, mesh);
+            return;
+          }
+          pending.push(ids, out++, points, mirror, mesh);
+        };
+        // Axis 0 (p = y, q = z): (y-1, z-1), (z-1), here, (y-1).
+        if ((edge[0] >> i) & 1u)
+          emit(std::integral_constant<int, 0>{}, yzm, zm, here, ym, true, true, false, false);
+        // Axis 1 (p = z, q = x): (z-1, x-1), (x-1), here, (z-1).
+        if ((edge[1] >> i) & 1u)
+          emit(std::integral_constant<int, 1>{}, zm - 1, here - 1, here, zm, true, false, false,
+               true);
+        // Axis 2 (p = x, q = y): (x-1, y-1), (y-1), here, (x-1).
+        if ((edge[2] >> i) & 1u)
+          emit(std::integral_constant<int, 2>{}, ym - 1, ym, here, here - 1, false, false, false,
+               false);
+      }
+    }
+  }
+  pending.flush(points, mirror, mesh);
+}
+
 }  // namespace
 
 int better_diagonal(const Vec3& a, const Vec3& b, const Vec3& c, const Vec3& d) {
-  // Minimum angle of a triangle compared through its cotangent: the smallest angle is opposite
-  // the shortest side; cot = dot / |cross| of the two sides meeting there (larger cot = smaller
-  // angle), +inf for a degenerate triangle.
-  // The quad's six side and diagonal vectors are formed once; each triangle takes its three
-  // sides from them. A vector enters with its sign reversed where the triangle runs it the other
-  // way: negation is exact, and so are the negated cross and dot products it gives, so every
-  // value is the one the per-triangle formula (p1 - p0, p2 - p1, p0 - p2) gives, bit for bit.
-  const Vec3 ab = b - a, bc = c - b, cd = d - c, da = a - d, ac = c - a, bd = d - b;
-  const double lab = ab.squaredNorm(), lbc = bc.squaredNorm(), lcd = cd.squaredNorm(),
-               lda = da.squaredNorm(), lac = ac.squaredNorm(), lbd = bd.squaredNorm();
-  // Triangle (p0, p1, p2) with sides s0 = p1 - p0, s1 = p2 - p1, s2 = p0 - p2 given as
-  // s_i = sign_i * v_i and their squared lengths l_i. The apex (smallest angle) is p1 when s2 is
-  // shortest, else p2 when s0 is, else p0 (the tie order of the per-triangle formula); the
-  // sides meeting at apex p_i are s_i and -s_(i+2).
-  auto min_angle_cot = [](const Vec3* v[3], const bool negated[3], const double l[3]) {
-    const bool at1 = l[2] <= l[1] && l[2] <= l[0];
-    const bool at2 = !at1 && l[0] <= l[1] && l[0] <= l[2];
-    const int apex = at1 ? 1 : (at2 ? 2 : 0);
-    const int prev = apex == 0 ? 2 : apex - 1;
-    // e1 = s_apex, e2 = -s_prev: cross and dot carry the sign (-1)^(1 + negated_apex +
-    // negated_prev); the norm does not.
-    const Vec3& x = *v[apex];
-    const Vec3& y = *v[prev];
-    const double cr = x.cross(y).norm();
-    const double dot = x.dot(y);
-    const bool minus = negated[apex] == negated[prev];
-    return cr > 0.0 ? (minus ? -dot : dot) / cr : std::numeric_limits<double>::infinity();
-  };
-  // abc: s = (ab, bc, -ac); acd: (ac, cd, da); abd: (ab, bd, da); bcd: (bc, cd, -bd).
-  const Vec3* v_abc[3] = {&ab, &bc, &ac};
-  const Vec3* v_acd[3] = {&ac, &cd, &da};
-  const Vec3* v_abd[3] = {&ab, &bd, &da};
-  const Vec3* v_bcd[3] = {&bc, &cd, &bd};
-  const bool n_abc[3] = {false, false, true}, n_plain[3] = {false, false, false},
-             n_bcd[3] = {false, false, true};
-  const double l_abc[3] = {lab, lbc, lac}, l_acd[3] = {lac, lcd, lda}, l_abd[3] = {lab, lbd, lda},
-               l_bcd[3] = {lbc, lcd, lbd};
-  // Folds: normals (b - a) x (c - a), (c - a) x (d - a), (b - a) x (d - a), (c - b) x (d - b).
-  const Vec3 mda = -da;
-  const Vec3 n0a = ab.cross(ac), n0b = ac.cross(mda);
-  const Vec3 n1a = ab.cross(mda), n1b = bc.cross(bd);
-  const bool fold0 = !(n0a.dot(n0b) > 0.0), fold1 = !(n1a.dot(n1b) > 0.0);
-  if (fold0 != fold1) return fold0 ? 1 : 0;
-  const double cot0 =
-      std::max(min_angle_cot(v_abc, n_abc, l_abc), min_angle_cot(v_acd, n_plain, l_acd));
-  const double cot1 =
-      std::max(min_angle_cot(v_abd, n_plain, l_abd), min_angle_cot(v_bcd, n_bcd, l_bcd));
-  return cot1 < cot0 ? 1 : 0;
+  using quad_diagonal::v3;
+  return quad_diagonal::choose(v3(a), v3(b), v3(c), v3(d)) ? 1 : 0;
 }
 
 namespace {
@@ -1270,8 +1388,6 @@ Mesh dense_dual_contour(const GridField& field, const SurfaceOptions& options,
   cells.config.reset(new std::uint8_t[ns]);
   cells.ambiguous.reset(new std::uint8_t[ns]);
   cells.decisions.reset(new std::uint8_t[ns]);
-  cells.components.reset(new std::uint32_t[ns]);
-  cells.first_vertex.reset(new std::int32_t[ns]);
   const DenseContext ctx{g, bits, masks, cells};
   auto for_active = [&](auto&& body) {
     tbb::parallel_for(tbb::blocked_range<size_t>(0, active.size(), 4),
@@ -1309,12 +1425,12 @@ Mesh dense_dual_contour(const GridField& field, const SurfaceOptions& options,
     st.multi_sheet_cells += m.multi_sheet;
   }
   throw_if_unusable(total_vertices, faces.unresolved, options.iso);
-  std::vector<Vec3> pos(static_cast<size_t>(total_vertices));
-  mesh.points.resize(pos.size());
+  mesh.points.resize(static_cast<size_t>(total_vertices));
+  SlabRing ring(g, masks);
   // A direction matrix with negative determinant mirrors index space: reverse every face.
   const bool mirror = geo.direction.determinant() < 0.0;
   // Vertices and faces slab by slab (a z layer of blocks): a slab's faces use the vertices of
-  // that slab and the one below, still in cache.
+  // that slab and the one below, kept in the ring.
   double seconds_faces = 0.0;
   const std::int64_t per_slab = g.blocks[0] * g.blocks[1];
   for (size_t begin = 0; begin < active.size();) {
@@ -1326,10 +1442,9 @@ Mesh dense_dual_contour(const GridField& field, const SurfaceOptions& options,
                           for (size_t i = r.begin(); i != r.end(); ++i) body(i);
                         });
     };
-    for_slab([&](size_t i) { dense_block_vertices(ctx, geo, active[i], pos, mesh.points); });
+    for_slab([&](size_t i) { dense_block_vertices(ctx, geo, active[i], ring, mesh.points); });
     const auto f0 = Clock::now();
-    for_slab(
-        [&](size_t i) { dense_block_faces(ctx, active[i], pos, options.quads, mirror, mesh); });
+    for_slab([&](size_t i) { dense_block_faces(ctx, active[i], ring, options.quads, mirror, mesh); });
     seconds_faces += std::chrono::duration<double>(Clock::now() - f0).count();
     begin = end;
   }
