@@ -149,7 +149,8 @@ void run_tet(TetCli& cli) {
 
 Command add_tet_command(CLI::App& app) {
   auto cli = std::make_shared<TetCli>();
-  CLI::App* cmd = app.add_subcommand("tet", "tetrahedral mesh of value >= iso, its exterior or an interval volume");
+  CLI::App* cmd = app.add_subcommand(
+      "tet", "tetrahedral mesh of value >= iso, its exterior, an interval volume or label regions (--labels)");
   add_input_options(cmd, cli->input, true);
   cmd->add_option("--iso", cli->iso, "isovalue: the solid is where value >= iso");
   cmd->add_option("-o,--output", cli->output, "output mesh: .vtu .msh .mesh .meshb .inp .exo")

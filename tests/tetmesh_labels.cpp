@@ -348,7 +348,18 @@ TEST(TetmeshLabelsRealData, AalAtlasLabelsWithinTwoPercentOfTheirVoxels) {
       worst_label = l;
     }
   }
-  std::cout << "AAL, " << o.labels.size() << " labels: " << mesh.tets.size() << " tets, "
+  // Before improvement: the cones keep at least 10 degrees on the atlas (10.05 on all 116 labels),
+  // fans over several components pick their best apex.
+  double min_dihedral = 180.0;
+  for (const auto& t : mesh.tets.cells)
+    min_dihedral = std::min(min_dihedral, tet_min_dihedral_checked(
+                                              mesh.points[static_cast<size_t>(t[0])],
+                                              mesh.points[static_cast<size_t>(t[1])],
+                                              mesh.points[static_cast<size_t>(t[2])],
+                                              mesh.points[static_cast<size_t>(t[3])]));
+  EXPECT_GE(min_dihedral, 10.0);
+  std::cout << "AAL, " << o.labels.size() << " labels: min dihedral " << min_dihedral << " deg, "
+            << mesh.tets.size() << " tets, "
             << stats.interface_triangles << " interface triangles, " << stats.apex_fans
             << " apex fans, " << stats.added_points << " added points, worst label " << worst_label
             << " " << worst << " off its voxel volume, " << seconds << " s\n";

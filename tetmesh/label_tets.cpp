@@ -13,6 +13,7 @@
 #include "common/errors.h"
 #include "contour/labels_dc.h"
 #include "quality/predicates.h"
+#include "quality/tet_improve.h"
 
 namespace octomesh {
 
@@ -455,6 +456,7 @@ class LabelTetBuilder {
   Tet make_tet(std::int32_t f0, std::int32_t f1, std::int32_t f2, std::int32_t x) const {
     return flip_ ? Tet{f2, f0, f1, x} : Tet{f0, f2, f1, x};
   }
+  const Vec3& point(std::int32_t id) const { return points_[static_cast<size_t>(id)]; }
   bool positive(const Tet& t) const {
     return orient3d(points_[static_cast<size_t>(t[0])], points_[static_cast<size_t>(t[1])],
                     points_[static_cast<size_t>(t[2])], points_[static_cast<size_t>(t[3])]) > 0;
@@ -590,47 +592,52 @@ class LabelTetBuilder {
       for (double y : {0.5, 0.3, 0.7, 0.15, 0.85})
         for (double x : {0.5, 0.3, 0.7, 0.15, 0.85})
           candidates.push_back(Vec3(base_[0] + x, base_[1] + y, base_[2] + z));
-    // The component vertices themselves first (no added point: their own triangles drop out),
-    // then added points.
-    std::vector<Tet> split;
-    for (std::int32_t v : r.apexes) {
+    // Every fan that makes all tets positive: from one of the component vertices (its own
+    // triangles drop out) or from an added point at one of the candidates; the one with the
+    // largest minimum dihedral angle is kept.
+    std::vector<Tet> split, best;
+    double best_quality = -std::numeric_limits<double>::infinity();
+    bool best_added = false;
+    Vec3 best_at = Vec3::Zero();
+    auto try_fan = [&](std::int32_t x) {
       split.clear();
-      bool ok = true;
+      double worst = std::numeric_limits<double>::infinity();
       for (const auto& f : faces) {
-        if (f[0] == v || f[1] == v || f[2] == v) continue;
-        split.push_back(make_tet(f[0], f[1], f[2], v));
-        if (!positive(split.back())) {
-          ok = false;
-          break;
-        }
+        if (f[0] == x || f[1] == x || f[2] == x) continue;
+        split.push_back(make_tet(f[0], f[1], f[2], x));
+        const Tet& t = split.back();
+        worst = std::min(worst, tet_min_dihedral_checked(point(t[0]), point(t[1]), point(t[2]),
+                                                         point(t[3])));
+        if (worst <= best_quality) return false;  // not positive, or no better
       }
-      if (ok) {
-        ++stats_.apex_fans;
-        for (const Tet& t : split) emit(t, r.label);
-        return;
-      }
-    }
+      best_quality = worst;
+      best.swap(split);
+      return true;
+    };
+    for (std::int32_t v : r.apexes) try_fan(v);
     const std::int32_t id = add_index_point(candidates[0]);
     for (const Vec3& c : candidates) {
       points_.back() = geo_.to_physical(c - Vec3::Ones());
-      split.clear();
-      bool ok = true;
-      for (const auto& f : faces) {
-        split.push_back(make_tet(f[0], f[1], f[2], id));
-        if (!positive(split.back())) {
-          ok = false;
-          break;
-        }
+      if (try_fan(id)) {
+        best_added = true;
+        best_at = points_.back();
       }
-      if (ok) break;
-      split.clear();
     }
-    if (split.empty()) {
+    if (best.empty()) {
+      // None positive: the first candidate, counted as non-positive tets.
       points_.back() = geo_.to_physical(candidates[0] - Vec3::Ones());
-      for (const auto& f : faces) split.push_back(make_tet(f[0], f[1], f[2], id));
+      for (const auto& f : faces) best.push_back(make_tet(f[0], f[1], f[2], id));
+      best_added = true;
+      best_at = points_.back();
     }
-    ++stats_.added_points;
-    for (const Tet& t : split) emit(t, r.label);
+    if (best_added) {
+      points_.back() = best_at;
+      ++stats_.added_points;
+    } else {
+      points_.pop_back();
+      ++stats_.apex_fans;
+    }
+    for (const Tet& t : best) emit(t, r.label);
   }
 
   // The pieces of the triangle (x, y, centre) of a tet cell in its canonical view (x < y).

@@ -15,9 +15,12 @@
 //    touches one component is the cone from that component's vertex over the region's face
 //    triangles (the vertex lies strictly inside the cell, so every such tet is positive, and its
 //    sides over the graph segments are exactly the surface triangles); a region that touches two
-//    or more components gets one added point, coned to its face triangles and to the surface
-//    triangles of those components on its side (the first candidate position where every tet is
-//    positive); a cell no interface crosses gets its centre as the vertex (12 tets);
+//    or more components is fanned, over its face triangles and the surface triangles of those
+//    components on its side, from one of those components' vertices or from one added point at
+//    one of a fixed list of candidate positions: of the fans whose tets are all positive, the
+//    one with the largest minimum dihedral angle (on the AAL atlas and the tests' random
+//    volumes some such fan always exists); a cell no interface crosses gets its centre as the
+//    vertex (12 tets);
 //  - a tet cell's 12 tetrahedra are treated alike: each is the cone from its centroid over the
 //    polygons of its four faces (marching triangles with the cell centre's label), or itself
 //    when its four corners share a label.
@@ -51,7 +54,7 @@ struct LabelTetStats {
   std::int64_t cone_cells = 0, tet_cells = 0, plain_cells = 0;  // plain: no interface inside
   std::int64_t apex_fans = 0;     // regions of a cone cell touching several components, fanned
                                   // from one of their component vertices
-  std::int64_t added_points = 0;  // ... fanned from an added point
+  std::int64_t added_points = 0;  // ... fanned from an added point (the better fan)
   std::int64_t non_positive_tets = 0;  // left at the end (exact orient3d); 0 on every input tested
   double seconds_contour = 0.0;
   double seconds_tets = 0.0;
