@@ -1100,49 +1100,65 @@ void dense_block_vertices(const DenseContext& ctx, const GridGeometry& geo, std:
       const double base[3] = {static_cast<double>(cx - 1), static_cast<double>(cy - 1),
                               static_cast<double>(cz - 1)};
       // Edges in order 0 .. 11, axis by axis, so the coordinate that moves is known statically;
-      // each crossing is added to its sheet's sum (one sheet: all to sum 0, in the same order).
+      // f(e, p) gets each crossing: its edge and its point p (index coordinates).
       const unsigned crossing = table.crossing[config];
-      const bool one_sheet = t.components == 1;
-      double sum[4][3];
-      int count[4];
-      for (int c = 0; c < t.components; ++c) {
-        sum[c][0] = sum[c][1] = sum[c][2] = 0.0;
-        count[c] = 0;
-      }
-      auto add_axis = [&](auto axis) {
-        constexpr int a = decltype(axis)::value;
-        for (unsigned edges = (crossing >> (4 * a)) & 15u; edges != 0; edges &= edges - 1) {
-          const int e = 4 * a + lowest_bit(edges);
-          const int lc = edge_lower_corner(e), c1 = lc | (1 << a);
-          const double f0 = v[lc], f1 = v[c1];
-          double p[3] = {base[0] + corner_bit(lc, 0), base[1] + corner_bit(lc, 1),
-                         base[2] + corner_bit(lc, 2)};
-          if (std::isnan(f0) || std::isnan(f1)) {
-            if (!is_inside(f0, g.iso)) p[a] += 1.0;
-          } else {
-            p[a] += linear_crossing(f0, f1, g.iso);
+      auto for_each_crossing = [&](auto&& f) {
+        auto axis_crossings = [&](auto axis) {
+          constexpr int a = decltype(axis)::value;
+          for (unsigned edges = (crossing >> (4 * a)) & 15u; edges != 0; edges &= edges - 1) {
+            const int e = 4 * a + lowest_bit(edges);
+            const int lc = edge_lower_corner(e), c1 = lc | (1 << a);
+            const double f0 = v[lc], f1 = v[c1];
+            double p[3] = {base[0] + corner_bit(lc, 0), base[1] + corner_bit(lc, 1),
+                           base[2] + corner_bit(lc, 2)};
+            if (std::isnan(f0) || std::isnan(f1)) {
+              if (!is_inside(f0, g.iso)) p[a] += 1.0;
+            } else {
+              p[a] += linear_crossing(f0, f1, g.iso);
+            }
+            f(e, p);
           }
-          const int comp = one_sheet ? 0 : edge_component(t.edge_component, e);
-          sum[comp][0] += p[0];
-          sum[comp][1] += p[1];
-          sum[comp][2] += p[2];
-          ++count[comp];
-        }
+        };
+        axis_crossings(std::integral_constant<int, 0>{});
+        axis_crossings(std::integral_constant<int, 1>{});
+        axis_crossings(std::integral_constant<int, 2>{});
       };
-      add_axis(std::integral_constant<int, 0>{});
-      add_axis(std::integral_constant<int, 1>{});
-      add_axis(std::integral_constant<int, 2>{});
-      for (int c = 0; c < t.components; ++c, ++vertex) {
-        const double n = static_cast<double>(count[c]);
+      // The vertex of a sheet: the mean of its crossings, clamped into the cell.
+      auto write_vertex = [&](const double sum[3], int count) {
+        const double n = static_cast<double>(count);
         auto clamped = [&](int a) {
           const double lo = base[a] + tol::kDcCellMargin;
           const double hi = lo + (1.0 - 2.0 * tol::kDcCellMargin);
-          return std::min(std::max(sum[c][a] / n, lo), hi);
+          return std::min(std::max(sum[a] / n, lo), hi);
         };
         const Vec3 q(clamped(0), clamped(1), clamped(2));
         pos[static_cast<size_t>(vertex - slab_first)] = q;
         points[static_cast<size_t>(vertex)] = geo.to_physical(q);
+        ++vertex;
+      };
+      if (t.components == 1) {
+        // One sheet (almost every cell): the sums stay in registers.
+        double sum[3] = {0.0, 0.0, 0.0};
+        int count = 0;
+        for_each_crossing([&](int, const double p[3]) {
+          sum[0] += p[0];
+          sum[1] += p[1];
+          sum[2] += p[2];
+          ++count;
+        });
+        write_vertex(sum, count);
+        continue;
       }
+      double sum[4][3] = {{0, 0, 0}, {0, 0, 0}, {0, 0, 0}, {0, 0, 0}};
+      int count[4] = {0, 0, 0, 0};
+      for_each_crossing([&](int e, const double p[3]) {
+        const int comp = edge_component(t.edge_component, e);
+        sum[comp][0] += p[0];
+        sum[comp][1] += p[1];
+        sum[comp][2] += p[2];
+        ++count[comp];
+      });
+      for (int c = 0; c < t.components; ++c) write_vertex(sum[c], count[c]);
     }
   }
 }
