@@ -48,12 +48,19 @@ int main(int argc, char** argv) {
   double collapse_max_edge = std::sqrt(2.0);
   app.add_option("--collapse-max-edge", collapse_max_edge,
                  "longest metric edge a collapse may create (default sqrt 2)");
+  double scale = 1.0;
+  app.add_option("--size-scale", scale,
+                 "multiply the metric's sizes by this (the tests use 3 on a 4^3 start)")
+      ->check(CLI::PositiveNumber);
   CLI11_PARSE(app, argc, argv);
   try {
     std::printf("%-8s %-20s %7s %8s %8s %8s %7s %7s %6s %s\n", "case", "adapter", "tets", "wall s",
                 "cpu s", "unit %", "min q", "mean q", "valid", "l min..max");
     for (const auto& c : cases) {
-      const octomesh::MetricFunction f = octomesh::ugawg_metric(c);
+      const octomesh::MetricFunction base = octomesh::ugawg_metric(c);
+      const octomesh::MetricFunction f = [base, scale](const octomesh::Vec3& x) {
+        return octomesh::Mat3(base(x) / (scale * scale));
+      };
       octomesh::Mesh mesh = octomesh::cube_mesh(n);
       octomesh::AdaptOptions opt;
       if (exact) opt.exact_metric = f;
@@ -80,13 +87,15 @@ int main(int argc, char** argv) {
           const auto s = octomesh::metric_mesh_stats(mesh, octomesh::evaluate_metric(mesh, f));
           std::fprintf(stderr,
                        "  %s cycle %d: %lld tets, %.2f s, unit %.2f %%, min q %.3f, mean q %.3f, "
-                       "passes %d, splits %lld, collapses %lld, swaps %lld+%lld, moves %lld, "
+                       "passes %d, splits %lld, collapses %lld, swaps %lld+%lld, moves %lld, smooths %lld, "
+                       "sliver fixes %lld, "
                        "inverted %lld, valid %d\n",
                        c.c_str(), k + 1, static_cast<long long>(s.tets), st.seconds,
                        100 * s.unit_edge_share, s.min_quality, s.mean_quality, st.passes,
                        static_cast<long long>(st.splits), static_cast<long long>(st.collapses),
                        static_cast<long long>(st.edge_swaps), static_cast<long long>(st.face_swaps),
-                       static_cast<long long>(st.moves), static_cast<long long>(vc.inverted),
+                       static_cast<long long>(st.moves), static_cast<long long>(st.smooths),
+                       static_cast<long long>(st.sliver_fixes), static_cast<long long>(vc.inverted),
                        vc.valid() ? 1 : 0);
           // Histograms of the metric edge lengths and of the tet qualities.
           const octomesh::MetricField fm = octomesh::evaluate_metric(mesh, f);

@@ -26,14 +26,20 @@ struct AdaptOptions {
   int max_passes = 12;  // collapse + split + optimise rounds
   double collapse_below = 1.0 / std::sqrt(2.0);
   double split_above = std::sqrt(2.0);
-  double collapse_max_edge = std::sqrt(2.0);  // a collapse may not create a longer edge
+  double collapse_max_edge = std::sqrt(2.0);  // a collapse may not create a longer edge ...
+  double collapse_max_edge_relaxed = 1.6;     // ... or this long in the relaxed passes
+  int relaxed_passes = 4;  // the first passes (until they change little) are relaxed
   double quality_floor = 0.2;         // new tets of a split/collapse: >= min(floor, old worst
   double split_relative = 1.0;        // ... times this factor for splits)
   double split_any_above = 3.0;       // edges longer than this are split whenever it is valid
   double optimize_below = 0.6;        // swaps and moves work on tets below this quality
   double final_optimize_below = 0.6;  // ... and below this in the final sweeps
   int optimize_sweeps = 2;            // swap + move sweeps per pass
-  int final_sweeps = 4;               // swap + move sweeps after the last pass
+  int final_sweeps = 4;               // swap + smooth + move + sliver sweeps after the last pass
+  bool smooth = true;                 // length smoothing of every free vertex in each sweep
+  double smooth_quality = 0.4;        // smoothing keeps tets >= min(this, the ball's worst)
+  double sliver_below = 0.3;          // sliver removal works on tets below this quality
+  double sliver_max_edge = 2.0;       // a sliver's collapse may create edges up to this long
   double ridge_angle_deg = tol::kAdaptRidgeAngleDeg;
   double stop_fraction = 0.002;  // stop when fewer than this share of edges changed
   MetricFunction exact_metric;   // optional: M(x) at new and moved vertices
@@ -43,6 +49,7 @@ struct AdaptOptions {
 struct AdaptStats {
   int passes = 0;
   std::int64_t splits = 0, collapses = 0, edge_swaps = 0, face_swaps = 0, moves = 0;
+  std::int64_t smooths = 0, sliver_fixes = 0;
   // Refused splits and collapses by CavityStatus (index = the enum value).
   std::array<std::int64_t, 10> refused_splits{}, refused_collapses{};
   double seconds = 0;

@@ -50,6 +50,49 @@ Vec3 closest_on_triangle(const Vec3& p, const std::array<Vec3, 3>& t) {
   return best;
 }
 
+double box_distance2(const Vec3& p, const Vec3& lo, const Vec3& hi) {
+  double d = 0;
+  for (int i = 0; i < 3; ++i) {
+    const double e = std::max({lo[i] - p[i], 0.0, p[i] - hi[i]});
+    d += e * e;
+  }
+  return d;
+}
+
+// Builds the subtree over order[first, first + count) and returns its node id.
+std::int32_t build_tree(TriangleTree& tree, const std::vector<std::array<Vec3, 3>>& tris,
+                        std::int32_t first, std::int32_t count) {
+  const auto id = static_cast<std::int32_t>(tree.nodes.size());
+  tree.nodes.emplace_back();
+  Vec3 lo = Vec3::Constant(std::numeric_limits<double>::infinity()), hi = -lo;
+  for (std::int32_t i = first; i < first + count; ++i) {
+    for (const auto& v : tris[tree.order[i]]) {
+      lo = lo.cwiseMin(v);
+      hi = hi.cwiseMax(v);
+    }
+  }
+  tree.nodes[id].lo = lo;
+  tree.nodes[id].hi = hi;
+  if (count <= TriangleTree::kLeafSize) {
+    tree.nodes[id].first = first;
+    tree.nodes[id].count = count;
+    return id;
+  }
+  int axis = 0;
+  (hi - lo).maxCoeff(&axis);
+  auto centre = [&](std::int32_t t) { return tris[t][0][axis] + tris[t][1][axis] + tris[t][2][axis]; };
+  const std::int32_t half = count / 2;
+  std::nth_element(tree.order.begin() + first, tree.order.begin() + first + half,
+                   tree.order.begin() + first + count,
+                   [&](std::int32_t a, std::int32_t b) { return centre(a) < centre(b); });
+  const std::int32_t left = build_tree(tree, tris, first, half);
+  const std::int32_t right = build_tree(tree, tris, first + half, count - half);
+  tree.nodes[id].first = left;
+  tree.nodes[id].count = 0;
+  tree.nodes[id].right = right;
+  return id;
+}
+
 }  // namespace
 
 FaceKey face_key(std::int32_t a, std::int32_t b, std::int32_t c) {
@@ -88,6 +131,7 @@ AdaptMesh make_adapt_mesh(const Mesh& mesh, const MetricField& field, double rid
   am.kind.assign(nv, VertexKind::kInterior);
   am.vertex_alive.assign(nv, 0);
   am.ball.resize(nv);
+  am.vertex_stamp.assign(nv, 1);
   am.tets = mesh.tets.cells;
   am.material.resize(am.tets.size());
   std::vector<FaceRecord> faces;
@@ -185,6 +229,10 @@ AdaptMesh make_adapt_mesh(const Mesh& mesh, const MetricField& field, double rid
   for (const auto& [key, fs] : manifold_edges) {
     if (patch[fs[0]] != patch[fs[1]]) {
       am.ridges.insert(key);
+      const auto a = static_cast<std::int32_t>(key >> 32);
+      const auto b = static_cast<std::int32_t>(key & 0xffffffffu);
+      am.input_ridges.push_back({am.points[a], am.points[b]});
+      am.input_ridge_patches.push_back(std::minmax(patch[fs[0]], patch[fs[1]]));
       ++ridge_count[key >> 32];
       ++ridge_count[key & 0xffffffffu];
     }
@@ -200,6 +248,15 @@ AdaptMesh make_adapt_mesh(const Mesh& mesh, const MetricField& field, double rid
       am.kind[id] = rc == 0   ? VertexKind::kSurface
                     : rc == 2 ? VertexKind::kRidge
                               : VertexKind::kCorner;
+    }
+  }
+  am.patch_tree.resize(static_cast<size_t>(patches));
+  for (size_t i = 0; i < am.input_tris.size(); ++i) {
+    am.patch_tree[am.input_tri_patch[i]].order.push_back(static_cast<std::int32_t>(i));
+  }
+  for (auto& tree : am.patch_tree) {
+    if (!tree.order.empty()) {
+      build_tree(tree, am.input_tris, 0, static_cast<std::int32_t>(tree.order.size()));
     }
   }
   am.quality.resize(am.tets.size());
@@ -298,7 +355,7 @@ std::vector<std::int32_t> vertex_patches(const AdaptMesh& am, std::int32_t v) {
 }
 
 double tet_quality(const AdaptMesh& am, const std::array<std::int32_t, 4>& t) {
-  const Mat3 m = metric_exp(0.25 * (am.log_metric[t[0]] + am.log_metric[t[1]] +
+  const Mat3 m = metric_exp_fast(0.25 * (am.log_metric[t[0]] + am.log_metric[t[1]] +
                                     am.log_metric[t[2]] + am.log_metric[t[3]]));
   return tet_quality_in_metric({am.points[t[0]], am.points[t[1]], am.points[t[2]], am.points[t[3]]},
                                m);
@@ -326,17 +383,52 @@ std::vector<std::pair<std::int32_t, std::int32_t>> live_edges(const AdaptMesh& a
   return edges;
 }
 
-Vec3 project_to_patch(const AdaptMesh& am, std::int32_t patch, const Vec3& p) {
+Vec3 project_to_ridge(const AdaptMesh& am, std::int32_t patch_a, std::int32_t patch_b,
+                      const Vec3& p) {
+  const std::pair<std::int32_t, std::int32_t> key = std::minmax(patch_a, patch_b);
   Vec3 best = p;
   double best_d = std::numeric_limits<double>::infinity();
-  for (size_t i = 0; i < am.input_tris.size(); ++i) {
-    if (am.input_tri_patch[i] != patch) continue;
-    const Vec3 c = closest_on_triangle(p, am.input_tris[i]);
+  for (size_t i = 0; i < am.input_ridges.size(); ++i) {
+    if (am.input_ridge_patches[i] != key) continue;
+    const Vec3 c = closest_on_segment(p, am.input_ridges[i][0], am.input_ridges[i][1]);
     const double d = (c - p).squaredNorm();
     if (d < best_d) {
       best_d = d;
       best = c;
     }
+  }
+  return best;
+}
+
+Vec3 project_to_patch(const AdaptMesh& am, std::int32_t patch, const Vec3& p) {
+  if (patch < 0 || static_cast<size_t>(patch) >= am.patch_tree.size()) return p;
+  const TriangleTree& tree = am.patch_tree[patch];
+  if (tree.nodes.empty()) return p;
+  Vec3 best = p;
+  double best_d = std::numeric_limits<double>::infinity();
+  std::int32_t stack[128];
+  int top = 0;
+  stack[top++] = 0;
+  while (top > 0) {
+    const auto& node = tree.nodes[stack[--top]];
+    if (box_distance2(p, node.lo, node.hi) >= best_d) continue;
+    if (node.count > 0) {
+      for (std::int32_t i = node.first; i < node.first + node.count; ++i) {
+        const Vec3 c = closest_on_triangle(p, am.input_tris[tree.order[i]]);
+        const double d = (c - p).squaredNorm();
+        if (d < best_d) {
+          best_d = d;
+          best = c;
+        }
+      }
+      continue;
+    }
+    // Visit the nearer child first (pushed last).
+    const auto& l = tree.nodes[node.first];
+    const auto& r = tree.nodes[node.right];
+    const bool left_first = box_distance2(p, l.lo, l.hi) <= box_distance2(p, r.lo, r.hi);
+    stack[top++] = left_first ? node.right : node.first;
+    stack[top++] = left_first ? node.first : node.right;
   }
   return best;
 }

@@ -39,6 +39,21 @@ struct FaceKeyHash {
   }
 };
 
+/// A bounding-volume tree over some of the input boundary triangles (those of one patch), for
+/// closest-point queries: boxes split at the median centroid along their longest axis, leaves of
+/// at most kLeafSize triangles.
+struct TriangleTree {
+  static constexpr int kLeafSize = 4;
+  struct Node {
+    Vec3 lo, hi;                 // bounding box
+    std::int32_t first = 0;      // leaf: first index into `order`; inner: left child node
+    std::int32_t count = 0;      // leaf: number of triangles; inner: 0
+    std::int32_t right = -1;     // inner: right child node
+  };
+  std::vector<Node> nodes;
+  std::vector<std::int32_t> order;  // triangle ids (into AdaptMesh::input_tris)
+};
+
 struct AdaptMesh {
   std::vector<Vec3> points;
   std::vector<Mat3> metric;      // M per vertex
@@ -50,11 +65,20 @@ struct AdaptMesh {
   std::vector<double> quality;                    // tet_quality per live tet slot (cached)
   std::vector<std::vector<std::int32_t>> ball;    // vertex -> live tets using it
   std::vector<std::int32_t> free_tets;
+  // Change stamps: `clock` counts the applied cavities; vertex_stamp[v] is the clock of the last
+  // cavity that removed or created a tet at v (so a local operation that failed on tets whose
+  // vertices all have older stamps would fail again and can be skipped).
+  std::uint64_t clock = 1;
+  std::vector<std::uint64_t> vertex_stamp;
   std::unordered_map<FaceKey, std::int32_t, FaceKeyHash> boundary_patch;  // boundary face -> patch
   std::unordered_set<EdgeKey> ridges;  // boundary edges between two different patches
   // The input boundary triangles (positions copied), by patch, for projecting new boundary points.
   std::vector<std::array<Vec3, 3>> input_tris;
   std::vector<std::int32_t> input_tri_patch;
+  std::vector<TriangleTree> patch_tree;  // by patch id, over input_tris
+  // The input ridge edges (positions copied) with the two patches they separate (low, high).
+  std::vector<std::array<Vec3, 2>> input_ridges;
+  std::vector<std::pair<std::int32_t, std::int32_t>> input_ridge_patches;
 
   std::int64_t live_tets() const {
     return static_cast<std::int64_t>(tets.size() - free_tets.size());
@@ -105,8 +129,13 @@ double edge_length(const AdaptMesh& am, std::int32_t a, std::int32_t b);
 /// The distinct edges of the live tets.
 std::vector<std::pair<std::int32_t, std::int32_t>> live_edges(const AdaptMesh& am);
 
-/// The closest point to p on the input boundary triangles of `patch` (brute force over that
-/// patch's triangles). Returns p when the patch has no triangle.
+/// The closest point to p on the input boundary triangles of `patch` (through the patch's
+/// TriangleTree). Returns p when the patch has no triangle.
 Vec3 project_to_patch(const AdaptMesh& am, std::int32_t patch, const Vec3& p);
+
+/// The closest point to p on the input ridge edges between patches a and b (brute force over
+/// them; ridge splits are rare). Returns p when there is none.
+Vec3 project_to_ridge(const AdaptMesh& am, std::int32_t patch_a, std::int32_t patch_b,
+                      const Vec3& p);
 
 }  // namespace octomesh

@@ -39,15 +39,13 @@ bool face_has(const std::array<std::int32_t, 3>& f, std::int32_t x) {
 struct PlanGeometry {
   const AdaptMesh& am;
   const CavityRequest& req;
-  Mat3 p_log;
-  PlanGeometry(const AdaptMesh& m, const CavityRequest& r)
-      : am(m), req(r), p_log(metric_log(r.metric)) {}
+  PlanGeometry(const AdaptMesh& m, const CavityRequest& r) : am(m), req(r) {}
   bool is_p(std::int32_t id) const { return id == kNewPoint || id == req.point; }
   const Vec3& pos(std::int32_t id) const { return is_p(id) ? req.position : am.points[id]; }
-  const Mat3& log(std::int32_t id) const { return is_p(id) ? p_log : am.log_metric[id]; }
+  const Mat3& log(std::int32_t id) const { return is_p(id) ? req.log_metric : am.log_metric[id]; }
   const Mat3& metric(std::int32_t id) const { return is_p(id) ? req.metric : am.metric[id]; }
   double quality(const std::array<std::int32_t, 4>& t) const {
-    const Mat3 m = metric_exp(0.25 * (log(t[0]) + log(t[1]) + log(t[2]) + log(t[3])));
+    const Mat3 m = metric_exp_fast(0.25 * (log(t[0]) + log(t[1]) + log(t[2]) + log(t[3])));
     return tet_quality_in_metric({pos(t[0]), pos(t[1]), pos(t[2]), pos(t[3])}, m);
   }
 };
@@ -342,17 +340,21 @@ std::int32_t apply_cavity(AdaptMesh& am, const CavityRequest& req, const CavityP
     p = static_cast<std::int32_t>(am.points.size());
     am.points.push_back(req.position);
     am.metric.push_back(req.metric);
-    am.log_metric.push_back(metric_log(req.metric));
+    am.log_metric.push_back(req.log_metric);
     am.kind.push_back(req.kind);
     am.vertex_alive.push_back(1);
     am.ball.emplace_back();
+    am.vertex_stamp.push_back(0);
   } else if (req.position != am.points[p]) {
     am.points[p] = req.position;
     am.metric[p] = req.metric;
-    am.log_metric[p] = metric_log(req.metric);
+    am.log_metric[p] = req.log_metric;
   }
+  const std::uint64_t stamp = ++am.clock;
+  am.vertex_stamp[p] = stamp;
   for (auto t : plan.cavity) {
     for (auto v : am.tets[t]) {
+      am.vertex_stamp[v] = stamp;
       auto& b = am.ball[v];
       b.erase(std::find(b.begin(), b.end(), t));
     }
@@ -402,18 +404,14 @@ std::pair<double, double> plan_qualities(const AdaptMesh& am, const CavityReques
   return {old_q, new_q};
 }
 
-namespace {
-
-// Plans, checks the criteria, applies. `p_out` receives the id of P.
-CavityStatus run_request(AdaptMesh& am, const CavityRequest& req, const AcceptCriteria& c,
-                         std::int32_t* p_out = nullptr) {
-  CavityPlan plan;
-  const CavityStatus s = plan_cavity(am, req, &plan);
+CavityStatus check_request(const AdaptMesh& am, const CavityRequest& req, const AcceptCriteria& c,
+                           CavityPlan* plan, double* new_worst) {
+  const CavityStatus s = plan_cavity(am, req, plan);
   if (s != CavityStatus::kOk) return s;
   const PlanGeometry geo(am, req);
   const std::int32_t p = req.point >= 0 ? req.point : kNewPoint;
   if (c.max_edge < std::numeric_limits<double>::infinity()) {
-    for (const auto& t : plan.new_tets) {
+    for (const auto& t : plan->new_tets) {
       for (auto w : t) {
         if (w == p) continue;
         if (edge_length(geo.pos(p), geo.pos(w), geo.metric(p), geo.metric(w)) > c.max_edge) {
@@ -422,9 +420,21 @@ CavityStatus run_request(AdaptMesh& am, const CavityRequest& req, const AcceptCr
       }
     }
   }
-  const auto [old_q, new_q] = plan_qualities(am, req, plan);
+  const auto [old_q, new_q] = plan_qualities(am, req, *plan);
+  if (new_worst) *new_worst = new_q;
   if (new_q < std::min(c.min_quality, c.relative * old_q)) return CavityStatus::kQuality;
   if (c.improve && new_q <= old_q + c.improve_by) return CavityStatus::kQuality;
+  return CavityStatus::kOk;
+}
+
+namespace {
+
+// Plans, checks the criteria, applies. `p_out` receives the id of P.
+CavityStatus run_request(AdaptMesh& am, const CavityRequest& req, const AcceptCriteria& c,
+                         std::int32_t* p_out = nullptr) {
+  CavityPlan plan;
+  const CavityStatus s = check_request(am, req, c, &plan, nullptr);
+  if (s != CavityStatus::kOk) return s;
   const std::int32_t id = apply_cavity(am, req, plan);
   if (p_out) *p_out = id;
   return CavityStatus::kOk;
@@ -432,20 +442,37 @@ CavityStatus run_request(AdaptMesh& am, const CavityRequest& req, const AcceptCr
 
 }  // namespace
 
-CavityStatus split_edge(AdaptMesh& am, std::int32_t a, std::int32_t b, const AcceptCriteria& c,
-                        std::int32_t* new_vertex) {
+CavityStatus split_request(const AdaptMesh& am, std::int32_t a, std::int32_t b,
+                           CavityRequest* out) {
   if (!am.vertex_alive[a] || !am.vertex_alive[b]) return CavityStatus::kStale;
-  CavityRequest req;
+  CavityRequest& req = *out;
+  req = CavityRequest{};
   req.tets = edge_shell(am, a, b);
   if (req.tets.empty()) return CavityStatus::kStale;
   const Vec3 e = am.points[b] - am.points[a];
   const double t = edge_metric_midpoint(metric_norm(am.metric[a], e), metric_norm(am.metric[b], e));
   req.position = am.points[a] + t * e;
-  req.metric = metric_exp((1.0 - t) * am.log_metric[a] + t * am.log_metric[b]);
+  req.log_metric = (1.0 - t) * am.log_metric[a] + t * am.log_metric[b];
+  req.metric = metric_exp_fast(req.log_metric);
   req.removed_edge = {a, b};
   req.max_corrections = 0;
   if (am.ridges.count(edge_key(a, b))) {
     req.kind = VertexKind::kRidge;
+    // The new point goes onto the input ridge between the two patches the edge separates (the
+    // edge itself is a chord of it after collapses along the ridge).
+    std::vector<std::int32_t> patches;
+    for (auto u : req.tets) {
+      for (auto x : am.tets[u]) {
+        if (x == a || x == b) continue;
+        const auto it = am.boundary_patch.find(face_key(a, b, x));
+        if (it != am.boundary_patch.end()) patches.push_back(it->second);
+      }
+    }
+    std::sort(patches.begin(), patches.end());
+    patches.erase(std::unique(patches.begin(), patches.end()), patches.end());
+    if (patches.size() == 2) {
+      req.position = project_to_ridge(am, patches[0], patches[1], req.position);
+    }
   } else if (am.kind[a] != VertexKind::kInterior && am.kind[b] != VertexKind::kInterior &&
              is_boundary_edge(am, a, b)) {
     req.kind = VertexKind::kSurface;
@@ -460,11 +487,19 @@ CavityStatus split_edge(AdaptMesh& am, std::int32_t a, std::int32_t b, const Acc
       }
     }
   }
+  return CavityStatus::kOk;
+}
+
+CavityStatus split_edge(AdaptMesh& am, std::int32_t a, std::int32_t b, const AcceptCriteria& c,
+                        std::int32_t* new_vertex) {
+  CavityRequest req;
+  const CavityStatus s = split_request(am, a, b, &req);
+  if (s != CavityStatus::kOk) return s;
   return run_request(am, req, c, new_vertex);
 }
 
-CavityStatus collapse_edge(AdaptMesh& am, std::int32_t remove_b, std::int32_t keep_a,
-                           const AcceptCriteria& c) {
+CavityStatus collapse_request(const AdaptMesh& am, std::int32_t remove_b, std::int32_t keep_a,
+                              CavityRequest* out) {
   if (!am.vertex_alive[remove_b] || !am.vertex_alive[keep_a]) return CavityStatus::kStale;
   const VertexKind kb = am.kind[remove_b];
   if (kb == VertexKind::kCorner) return CavityStatus::kFeature;
@@ -474,19 +509,29 @@ CavityStatus collapse_edge(AdaptMesh& am, std::int32_t remove_b, std::int32_t ke
   if (kb == VertexKind::kSurface && !is_boundary_edge(am, remove_b, keep_a)) {
     return CavityStatus::kFeature;
   }
-  CavityRequest req;
-  req.tets = am.ball[remove_b];
   if (edge_shell(am, remove_b, keep_a).empty()) return CavityStatus::kStale;
+  CavityRequest& req = *out;
+  req = CavityRequest{};
+  req.tets = am.ball[remove_b];
   req.point = keep_a;
   req.position = am.points[keep_a];
   req.metric = am.metric[keep_a];
+  req.log_metric = am.log_metric[keep_a];
   req.removed_vertices = {remove_b};
   req.max_corrections = 0;
+  return CavityStatus::kOk;
+}
+
+CavityStatus collapse_edge(AdaptMesh& am, std::int32_t remove_b, std::int32_t keep_a,
+                           const AcceptCriteria& c) {
+  CavityRequest req;
+  const CavityStatus s = collapse_request(am, remove_b, keep_a, &req);
+  if (s != CavityStatus::kOk) return s;
   return run_request(am, req, c);
 }
 
-CavityStatus move_vertex(AdaptMesh& am, std::int32_t v, const Vec3& position, const Mat3& metric,
-                         const AcceptCriteria& c) {
+CavityStatus move_request(const AdaptMesh& am, std::int32_t v, const Vec3& position,
+                          const Mat3& metric, const Mat3* log_metric, CavityRequest* out) {
   if (!am.vertex_alive[v]) return CavityStatus::kStale;
   if (am.kind[v] == VertexKind::kRidge || am.kind[v] == VertexKind::kCorner) {
     return CavityStatus::kFeature;
@@ -499,12 +544,22 @@ CavityStatus move_vertex(AdaptMesh& am, std::int32_t v, const Vec3& position, co
       return CavityStatus::kSurface;
     }
   }
-  CavityRequest req;
+  CavityRequest& req = *out;
+  req = CavityRequest{};
   req.tets = am.ball[v];
   req.point = v;
   req.position = position;
   req.metric = metric;
+  req.log_metric = log_metric ? *log_metric : metric_log(metric);
   req.max_corrections = 0;
+  return CavityStatus::kOk;
+}
+
+CavityStatus move_vertex(AdaptMesh& am, std::int32_t v, const Vec3& position, const Mat3& metric,
+                         const AcceptCriteria& c, const Mat3* log_metric) {
+  CavityRequest req;
+  const CavityStatus s = move_request(am, v, position, metric, log_metric, &req);
+  if (s != CavityStatus::kOk) return s;
   return run_request(am, req, c);
 }
 
@@ -526,6 +581,7 @@ CavityStatus swap_edge(AdaptMesh& am, std::int32_t a, std::int32_t b, const Acce
   probe.point = a;
   probe.position = am.points[a];
   probe.metric = am.metric[a];
+  probe.log_metric = am.log_metric[a];
   std::vector<CavityFace> faces;
   collect_faces(am, probe, shell, -4, &faces);
   double old_q = 1e300;
@@ -552,6 +608,7 @@ CavityStatus swap_edge(AdaptMesh& am, std::int32_t a, std::int32_t b, const Acce
   req.point = best_r;
   req.position = am.points[best_r];
   req.metric = am.metric[best_r];
+  req.log_metric = am.log_metric[best_r];
   req.removed_edge = {a, b};
   req.max_corrections = 0;
   CavityPlan plan;
@@ -579,6 +636,7 @@ CavityStatus swap_face(AdaptMesh& am, std::int32_t t, int f, const AcceptCriteri
   req.point = apex;
   req.position = am.points[apex];
   req.metric = am.metric[apex];
+  req.log_metric = am.log_metric[apex];
   req.max_corrections = 0;
   return run_request(am, req, c);
 }

@@ -53,6 +53,7 @@ struct CavityRequest {
                                    // swapped vertex), or -1 for a new vertex
   Vec3 position = Vec3::Zero();    // where P is (for an existing vertex: its new place)
   Mat3 metric = Mat3::Identity();  // the metric at P (new or moved vertex)
+  Mat3 log_metric = Mat3::Zero();  // its logarithm (metric_log(metric); set both together)
   VertexKind kind = VertexKind::kInterior;              // kind of a new vertex
   std::vector<std::int32_t> removed_vertices;           // must disappear (collapse: B)
   std::array<std::int32_t, 2> removed_edge = {-1, -1};  // must disappear (split: AB)
@@ -96,6 +97,21 @@ struct AcceptCriteria {
 std::pair<double, double> plan_qualities(const AdaptMesh& am, const CavityRequest& req,
                                          const CavityPlan& plan);
 
+/// Plans `req` and checks `c` on it without changing the mesh: kOk when it may be applied
+/// (apply_cavity(am, req, *plan)). `new_worst`, when not null, receives the worst quality of the
+/// planned tets whenever the plan itself succeeded (also when the criteria refuse it).
+CavityStatus check_request(const AdaptMesh& am, const CavityRequest& req, const AcceptCriteria& c,
+                           CavityPlan* plan, double* new_worst);
+
+/// The requests of the operators below, built without changing the mesh (kOk when `out` is
+/// filled; the refusals before planning: kStale, kFeature, kSurface).
+CavityStatus split_request(const AdaptMesh& am, std::int32_t a, std::int32_t b,
+                           CavityRequest* out);
+CavityStatus collapse_request(const AdaptMesh& am, std::int32_t remove_b, std::int32_t keep_a,
+                              CavityRequest* out);
+CavityStatus move_request(const AdaptMesh& am, std::int32_t v, const Vec3& position,
+                          const Mat3& metric, const Mat3* log_metric, CavityRequest* out);
+
 /// Splits edge ab at its metric midpoint (edge_metric_midpoint; a boundary point is projected on
 /// its patch), the new metric log-interpolated. kOk when done. `new_vertex` receives the id.
 CavityStatus split_edge(AdaptMesh& am, std::int32_t a, std::int32_t b, const AcceptCriteria& c,
@@ -109,8 +125,9 @@ CavityStatus collapse_edge(AdaptMesh& am, std::int32_t remove_b, std::int32_t ke
 /// Moves vertex v to `position` with metric `metric` (C = ball(v)). Refused (kFeature) for ridge
 /// and corner vertices; a surface vertex must be given a point on the input triangles of its patch
 /// (within tol::kAdaptOnSurface, else kSurface).
+/// `log_metric`, when given, is metric_log(metric) (saves its computation).
 CavityStatus move_vertex(AdaptMesh& am, std::int32_t v, const Vec3& position, const Mat3& metric,
-                         const AcceptCriteria& c);
+                         const AcceptCriteria& c, const Mat3* log_metric = nullptr);
 
 /// Edge swap of the interior edge ab: C = shell(a, b), P = each vertex of the ring in turn; the
 /// best accepted configuration is applied. Refused for boundary edges.

@@ -69,10 +69,13 @@ Mat3 metric_log(const Mat3& m) {
 }
 
 Mat3 metric_exp(const Mat3& s) {
-  // The eigenvalues of a log-metric are of moderate size (log of 1e-6..1e12), so the closed-form
-  // solver is accurate here; it is several times faster than the iterative one.
+  const auto es = eig(s);
+  return rebuild(es.eigenvectors(), es.eigenvalues().array().exp().matrix());
+}
+
+Mat3 metric_exp_fast(const Mat3& s) {
   Eigen::SelfAdjointEigenSolver<Mat3> es;
-  es.compute(s, Eigen::ComputeEigenvectors);
+  es.computeDirect(s, Eigen::ComputeEigenvectors);
   return rebuild(es.eigenvectors(), es.eigenvalues().array().exp().matrix());
 }
 

@@ -44,6 +44,12 @@ Mat3 isotropic_metric(double h);
 /// (log needs SPD input; exp returns SPD for any symmetric input).
 Mat3 metric_log(const Mat3& m);
 Mat3 metric_exp(const Mat3& s);
+/// The same exponential through the closed-form (trigonometric) eigen-solver of a symmetric 3x3
+/// matrix, several times faster. Less accurate when two eigenvalues nearly coincide: over 10^6
+/// random log-metrics with eigenvalues in [-2, 14] the relative error of the quadratic form
+/// (|M^-1/2 (M_fast - M) M^-1/2|) stayed below 2e-5. The adapter uses it for tet qualities and
+/// interpolated metrics; measurements (metric_mesh_stats) use metric_exp.
+Mat3 metric_exp_fast(const Mat3& s);
 
 /// Log-Euclidean interpolation: exp(sum_i w_i log M_i) for weights summing to 1 (not checked;
 /// any non-negative weights give an SPD result). `logs` are log M_i (from metric_log).
