@@ -714,8 +714,12 @@ void write_face(const std::vector<Vec3>& pos, Mesh& mesh, const std::array<std::
 //    at offsets from prefix sums over the blocks; only cells with an ambiguous face read their
 //    corner values for the decider, and only those faces go through the manifold fixpoint;
 // 4. vertices (mass points of the crossings) and faces are written straight into the mesh's
-//    preallocated arrays, at offsets from prefix sums; a cell's vertex id is its block's offset
-//    plus a rank counted in the block's surface-cell mask: no maps, no per-block allocation.
+//    preallocated arrays, at offsets from prefix sums, z-slab of blocks by z-slab; a surface
+//    cell's first vertex and edge components go into a dense ring over the current and the
+//    previous slab (SlabRing), where the face pass reads the four cells of each quad directly:
+//    no maps, no per-block allocation, no whole-mesh index-space copy of the vertices;
+// 5. the quads whose split both or neither diagonal's facing test leaves open are decided two
+//    at a time in SSE2 lanes (contour/quad_diagonal.h), as better_diagonal would.
 
 // Smallest float t with t >= iso: for a float v, v >= t exactly when double(v) >= iso, so the
 // float comparison gives is_inside (NaN is outside in both).
@@ -986,10 +990,15 @@ void dense_block_row_masks(const Grid& g, const SignBits& sb, std::int64_t by, s
         const std::uint64_t a_next = ra[w] >> 1 | ra[w + 1] << 63;
         const std::uint64_t quads = byte_popcounts(ra[w] ^ a_next) + byte_popcounts(ra[w] ^ rb[w]) +
                                     byte_popcounts(ra[w] ^ rc[w]);
-        for (std::int64_t bx = 8 * w; bx < std::min<std::int64_t>(8 * w + 8, g.blocks[0]); ++bx) {
-          const int q = static_cast<int>(8 * (bx - 8 * w));
-          m[bx].surface[k] |= ((surface >> q) & 0xFFu) << (8 * j);
-          m[bx].quad_count += static_cast<std::int32_t>((quads >> q) & 0xFFu);
+        // The blocks whose byte has a surface cell (a corner-0 sign-change edge makes its cell
+        // a surface cell, so the other bytes have no quads either; bytes past the last block
+        // are zero).
+        for (std::uint64_t left = surface; left != 0;) {
+          const int q = lowest_bit(left) & ~7;
+          left &= ~(std::uint64_t{0xFF} << q);
+          BlockMask& mb = m[8 * w + q / 8];
+          mb.surface[k] |= ((surface >> q) & 0xFFu) << (8 * j);
+          mb.quad_count += static_cast<std::int32_t>((quads >> q) & 0xFFu);
         }
       }
     }
