@@ -102,6 +102,64 @@ double first_crossing(const Signed& g, const Vec3& p, const Vec3& u, bool in, do
   return limit;
 }
 
+// The line searches' nearest crossing q is only the nearest on their lines; the nearest point of
+// the isosurface is where p - q is normal to it. From q: step to p's projection on q's tangent
+// plane, back onto the surface by Newton steps along the gradient, while that gets closer to p
+// (halving the tangential step when it does not). A point counts as on the surface only when the
+// field changes sign within kFootPointBracket of it along its gradient, and the distance returned
+// includes that bracket, so the result stays an upper bound of the true distance.
+constexpr double kFootPointBracket = 1e-6;  // voxels
+constexpr int kFootPointIterations = 24;
+constexpr size_t kFootPointStarts = 4;
+
+bool on_surface(const Signed& g, const GridField& field, const Vec3& q) {
+  const Vec3 grad = field.gradient(q);
+  const double s = grad.norm();
+  if (!(s > 0.0) || !std::isfinite(s)) return false;
+  const Vec3 n = grad / s;
+  return (g(q + kFootPointBracket * n) >= 0.0) != (g(q - kFootPointBracket * n) >= 0.0);
+}
+
+// Newton steps from x onto {g = 0}; false when they do not converge to within the bracket.
+bool newton_onto_surface(const Signed& g, const GridField& field, Vec3& x) {
+  double gap = g(x);
+  for (int step = 0; step < 12; ++step) {
+    if (!std::isfinite(gap)) return false;
+    if (on_surface(g, field, x)) return true;
+    const Vec3 grad = field.gradient(x);
+    const double g2 = grad.squaredNorm();
+    if (!(g2 > 0.0)) return false;
+    x -= (gap / g2) * grad;
+    gap = g(x);
+  }
+  return on_surface(g, field, x);
+}
+
+double foot_point_distance(const Signed& g, const GridField& field, const Vec3& p, Vec3 q,
+                           Vec3* foot) {
+  if (!newton_onto_surface(g, field, q)) return kInf;
+  double best = (p - q).norm() + kFootPointBracket;
+  double step = 1.0;
+  for (int it = 0; it < kFootPointIterations && step > 1e-3; ++it) {
+    const Vec3 grad = field.gradient(q);
+    const double s = grad.norm();
+    if (!(s > 0.0) || !std::isfinite(s)) break;
+    const Vec3 n = grad / s;
+    const Vec3 r = p - q;
+    const Vec3 tangential = r - r.dot(n) * n;
+    if (tangential.norm() < 1e-9) break;
+    Vec3 x = q + step * tangential;
+    if (newton_onto_surface(g, field, x) && (p - x).norm() + kFootPointBracket < best) {
+      q = x;
+      best = (p - x).norm() + kFootPointBracket;
+    } else {
+      step *= 0.5;
+    }
+  }
+  *foot = q;
+  return best;
+}
+
 const std::array<Vec3, 13>& lattice_directions() {
   static const std::array<Vec3, 13> dirs = [] {
     std::array<Vec3, 13> d;
@@ -122,25 +180,37 @@ const std::array<Vec3, 13>& lattice_directions() {
 
 }  // namespace
 
-double distance_to_isosurface(const GridField& field, double iso, const Vec3& p,
-                              bool* zero_gradient) {
+namespace {
+
+double search_isosurface(const GridField& field, double iso, const Vec3& p, bool* zero_gradient,
+                         Vec3* nearest) {
   const Signed g(field, iso);
   const double v = g(p);
   const bool in = v >= 0.0;
   const Vec3 grad = field.gradient(p);
   const double slope = grad.norm();
   if (zero_gradient != nullptr) *zero_gradient = !(slope > 0.0);
+  *nearest = p;
   if (v == 0.0) return 0.0;
   double best = kSurfaceErrorSearchRadius;
+  // Every crossing that was the nearest when found (so the last is the nearest of all).
+  std::vector<Vec3> found;
+  auto search = [&](const Vec3& u, double end = kInf) {
+    const double d = first_crossing(g, p, u, in, best, end);
+    if (d < best) {
+      best = d;
+      found.push_back(p + d * u);
+    }
+  };
   if (slope > 0.0 && std::isfinite(slope)) {
     const Vec3 u = grad / slope;
-    best = first_crossing(g, p, in ? -u : u, in, best);  // down the slope first
-    best = first_crossing(g, p, in ? u : -u, in, best);
+    search(in ? -u : u);  // down the slope first
+    search(in ? u : -u);
   }
   if (best > 2.0 * kSurfaceErrorStep) {
     for (const Vec3& u : lattice_directions()) {
-      best = first_crossing(g, p, u, in, best);
-      best = first_crossing(g, p, -u, in, best);
+      search(u);
+      search(-u);
     }
     // The segments to the 4 x 4 x 4 grid vertices around p that lie on the other side: each
     // holds a crossing, even where the surface is a single point (a sample equal to iso amid
@@ -156,10 +226,37 @@ double distance_to_isosurface(const GridField& field, double iso, const Vec3& p,
           const Vec3 q(static_cast<double>(i), static_cast<double>(j), static_cast<double>(k));
           const double len = (q - p).norm();
           if (!(len < best) || (g(q) >= 0.0) == in) continue;
-          best = first_crossing(g, p, (q - p) / len, in, best, len);
+          search((q - p) / len, len);
         }
   }
-  return best < kSurfaceErrorSearchRadius ? best : kInf;
+  if (best >= kSurfaceErrorSearchRadius) return kInf;
+  // The line's crossing is within the bisection's width of the surface; the foot point is on it.
+  *nearest = found.back();
+  // Foot points from the nearest few crossings (the trilinear field's kinks at cell faces can stop
+  // one iteration short of the nearest point).
+  double result = best;
+  const size_t starts = std::min<size_t>(found.size(), kFootPointStarts);
+  for (size_t k = 0; k < starts; ++k) {
+    Vec3 foot = found[found.size() - 1 - k];
+    const double d = foot_point_distance(g, field, p, foot, &foot);
+    if (d < result) {
+      result = d;
+      *nearest = foot;
+    }
+  }
+  return result;
+}
+
+}  // namespace
+
+double distance_to_isosurface(const GridField& field, double iso, const Vec3& p,
+                              bool* zero_gradient) {
+  Vec3 q;
+  return search_isosurface(field, iso, p, zero_gradient, &q);
+}
+
+bool nearest_isosurface_point(const GridField& field, double iso, const Vec3& p, Vec3* q) {
+  return std::isfinite(search_isosurface(field, iso, p, nullptr, q));
 }
 
 SurfaceErrorStats surface_error(const Mesh& mesh, const GridField& field, double iso) {

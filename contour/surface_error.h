@@ -7,10 +7,13 @@
 // first, then, when that finds nothing within kSurfaceErrorSearchRadius or finds a crossing
 // further than 2 kSurfaceErrorStep, the 26 lattice directions (axes, face and cube diagonals),
 // each line marched in steps of kSurfaceErrorStep in both directions and its first sign change
-// bisected. Every crossing found lies on the isosurface, so the result is an upper bound of the
-// true distance, and equals it wherever the nearest surface point lies on one of those lines (for
-// a field linear along grad f it is |f(p) - iso| / |grad f(p)|). A crossing closer to p than one
-// step along a line that crosses twice within that step can be missed.
+// bisected. From the nearest crossing found, a foot-point iteration (step to p's projection on
+// the tangent plane, Newton steps back onto the surface, kept only while it gets closer) moves to
+// where p - q is normal to the surface, so the lines' blind spots between them do not inflate the
+// result (ch2better: 0.810 by the lines alone where a dense search finds 0.70). Every point used
+// lies on the isosurface (a sign change within 1e-6 voxel), so the result is an upper bound of the
+// true distance, and equals it wherever the iteration reaches the nearest surface point (a
+// local minimum; a nearer sheet that no line meets can be missed).
 //
 // The field is taken to be below iso (outside) beyond half a voxel past the grid, as the octree
 // does (octree.h: off-image samples are outside and their edges cross at the middle), so surfaces
@@ -43,6 +46,11 @@ struct SurfaceErrorStats {
 /// Sets *zero_gradient (when not null) to whether grad f(p) = 0.
 double distance_to_isosurface(const GridField& field, double iso, const Vec3& p,
                               bool* zero_gradient = nullptr);
+
+/// The point of the isosurface that distance_to_isosurface found nearest to p (index
+/// coordinates): within kFootPointBracket-like rounding (1e-6 voxel) of the surface; false (q
+/// set to p) when none lies within kSurfaceErrorSearchRadius.
+bool nearest_isosurface_point(const GridField& field, double iso, const Vec3& p, Vec3* q);
 
 /// The error statistics of the mesh's triangles and quads against `field` at `iso` (see above).
 /// Mesh points are in physical coordinates (mm). Parallel with TBB.
