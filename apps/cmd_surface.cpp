@@ -128,6 +128,7 @@ void run_surface(SurfaceCli& cli) {
   report.json()["parameters"] = {{"iso", cli.surface.iso},
                                  {"adaptive", cli.surface.adaptive},
                                  {"quads", cli.surface.quads},
+                                 {"collapse_tol", cli.surface.collapse_tol},
                                  {"octree", octree_parameters(cli.octree)}};
   Mesh mesh;
   {
@@ -164,7 +165,17 @@ Command add_surface_command(CLI::App& app) {
   cmd->add_option("-o,--output", cli->output,
                   "output mesh: .vtp .vtu .stl .ply .obj .off .mesh .meshb .msh .inp .exo")
       ->required();
-  cmd->add_flag("--adaptive", cli->surface.adaptive, "adaptive octree (see --error-tol)");
+  cmd->add_flag("--adaptive", cli->surface.adaptive,
+                "adaptive octree (see --error-tol), then edges collapsed across its leaves (see "
+                "--collapse-tol)");
+  cli->surface.collapse_tol = kCliCollapseTol;
+  cmd->add_option("--collapse-tol", cli->surface.collapse_tol,
+                  "--adaptive triangles: merge vertices across octree leaves while every vertex, "
+                  "face centroid and new edge midpoint stays within this distance (voxels) of the "
+                  "isosurface, keeping topology and without self-intersections (0: one vertex per "
+                  "leaf)")
+      ->check(CLI::NonNegativeNumber)
+      ->default_val(kCliCollapseTol);
   cmd->add_flag("--quads", cli->surface.quads, "quads instead of triangles");
   add_octree_options(cmd, cli->octree);
   add_output_frame_option(cmd, cli->frame);

@@ -44,19 +44,61 @@ void report(const char* name, const Mesh& m, const GridField& truth, double iso,
                 st->repair_rounds, static_cast<long long>(st->repaired_leaves),
                 static_cast<long long>(st->reverted_vertices));
   std::printf("\n");
+  if (st != nullptr) {
+    std::printf("  seconds: octree %.2f (pyramid %.2f blocked %.2f refine %.2f balance %.2f) edges "
+                "%.2f vertices %.2f faces %.2f check %.2f repair %.2f\n  surface leaves per level:",
+                st->seconds_octree, st->octree.seconds_pyramid, st->octree.seconds_blocked,
+                st->octree.seconds_refine, st->octree.seconds_balance, st->seconds_edges,
+                st->seconds_vertices, st->seconds_faces, st->seconds_check, st->seconds_repair);
+    std::printf("  refit: %lld vertices moved, %lld faces split\n",
+                static_cast<long long>(st->collapse.refitted_vertices),
+                static_cast<long long>(st->collapse.split_faces));
+    std::printf("  collapse: %lld collapses in %.2f s, refused topology %lld shape %lld error %lld "
+                "intersection %lld\n",
+                static_cast<long long>(st->collapse.collapses), st->collapse.seconds,
+                static_cast<long long>(st->collapse.refused_topology),
+                static_cast<long long>(st->collapse.refused_shape),
+                static_cast<long long>(st->collapse.refused_error),
+                static_cast<long long>(st->collapse.refused_intersection));
+    for (size_t l = 0; l < st->surface_leaves_per_level.size(); ++l)
+      if (st->surface_leaves_per_level[l] > 0)
+        std::printf(" L%zu %lld", l, static_cast<long long>(st->surface_leaves_per_level[l]));
+    std::printf("\n");
+  }
   if (std::getenv("SWEEP_WORST") != nullptr) {
     double worst = 0;
     Vec3 at = Vec3::Zero();
-    for (const Vec3& x : m.points) {
-      const Vec3 p = truth.geometry().to_index(x);
+    std::vector<Vec3> samples = m.points;
+    for (const auto& t : m.tris.cells)
+      samples.push_back((m.points[t[0]] + m.points[t[1]] + m.points[t[2]]) / 3.0);
+    std::size_t over[2] = {0, 0};
+    for (size_t i = 0; i < samples.size(); ++i) {
+      const Vec3 p = truth.geometry().to_index(samples[i]);
       const double d = distance_to_isosurface(truth, iso, p);
+      if (d > 0.5) ++over[i < m.points.size() ? 0 : 1];
       if (d > worst) {
         worst = d;
         at = p;
       }
     }
-    std::printf("  worst vertex %.4f at %.3f %.3f %.3f, value %.2f\n", worst, at.x(), at.y(),
+    std::printf("  beyond 0.5 voxel: %zu vertices, %zu centroids\n", over[0], over[1]);
+    std::printf("  worst sample (vertex or centroid) %.4f at %.3f %.3f %.3f, value %.2f\n", worst, at.x(), at.y(),
                 at.z(), truth.value(at));
+    {
+      // Brute force: the nearest sample of the other sign on a 0.01-voxel lattice within 1.2.
+      const bool in = truth.value(at) >= iso;
+      double nearest = 1e9;
+      const int r = 120;
+      for (int k = -r; k <= r; ++k)
+        for (int j = -r; j <= r; ++j)
+          for (int i = -r; i <= r; ++i) {
+            const Vec3 d(0.01 * i, 0.01 * j, 0.01 * k);
+            const double l = d.norm();
+            if (l >= nearest) continue;
+            if ((truth.value(at + d) >= iso) != in) nearest = l;
+          }
+      std::printf("  brute-force distance %.4f\n", nearest);
+    }
     const Index3 b{static_cast<std::int64_t>(std::floor(at.x())),
                    static_cast<std::int64_t>(std::floor(at.y())),
                    static_cast<std::int64_t>(std::floor(at.z()))};
@@ -86,6 +128,8 @@ int main(int argc, char** argv) {
   app.add_option("--resolution", resolution);
   app.add_option("--balance", balance);
   app.add_option("--distance-tol", distance_tol);
+  double collapse_tol = 0.0;
+  app.add_option("--collapse-tol", collapse_tol);
   app.add_flag("--implicit", implicit, "mesh the implicit function itself (not its samples)");
   app.add_flag("--no-uniform", no_uniform);
   CLI11_PARSE(app, argc, argv);
@@ -124,6 +168,7 @@ int main(int argc, char** argv) {
       o.octree.error_tol = std::stod(item);
       o.octree.max_level_difference = balance;
       o.octree.distance_tol = distance_tol;
+      o.collapse_tol = collapse_tol;
       o.octree.error = kind == "qef" ? OctreeOptions::Error::kQefResidual
                                      : OctreeOptions::Error::kFeatureSensitive;
       AdaptiveStats st;

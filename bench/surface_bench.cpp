@@ -127,13 +127,16 @@ struct Method {
   Kind kind;
   double parameter = 0.0;  // OpenVDB adaptivity; octomesh: > 0 adaptive, at this --error-tol
   bool serial = false;     // runs at one thread only
+  double collapse_tol = 0.0;  // octomesh adaptive: SurfaceOptions::collapse_tol (voxels)
 };
 
 std::vector<Method> all_methods() {
   std::vector<Method> m;
 #if BENCH_HAS_OCTOMESH
   m.push_back({"octomesh DC uniform", Kind::kOctomesh, 0.0});
-  m.push_back({"octomesh DC adaptive (--error-tol 16)", Kind::kOctomesh, 16.0});
+  m.push_back({"octomesh DC adaptive (--error-tol 16 --collapse-tol 0)", Kind::kOctomesh, 16.0});
+  m.push_back({"octomesh DC adaptive (--error-tol 16 --collapse-tol 0.4)", Kind::kOctomesh, 16.0,
+               false, kCliCollapseTol});
 #endif
   m.push_back({"VTK FlyingEdges3D", Kind::kFlyingEdges});
   m.push_back({"VTK MarchingCubes", Kind::kMarchingCubes, 0.0, true});
@@ -309,6 +312,7 @@ Output run_once(const Method& method, const Volume& v, const GridField* exact, d
       options.iso = iso;
       options.adaptive = method.parameter > 0.0;
       if (options.adaptive) options.octree.error_tol = method.parameter;
+      options.collapse_tol = method.collapse_tol;
       out.mesh = extract_surface(field, options);
       out.index_space = false;
 #endif

@@ -4,6 +4,10 @@
 
 #include <Eigen/Geometry>
 #include <algorithm>
+#include <chrono>
+#include <memory>
+#include <cmath>
+#include <string>
 #include <sstream>
 #include <unordered_map>
 #include <unordered_set>
@@ -22,6 +26,11 @@ constexpr int kMaxRepairRounds = kOctreeMaxLevel + 2;
 
 // Local index (in the leaf) of the minimal edge for the leaf at ring position q (octree.h).
 constexpr int kRingLocalEdge[4] = {3, 2, 0, 1};
+
+using Clock = std::chrono::steady_clock;
+double seconds_since(Clock::time_point t0) {
+  return std::chrono::duration<double>(Clock::now() - t0).count();
+}
 
 // How well a quad's split along a-c keeps the two triangles in one plane (cosine of the angle
 // between their normals; -2 when one of them has zero area).
@@ -208,14 +217,33 @@ Mesh adaptive_dual_contour(const GridField& field, const SurfaceOptions& options
 
 Mesh adaptive_dual_contour(const GridField& field, const SurfaceOptions& options,
                            AdaptiveStats* stats, AdaptiveSurfaceMap* map) {
-  Octree tree(field, options.iso, options.octree);
+  if (map != nullptr && options.collapse_tol > 0.0 && !options.quads) {
+    throw InputError(
+        "adaptive dual contouring: a leaf -> vertex map was asked for with collapse_tol = " +
+        std::to_string(options.collapse_tol) +
+        "; collapsed vertices do not map to leaves (use collapse_tol = 0)");
+  }
+  if (!(options.collapse_tol >= 0.0) || !std::isfinite(options.collapse_tol)) {
+    throw InputError("adaptive dual contouring: collapse_tol = " +
+                     std::to_string(options.collapse_tol) +
+                     " is not accepted; it must be a finite number >= 0 (voxels; 0 disables it)");
+  }
+  auto t0 = Clock::now();
+  auto tree_owner = std::make_unique<Octree>(field, options.iso, options.octree);
+  Octree& tree = *tree_owner;
+  AdaptiveStats local;
+  local.seconds_octree = seconds_since(t0);
   const GridGeometry& grid = field.geometry();
   std::unordered_map<std::uint64_t, LeafSurface> cache;   // unflipped surfaces by leaf key
   std::unordered_map<std::uint64_t, std::uint8_t> flips;  // voxel leaves: flipped faces
-  AdaptiveStats local;
 
+  std::vector<Vec3> final_points;
+  Faces final_faces;
   for (int round = 0;; ++round) {
+    t0 = Clock::now();
     const std::vector<MinimalEdge> edges = tree.minimal_edges(true);
+    local.seconds_edges += seconds_since(t0);
+    t0 = Clock::now();
     if (edges.empty()) {
       std::ostringstream msg;
       msg << "adaptive dual contouring: iso = " << options.iso
@@ -266,6 +294,9 @@ Mesh adaptive_dual_contour(const GridField& field, const SurfaceOptions& options
         mass[static_cast<size_t>(base[s]) + k] = surfaces[s].mass_points[k];
         owner[static_cast<size_t>(base[s]) + k] = static_cast<std::int32_t>(surface_leaves[s]);
       }
+
+    local.seconds_vertices += seconds_since(t0);
+    t0 = Clock::now();
 
     // One polygon per sign-change minimal edge, oriented from inside to outside (in index space;
     // a mirroring direction matrix reverses every face at the end).
@@ -345,45 +376,32 @@ Mesh adaptive_dual_contour(const GridField& field, const SurfaceOptions& options
       }
     }
 
+    local.seconds_faces += seconds_since(t0);
+    t0 = Clock::now();
     const std::vector<std::int32_t> bad = bad_vertices(faces, vertex_count);
+    local.seconds_check += seconds_since(t0);
     if (bad.empty() || round >= kMaxRepairRounds) {
       if (!bad.empty()) {
         throw MeshingError("adaptive dual contouring: " + std::to_string(bad.size()) +
                            " vertices remain non-manifold after " + std::to_string(round) +
                            " rounds of refinement");
       }
-      Mesh mesh;
-      mesh.points.resize(vertex_count);
-      for (size_t v = 0; v < vertex_count; ++v) mesh.points[v] = grid.to_physical(points[v]);
-      const bool mirror = grid.direction.determinant() < 0.0;
-      for (size_t f = 0; f < faces.size(); ++f) {
-        const std::int32_t* c = faces.corner.data() + faces.start[f];
-        if (faces.start[f + 1] - faces.start[f] == 3) {
-          mesh.tris.add(mirror ? std::array<std::int32_t, 3>{c[0], c[2], c[1]}
-                               : std::array<std::int32_t, 3>{c[0], c[1], c[2]});
-        } else {
-          mesh.quads.add(mirror ? std::array<std::int32_t, 4>{c[0], c[3], c[2], c[1]}
-                                : std::array<std::int32_t, 4>{c[0], c[1], c[2], c[3]});
-        }
-      }
       local.leaves = static_cast<std::int64_t>(tree.leaf_count());
       local.surface_leaves = static_cast<std::int64_t>(surface_leaves.size());
       local.minimal_edges = static_cast<std::int64_t>(edges.size());
-      local.vertices = static_cast<std::int64_t>(vertex_count);
-      local.triangles = static_cast<std::int64_t>(mesh.tris.size());
-      local.quads = static_cast<std::int64_t>(mesh.quads.size());
       local.surface_leaves_per_level.fill(0);
       for (size_t l : surface_leaves)
         ++local.surface_leaves_per_level[static_cast<size_t>(tree.leaf_level(l))];
       local.octree = tree.stats();
-      if (stats != nullptr) *stats = local;
       if (map != nullptr) {
         map->leaf_slot = std::move(slot);
         map->surfaces = std::move(surfaces);
         map->first_vertex.assign(base.begin(), base.end() - 1);
-        map->tree = std::make_unique<Octree>(std::move(tree));
+        map->tree = std::move(tree_owner);
       }
-      return mesh;
+      final_points = std::move(points);
+      final_faces = std::move(faces);
+      break;
     }
 
     // Split the leaf of each bad vertex; at the voxel level, the coarser leaves around it.
@@ -420,8 +438,47 @@ Mesh adaptive_dual_contour(const GridField& field, const SurfaceOptions& options
     }
     local.repair_rounds = round + 1;
     local.repaired_leaves += static_cast<std::int64_t>(split.size());
+    t0 = Clock::now();
     tree.refine(split);
+    local.seconds_repair += seconds_since(t0);
   }
+  // The octree and the leaf surfaces are not needed any more: freed before the collapse.
+  tree_owner.reset();
+  cache = {};
+  flips = {};
+
+  std::vector<Vec3>& points = final_points;
+  Faces& faces = final_faces;
+  if (options.collapse_tol > 0.0 && !options.quads) {
+    std::vector<std::array<std::int32_t, 3>> tris(faces.size());
+    for (size_t f = 0; f < faces.size(); ++f)
+      for (int k = 0; k < 3; ++k)
+        tris[f][static_cast<size_t>(k)] = faces.corner[static_cast<size_t>(faces.start[f] + k)];
+    faces = Faces();
+    CollapseOptions co;
+    co.tolerance = options.collapse_tol;
+    collapse_edges(field, options.iso, co, points, tris, &local.collapse);
+    for (const auto& t : tris) faces.add(t.data(), 3);
+  }
+  Mesh mesh;
+  mesh.points.resize(points.size());
+  for (size_t v = 0; v < points.size(); ++v) mesh.points[v] = grid.to_physical(points[v]);
+  const bool mirror = grid.direction.determinant() < 0.0;
+  for (size_t f = 0; f < faces.size(); ++f) {
+    const std::int32_t* c = faces.corner.data() + faces.start[f];
+    if (faces.start[f + 1] - faces.start[f] == 3) {
+      mesh.tris.add(mirror ? std::array<std::int32_t, 3>{c[0], c[2], c[1]}
+                           : std::array<std::int32_t, 3>{c[0], c[1], c[2]});
+    } else {
+      mesh.quads.add(mirror ? std::array<std::int32_t, 4>{c[0], c[3], c[2], c[1]}
+                            : std::array<std::int32_t, 4>{c[0], c[1], c[2], c[3]});
+    }
+  }
+  local.vertices = static_cast<std::int64_t>(mesh.points.size());
+  local.triangles = static_cast<std::int64_t>(mesh.tris.size());
+  local.quads = static_cast<std::int64_t>(mesh.quads.size());
+  if (stats != nullptr) *stats = local;
+  return mesh;
 }
 
 }  // namespace octomesh

@@ -7,6 +7,7 @@
 #include <memory>
 #include <vector>
 
+#include "contour/surface_collapse.h"
 #include "contour/surface_options.h"
 #include "mesh/mesh.h"
 #include "octree/octree.h"
@@ -27,6 +28,14 @@ struct AdaptiveStats {
   std::int64_t flipped_faces = 0;      // voxel faces decided against the asymptotic decider
   std::array<std::int64_t, kOctreeMaxLevel + 1> surface_leaves_per_level{};
   OctreeStats octree;  // of the final octree
+  // Seconds (wall clock), summed over the repair rounds.
+  double seconds_octree = 0.0;    // the Octree's construction (phases in octree.seconds_*)
+  double seconds_edges = 0.0;     // minimal edges
+  double seconds_vertices = 0.0;  // leaf surfaces (vertices) and sheet separation
+  double seconds_faces = 0.0;     // polygons, fold reversion, triangles
+  double seconds_check = 0.0;     // the manifold check of every round
+  double seconds_repair = 0.0;    // splitting the leaves of non-manifold vertices
+  CollapseStats collapse;         // options.collapse_tol > 0
 };
 
 /// The isosurface {value = options.iso} of `field` (inside: value >= iso) by adaptive dual
@@ -41,6 +50,9 @@ struct AdaptiveStats {
 /// an edge not in exactly two faces) has its leaf split and the surface rebuilt, past max_level
 /// if need be, so the result is a closed, oriented 2-manifold with no edge in more than two
 /// faces. Surfaces reaching the image border are closed there (octree.h).
+/// With options.collapse_tol > 0 (and triangles), the manifold surface is then simplified by
+/// collapse_edges (contour/surface_collapse.h) at that tolerance: vertices no longer map to
+/// leaves one to one, but topology, orientation and closedness are kept.
 /// Throws InputError for bad options (from Octree), MeshingError when iso crosses no edge of the
 /// grid or when a non-manifold vertex remains among voxel-level leaves.
 Mesh adaptive_dual_contour(const GridField& field, const SurfaceOptions& options,
@@ -59,6 +71,8 @@ struct AdaptiveSurfaceMap {
 };
 
 /// As above, and fills `map` (not null) with the leaf -> vertex map of the returned surface.
+/// Throws InputError when options.collapse_tol > 0 with triangles (collapsed vertices map to no
+/// leaf).
 Mesh adaptive_dual_contour(const GridField& field, const SurfaceOptions& options,
                            AdaptiveStats* stats, AdaptiveSurfaceMap* map);
 

@@ -5,11 +5,20 @@
 
 namespace octomesh {
 
+/// `octomesh surface --adaptive`'s default collapse_tol (voxels): the adaptive surface of an image
+/// merges vertices across leaves while it stays within 0.4 voxel of the isosurface.
+inline constexpr double kCliCollapseTol = 0.4;
+
 struct SurfaceOptions {
   double iso = 0.0;          // inside is value >= iso
   bool quads = false;        // quads; otherwise each quad is split along its better diagonal
   bool adaptive = false;     // adaptive octree (octree options below); otherwise voxel level
   OctreeOptions octree;
+  /// Adaptive triangles only: after the octree's surface, edges are collapsed across leaves while
+  /// the merged surface stays within this distance (voxels) of the isosurface, keeping its
+  /// topology and avoiding self-intersections (contour/surface_collapse.h); 0: off (one vertex
+  /// per surface leaf, as the tet mesher needs).
+  double collapse_tol = 0.0;
 };
 
 }  // namespace octomesh

@@ -4,6 +4,7 @@
 #include <tbb/parallel_for.h>
 
 #include <algorithm>
+#include <chrono>
 #include <cmath>
 #include <limits>
 #include <string>
@@ -19,6 +20,11 @@ namespace {
 
 constexpr float kOffImage = -std::numeric_limits<float>::infinity();
 constexpr int kBlockLog = 3;  // min/max pyramid blocks of 8^3 cells
+
+using Clock = std::chrono::steady_clock;
+double seconds_since(Clock::time_point t0) {
+  return std::chrono::duration<double>(Clock::now() - t0).count();
+}
 
 // ---- keys ---------------------------------------------------------------------------------------
 
@@ -368,8 +374,10 @@ Octree::Octree(const GridField& field, double iso, const OctreeOptions& options)
   if (options_.max_level < 0) options_.max_level = depth_;
   nodes_.resize(static_cast<size_t>(depth_ + 1));
   build();
+  const auto t0 = Clock::now();
   balance();
   collect_leaves();
+  stats_.seconds_balance += seconds_since(t0);
 }
 
 float Octree::value(const Index3& v) const {
@@ -702,6 +710,7 @@ void Octree::find_blocked_cells() {
 void Octree::build() {
   const GridGeometry& grid = field_->geometry();
   const float* dense = field_->dense();
+  auto t0 = Clock::now();
 
   // Min/max pyramid. Stored data: base cells of 2^kBlockLog voxels, each over the closed vertex
   // range of its block (off-image vertices count as -infinity). Computed fields: base cells of
@@ -791,7 +800,11 @@ void Octree::build() {
     }
   }
 
+  stats_.seconds_pyramid = seconds_since(t0);
+  t0 = Clock::now();
   if (dense != nullptr) find_blocked_cells();
+  stats_.seconds_blocked = seconds_since(t0);
+  t0 = Clock::now();
 
   // Whether the min/max of a cell is known (stored data: always; computed: at seed level or
   // coarser), and that min/max.
@@ -918,6 +931,7 @@ void Octree::build() {
     stats_.cells_visited += static_cast<std::int64_t>(current.size());
     current.swap(next);
   }
+  stats_.seconds_refine = seconds_since(t0);
 }
 
 bool Octree::has_node(int level, const Index3& index) const {
@@ -1294,8 +1308,10 @@ void Octree::refine(const std::vector<std::size_t>& leaves) {
     for (int k = 0; k < 8; ++k)
       nodes_[static_cast<size_t>(c.level + 1)].insert(pack(child_of(c.index, k)));
   }
+  const auto t0 = Clock::now();
   balance();
   collect_leaves();
+  stats_.seconds_balance += seconds_since(t0);
 }
 
 }  // namespace octomesh

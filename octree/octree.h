@@ -74,6 +74,11 @@ struct OctreeStats {
   std::int64_t cells_visited = 0;         // cells examined by the top-down refinement
   std::int64_t balance_splits = 0;        // leaves split by the 2:1 (or 2-level) balance
   std::array<std::int64_t, kOctreeMaxLevel + 1> leaves_per_level{};
+  // Seconds (wall clock) of the construction's phases.
+  double seconds_pyramid = 0.0;  // min/max pyramid
+  double seconds_blocked = 0.0;  // stored data: cells Ju's collapse may not merge
+  double seconds_refine = 0.0;   // top-down refinement
+  double seconds_balance = 0.0;  // balance and the sorted leaf keys (refine() adds its share)
 };
 
 class Octree {

@@ -1,0 +1,785 @@
+#include "contour/surface_collapse.h"
+
+#include <Eigen/Dense>
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <limits>
+#include <queue>
+
+#include "contour/surface_error.h"
+
+namespace octomesh {
+namespace {
+
+constexpr double kInf = std::numeric_limits<double>::infinity();
+// A face may turn by at most this much in one collapse (cosine, about 70 degrees).
+constexpr double kMaxTurnCos = 0.34;
+// 4 sqrt(3) area / sum of squared edge lengths: 1 for an equilateral triangle.
+constexpr double kMinShape = 0.1;
+// Cell of the spatial grid of faces (voxels).
+constexpr double kGridCell = 4.0;
+
+using Tri = std::array<std::int32_t, 3>;
+
+// The field minus iso, -infinity beyond half a voxel past the grid.
+class Signed {
+ public:
+  Signed(const GridField& f, double iso) : f_(f), iso_(iso) {
+    for (int a = 0; a < 3; ++a)
+      hi_[a] = static_cast<double>(f.geometry().dims[static_cast<std::size_t>(a)]) - 0.5;
+  }
+  bool on_grid(const Vec3& p) const {
+    for (int a = 0; a < 3; ++a)
+      if (!(p[a] >= -0.5 && p[a] <= hi_[a])) return false;
+    return true;
+  }
+  double operator()(const Vec3& p) const { return on_grid(p) ? f_.value(p) - iso_ : -kInf; }
+  Vec3 gradient(const Vec3& p) const { return f_.gradient(p); }
+
+ private:
+  const GridField& f_;
+  double iso_;
+  Vec3 hi_;
+};
+
+// An upper bound of the distance from p to the isosurface: the distance to the first crossing on
+// the line through p along grad f (either way, the far end of a bisected bracket); +infinity when
+// that line does not cross within `limit`.
+double line_distance(const Signed& g, const Vec3& p, double limit) {
+  const double v = g(p);
+  if (v == 0.0) return 0.0;
+  const bool in = v >= 0.0;
+  Vec3 dirs[6];
+  int n = 0;
+  const Vec3 grad = g.on_grid(p) ? g.gradient(p) : Vec3::Zero();
+  const double s = grad.norm();
+  // Far by the first-order estimate: not worth marching (a refusal is always safe).
+  if (std::fabs(v) > 2.0 * limit * s) return kInf;
+  if (s > 0.0 && std::isfinite(s)) {
+    dirs[n++] = (in ? -1.0 : 1.0) * grad / s;  // towards the surface first
+    dirs[n++] = -dirs[0];
+  } else {
+    for (int a = 0; a < 3; ++a) {
+      dirs[n] = Vec3::Zero();
+      dirs[n++][a] = 1.0;
+      dirs[n] = Vec3::Zero();
+      dirs[n++][a] = -1.0;
+    }
+  }
+  const double step = std::min(0.125, 0.25 * limit);
+  double best = kInf;
+  for (int d = 0; d < n; ++d) {
+    double lo = 0.0;
+    for (double t = step; t <= std::min(limit, best) + 1e-12; t += step) {
+      if ((g(p + t * dirs[d]) >= 0.0) != in) {
+        double hi = t;
+        for (int k = 0; k < 8; ++k) {
+          const double mid = 0.5 * (lo + hi);
+          ((g(p + mid * dirs[d]) >= 0.0) == in ? lo : hi) = mid;
+        }
+        best = std::min(best, hi);
+        break;
+      }
+      lo = t;
+    }
+  }
+  return best <= limit ? best : kInf;
+}
+
+// p moved onto the isosurface by Newton steps along the gradient, at most `reach` from p; p itself
+// when the steps do not get closer.
+Vec3 project(const Signed& g, const Vec3& p, double reach) {
+  Vec3 x = p;
+  double gap = g(x);
+  if (!std::isfinite(gap)) return p;
+  for (int step = 0; step < 8 && gap != 0.0; ++step) {
+    const Vec3 grad = g.gradient(x);
+    const double g2 = grad.squaredNorm();
+    if (!(g2 > 0.0)) break;
+    Vec3 q = x - (gap / g2) * grad;
+    if ((q - p).norm() > reach) break;
+    const double next = g(q);
+    if (!(std::fabs(next) < std::fabs(gap))) break;
+    x = q;
+    gap = next;
+  }
+  return x;
+}
+
+// Garland-Heckbert quadric: sum of w (n . x + d)^2 as a symmetric 4x4 matrix (10 entries).
+struct Quadric {
+  double a[10] = {0, 0, 0, 0, 0, 0, 0, 0, 0, 0};  // xx xy xz xd yy yz yd zz zd dd
+  void add_plane(const Vec3& n, double d, double w) {
+    a[0] += w * n.x() * n.x();
+    a[1] += w * n.x() * n.y();
+    a[2] += w * n.x() * n.z();
+    a[3] += w * n.x() * d;
+    a[4] += w * n.y() * n.y();
+    a[5] += w * n.y() * n.z();
+    a[6] += w * n.y() * d;
+    a[7] += w * n.z() * n.z();
+    a[8] += w * n.z() * d;
+    a[9] += w * d * d;
+  }
+  void add(const Quadric& q) {
+    for (int i = 0; i < 10; ++i) a[i] += q.a[i];
+  }
+  double eval(const Vec3& x) const {
+    const double X = x.x(), Y = x.y(), Z = x.z();
+    return a[0] * X * X + 2 * a[1] * X * Y + 2 * a[2] * X * Z + 2 * a[3] * X + a[4] * Y * Y +
+           2 * a[5] * Y * Z + 2 * a[6] * Y + a[7] * Z * Z + 2 * a[8] * Z + a[9];
+  }
+  bool minimiser(Vec3* x) const {
+    Eigen::Matrix3d m;
+    m << a[0], a[1], a[2], a[1], a[4], a[5], a[2], a[5], a[7];
+    const Eigen::Vector3d b(-a[3], -a[6], -a[8]);
+    const double scale = m.cwiseAbs().maxCoeff();
+    if (!(scale > 0.0) || std::fabs(m.determinant()) < 1e-6 * scale * scale * scale) return false;
+    *x = m.ldlt().solve(b);
+    return x->allFinite();
+  }
+};
+
+double shape(const Vec3& a, const Vec3& b, const Vec3& c) {
+  const double l = (b - a).squaredNorm() + (c - b).squaredNorm() + (a - c).squaredNorm();
+  if (!(l > 0.0)) return 0.0;
+  return 2.0 * std::sqrt(3.0) * (b - a).cross(c - a).norm() / l;
+}
+
+// ---- floating-point triangle-triangle overlap (separating axes) --------------------------------
+
+bool separated_on(const Vec3& axis, const Vec3* t, const Vec3* s) {
+  const double len = axis.squaredNorm();
+  if (!(len > 1e-20)) return false;
+  double a0 = kInf, a1 = -kInf, b0 = kInf, b1 = -kInf;
+  for (int k = 0; k < 3; ++k) {
+    const double x = axis.dot(t[k]), y = axis.dot(s[k]);
+    a0 = std::min(a0, x);
+    a1 = std::max(a1, x);
+    b0 = std::min(b0, y);
+    b1 = std::max(b1, y);
+  }
+  const double margin = 1e-9 * std::sqrt(len);
+  return a1 < b0 - margin || b1 < a0 - margin;
+}
+
+bool triangles_overlap(const Vec3* t, const Vec3* s) {
+  const Vec3 nt = (t[1] - t[0]).cross(t[2] - t[0]), ns = (s[1] - s[0]).cross(s[2] - s[0]);
+  if (separated_on(nt, t, s) || separated_on(ns, t, s)) return false;
+  for (int i = 0; i < 3; ++i) {
+    const Vec3 et = t[(i + 1) % 3] - t[i];
+    for (int j = 0; j < 3; ++j) {
+      const Vec3 es = s[(j + 1) % 3] - s[j];
+      if (separated_on(et.cross(es), t, s)) return false;
+    }
+    // In-plane axes for (nearly) coplanar pairs.
+    if (separated_on(nt.cross(et), t, s)) return false;
+    const Vec3 es = s[(i + 1) % 3] - s[i];
+    if (separated_on(ns.cross(es), t, s)) return false;
+  }
+  return true;
+}
+
+// True when direction d (in the plane of the wedge) lies strictly inside the wedge at p spanned by
+// the edges to a and b (normal n = (a - p) x (b - p)).
+bool in_wedge(const Vec3& d, const Vec3& ea, const Vec3& eb, const Vec3& n) {
+  return ea.cross(d).dot(n) > 0.0 && d.cross(eb).dot(n) > 0.0;
+}
+
+// Triangles (p, a, b) and (p, c, d) sharing the vertex p: true when they meet beyond p (their
+// planes' common line leaves p into both, or, coplanar, their wedges at p overlap).
+bool meet_beyond_shared_vertex(const Vec3& p, const Vec3& a, const Vec3& b, const Vec3& c,
+                               const Vec3& d) {
+  const Vec3 ea = a - p, eb = b - p, ec = c - p, ed = d - p;
+  const Vec3 n1 = ea.cross(eb), n2 = ec.cross(ed);
+  const Vec3 line = n1.cross(n2);
+  const double scale = n1.norm() * n2.norm();
+  if (!(scale > 0.0)) return false;
+  if (line.norm() > 1e-9 * scale) {
+    for (const Vec3& dir : {line, Vec3(-line)})
+      if (in_wedge(dir, ea, eb, n1) && in_wedge(dir, ec, ed, n2)) return true;
+    return false;
+  }
+  // Coplanar: the wedges overlap when an edge of one lies inside the other, or they coincide.
+  const Vec3& n = n1;
+  const Vec3 n2s = n2.dot(n1) > 0.0 ? n2 : Vec3(-n2);
+  return in_wedge(ec, ea, eb, n) || in_wedge(ed, ea, eb, n) || in_wedge(ea, ec, ed, n2s) ||
+         in_wedge(eb, ec, ed, n2s) ||
+         (ea.cross(ec).norm() <= 1e-12 * ea.norm() * ec.norm() && ea.dot(ec) > 0.0);
+}
+
+// ---- the surface being simplified -------------------------------------------------------------
+
+struct Candidate {
+  double cost;
+  std::int32_t u, v;
+  std::uint32_t stamp_u, stamp_v;
+  bool operator<(const Candidate& o) const { return cost > o.cost; }  // min-heap
+};
+
+class Collapser {
+ public:
+  Collapser(const GridField& field, double iso, const CollapseOptions& options,
+            std::vector<Vec3>& points, std::vector<Tri>& tris, CollapseStats& stats)
+      : field_(field), iso_(iso), g_(field, iso), options_(options), x_(points), tris_(tris), stats_(stats) {
+    const std::size_t nv = x_.size();
+    faces_of_.assign(nv, {});
+    for (std::size_t f = 0; f < tris_.size(); ++f)
+      for (std::int32_t v : tris_[f]) faces_of_[static_cast<size_t>(v)].push_back(static_cast<std::int32_t>(f));
+    face_alive_.assign(tris_.size(), 1);
+    vertex_alive_.assign(nv, 1);
+    stamp_.assign(nv, 0);
+    quadric_.assign(nv, Quadric());
+    for (const Tri& t : tris_) {
+      const Vec3& a = x_[static_cast<size_t>(t[0])];
+      const Vec3 n = (x_[static_cast<size_t>(t[1])] - a).cross(x_[static_cast<size_t>(t[2])] - a);
+      const double area2 = n.norm();
+      if (!(area2 > 0.0)) continue;
+      const Vec3 u = n / area2;
+      for (std::int32_t v : t) quadric_[static_cast<size_t>(v)].add_plane(u, -u.dot(a), 0.5 * area2);
+    }
+    // Spatial grid of faces.
+    const Index3 dims = field.geometry().dims;
+    for (int a = 0; a < 3; ++a)
+      cells_[a] = static_cast<std::int64_t>(std::ceil((static_cast<double>(dims[static_cast<size_t>(a)]) + 2.0) / kGridCell)) + 1;
+    grid_.assign(static_cast<size_t>(cells_[0] * cells_[1] * cells_[2]), {});
+    in_cells_.assign(tris_.size(), {-1, -1, -1, -1, -1, -1});
+    for (std::size_t f = 0; f < tris_.size(); ++f) insert_face(static_cast<std::int32_t>(f));
+    seen_.assign(tris_.size(), 0);
+  }
+
+  // Vertices beyond the tolerance are moved onto the isosurface and faces whose centroid lies
+  // beyond it are split at their longest edge (its middle moved onto the isosurface), where the
+  // same shape and intersection tests allow; a few passes.
+  void refit() {
+    const double tol = options_.tolerance;
+    for (std::size_t u = 0; u < x_.size(); ++u) {
+      if (line_distance(g_, x_[u], tol) <= tol) continue;
+      Vec3 x = project(g_, x_[u], 1.0);
+      if (!(line_distance(g_, x, tol) <= tol) &&
+          !(nearest_isosurface_point(field_, iso_, x_[u], &x) && line_distance(g_, x, tol) <= tol))
+        continue;
+      if (move_vertex(static_cast<std::int32_t>(u), x)) ++stats_.refitted_vertices;
+    }
+    for (int pass = 0; pass < 4; ++pass) {
+      std::int64_t split = 0;
+      const std::size_t faces = tris_.size();
+      for (std::size_t f = 0; f < faces; ++f) {
+        if (!face_alive_[f]) continue;
+        const Tri& t = tris_[f];
+        const Vec3 c = (x_[static_cast<size_t>(t[0])] + x_[static_cast<size_t>(t[1])] +
+                        x_[static_cast<size_t>(t[2])]) / 3.0;
+        if (line_distance(g_, c, tol) <= tol) continue;
+        if (split_longest_edge(static_cast<std::int32_t>(f))) ++split;
+      }
+      stats_.split_faces += split;
+      if (split == 0) break;
+    }
+  }
+
+  void run() {
+    refit();
+    for (std::size_t f = 0; f < tris_.size(); ++f) {
+      const Tri& t = tris_[f];
+      for (int k = 0; k < 3; ++k) {
+        const std::int32_t a = t[static_cast<size_t>(k)], b = t[static_cast<size_t>((k + 1) % 3)];
+        if (a < b) push(a, b);
+      }
+    }
+    while (!heap_.empty()) {
+      const Candidate c = heap_.top();
+      heap_.pop();
+      if (!vertex_alive_[static_cast<size_t>(c.u)] || !vertex_alive_[static_cast<size_t>(c.v)])
+        continue;
+      if (stamp_[static_cast<size_t>(c.u)] != c.stamp_u || stamp_[static_cast<size_t>(c.v)] != c.stamp_v)
+        continue;
+      try_collapse(c.u, c.v);
+    }
+    compact();
+  }
+
+ private:
+  Vec3 cell_of(const Vec3& p) const {
+    return ((p + Vec3::Constant(1.0)) / kGridCell).cwiseMax(Vec3::Zero());
+  }
+  template <typename F>
+  void for_cells(const Vec3& lo, const Vec3& hi, F&& f) {
+    const Vec3 a = cell_of(lo), b = cell_of(hi);
+    std::int64_t i0[3], i1[3];
+    for (int k = 0; k < 3; ++k) {
+      i0[k] = std::min<std::int64_t>(static_cast<std::int64_t>(a[k]), cells_[k] - 1);
+      i1[k] = std::min<std::int64_t>(static_cast<std::int64_t>(b[k]), cells_[k] - 1);
+    }
+    for (std::int64_t z = i0[2]; z <= i1[2]; ++z)
+      for (std::int64_t y = i0[1]; y <= i1[1]; ++y)
+        for (std::int64_t x = i0[0]; x <= i1[0]; ++x)
+          f(static_cast<size_t>(x + cells_[0] * (y + cells_[1] * z)));
+  }
+  void cell_range(const Vec3& lo, const Vec3& hi, std::array<std::int32_t, 6>& r) const {
+    const Vec3 a = cell_of(lo), b = cell_of(hi);
+    for (int k = 0; k < 3; ++k) {
+      r[static_cast<size_t>(k)] = static_cast<std::int32_t>(
+          std::min<std::int64_t>(static_cast<std::int64_t>(a[k]), cells_[k] - 1));
+      r[static_cast<size_t>(k + 3)] = static_cast<std::int32_t>(
+          std::min<std::int64_t>(static_cast<std::int64_t>(b[k]), cells_[k] - 1));
+    }
+  }
+  // Adds face f to the grid cells its box overlaps that do not list it yet (the cells it was
+  // added to form one box, kept per face; entries of dead faces are dropped when scanned).
+  void insert_face(std::int32_t f) {
+    const Tri& t = tris_[static_cast<size_t>(f)];
+    Vec3 lo = x_[static_cast<size_t>(t[0])], hi = lo;
+    for (int k = 1; k < 3; ++k) {
+      lo = lo.cwiseMin(x_[static_cast<size_t>(t[static_cast<size_t>(k)])]);
+      hi = hi.cwiseMax(x_[static_cast<size_t>(t[static_cast<size_t>(k)])]);
+    }
+    std::array<std::int32_t, 6> r;
+    cell_range(lo, hi, r);
+    std::array<std::int32_t, 6>& old = in_cells_[static_cast<size_t>(f)];
+    const bool fresh = old[0] < 0;
+    for (std::int32_t z = r[2]; z <= r[5]; ++z)
+      for (std::int32_t y = r[1]; y <= r[4]; ++y)
+        for (std::int32_t x = r[0]; x <= r[3]; ++x) {
+          if (!fresh && x >= old[0] && x <= old[3] && y >= old[1] && y <= old[4] && z >= old[2] &&
+              z <= old[5])
+            continue;
+          grid_[static_cast<size_t>(x + cells_[0] * (y + cells_[1] * std::int64_t{z}))].push_back(f);
+        }
+    if (fresh) {
+      old = r;
+    } else {
+      for (int k = 0; k < 3; ++k) {
+        old[static_cast<size_t>(k)] = std::min(old[static_cast<size_t>(k)], r[static_cast<size_t>(k)]);
+        old[static_cast<size_t>(k + 3)] =
+            std::max(old[static_cast<size_t>(k + 3)], r[static_cast<size_t>(k + 3)]);
+      }
+    }
+  }
+
+  // Moves vertex u to x when its faces pass the shape and intersection tests.
+  bool move_vertex(std::int32_t u, const Vec3& x) {
+    changed_ = faces_of_[static_cast<size_t>(u)];
+    auto corner = [&](std::int32_t w) -> Vec3 { return w == u ? x : x_[static_cast<size_t>(w)]; };
+    ++visit_;
+    new_faces_.clear();
+    for (std::int32_t f : changed_) {
+      const Tri& t = tris_[static_cast<size_t>(f)];
+      const Vec3 p0 = x_[static_cast<size_t>(t[0])], p1 = x_[static_cast<size_t>(t[1])],
+                 p2 = x_[static_cast<size_t>(t[2])];
+      NewFace nf;
+      for (int k = 0; k < 3; ++k) {
+        nf.id[static_cast<size_t>(k)] = t[static_cast<size_t>(k)];
+        nf.c[k] = corner(t[static_cast<size_t>(k)]);
+      }
+      if (!acceptable_shape(p0, p1, p2, nf.c[0], nf.c[1], nf.c[2])) return false;
+      seen_[static_cast<size_t>(f)] = visit_;
+      new_faces_.push_back(nf);
+    }
+    if (new_faces_.empty() || crosses_nearby()) return false;
+    x_[static_cast<size_t>(u)] = x;
+    for (std::int32_t f : changed_) insert_face(f);
+    return true;
+  }
+
+  static bool acceptable_shape(const Vec3& p0, const Vec3& p1, const Vec3& p2, const Vec3& c0,
+                               const Vec3& c1, const Vec3& c2) {
+    const Vec3 n_old = (p1 - p0).cross(p2 - p0), n_new = (c1 - c0).cross(c2 - c0);
+    const double lo = n_old.norm(), ln = n_new.norm();
+    if (!(ln > 0.0) || n_old.dot(n_new) < kMaxTurnCos * lo * ln) return false;
+    const double s_new = shape(c0, c1, c2);
+    return !(s_new < kMinShape && s_new < shape(p0, p1, p2));
+  }
+
+  // Splits the longest edge of face f and of the face across it at the edge's middle moved onto
+  // the isosurface, when the four faces pass the turn and intersection tests.
+  bool split_longest_edge(std::int32_t f) {
+    const Tri t = tris_[static_cast<size_t>(f)];
+    int k = 0;
+    double longest = -1.0;
+    for (int i = 0; i < 3; ++i) {
+      const double l = (x_[static_cast<size_t>(t[static_cast<size_t>((i + 1) % 3)])] -
+                        x_[static_cast<size_t>(t[static_cast<size_t>(i)])]).norm();
+      if (l > longest) {
+        longest = l;
+        k = i;
+      }
+    }
+    const std::int32_t a = t[static_cast<size_t>(k)], b = t[static_cast<size_t>((k + 1) % 3)],
+                       c = t[static_cast<size_t>((k + 2) % 3)];
+    std::int32_t g = -1, d = -1;
+    for (std::int32_t h : faces_of_[static_cast<size_t>(a)]) {
+      if (h == f) continue;
+      const Tri& o = tris_[static_cast<size_t>(h)];
+      for (int i = 0; i < 3; ++i)
+        if (o[static_cast<size_t>(i)] == b && o[static_cast<size_t>((i + 1) % 3)] == a) {
+          g = h;
+          d = o[static_cast<size_t>((i + 2) % 3)];
+        }
+    }
+    if (g < 0) return false;
+    const Vec3 &pa = x_[static_cast<size_t>(a)], &pb = x_[static_cast<size_t>(b)],
+               &pc = x_[static_cast<size_t>(c)], &pd = x_[static_cast<size_t>(d)];
+    const double tol = options_.tolerance;
+    Vec3 m = project(g_, 0.5 * (pa + pb), 0.5 * longest);
+    if (!(line_distance(g_, m, tol) <= tol) &&
+        !(nearest_isosurface_point(field_, iso_, 0.5 * (pa + pb), &m) &&
+          (m - 0.5 * (pa + pb)).norm() <= 0.5 * longest && line_distance(g_, m, tol) <= tol))
+      return false;
+    const std::int32_t mid = static_cast<std::int32_t>(x_.size());
+    const Tri nt[4] = {{a, mid, c}, {mid, b, c}, {b, mid, d}, {mid, a, d}};
+    const Vec3 parent_f = (pb - pa).cross(pc - pa), parent_g = (pa - pb).cross(pd - pb);
+    ++visit_;
+    seen_[static_cast<size_t>(f)] = visit_;
+    seen_[static_cast<size_t>(g)] = visit_;
+    new_faces_.clear();
+    for (int i = 0; i < 4; ++i) {
+      NewFace nf;
+      nf.id = nt[i];
+      for (int j = 0; j < 3; ++j) {
+        const std::int32_t w = nt[i][static_cast<size_t>(j)];
+        nf.c[j] = w == mid ? m : x_[static_cast<size_t>(w)];
+      }
+      const Vec3 n = (nf.c[1] - nf.c[0]).cross(nf.c[2] - nf.c[0]);
+      const Vec3& parent = i < 2 ? parent_f : parent_g;
+      if (!(n.norm() > 0.0) || n.dot(parent) < kMaxTurnCos * n.norm() * parent.norm()) return false;
+      new_faces_.push_back(nf);
+    }
+    if (crosses_nearby()) return false;
+    // Apply.
+    x_.push_back(m);
+    vertex_alive_.push_back(1);
+    stamp_.push_back(0);
+    Quadric q;
+    for (const Vec3* n : {&parent_f, &parent_g}) {
+      const double l = n->norm();
+      const Vec3 unit = *n / l;
+      q.add_plane(unit, -unit.dot(m), 0.5 * l);
+    }
+    quadric_.push_back(q);
+    const std::int32_t f2 = static_cast<std::int32_t>(tris_.size()), g2 = f2 + 1;
+    tris_[static_cast<size_t>(f)] = nt[0];
+    tris_.push_back(nt[1]);
+    tris_[static_cast<size_t>(g)] = nt[2];
+    tris_.push_back(nt[3]);
+    for (int i = 0; i < 2; ++i) {
+      face_alive_.push_back(1);
+      seen_.push_back(0);
+      in_cells_.push_back({-1, -1, -1, -1, -1, -1});
+    }
+    // Face lists: b loses f (now f2), a loses g (now g2); c gains f2, d gains g2.
+    for (std::int32_t& h : faces_of_[static_cast<size_t>(b)])
+      if (h == f) h = f2;
+    for (std::int32_t& h : faces_of_[static_cast<size_t>(a)])
+      if (h == g) h = g2;
+    faces_of_[static_cast<size_t>(c)].push_back(f2);
+    faces_of_[static_cast<size_t>(d)].push_back(g2);
+    faces_of_.push_back({f, f2, g, g2});
+    for (std::int32_t h : {f, f2, g, g2}) insert_face(h);
+    return true;
+  }
+
+  struct NewFace {
+    std::array<std::int32_t, 3> id;
+    Vec3 c[3];
+  };
+  // True when a face of new_faces_ crosses a live face not marked in seen_ with visit_: faces
+  // sharing one vertex meet beyond it, others overlap; faces sharing an edge are left to the
+  // turn test.
+  bool crosses_nearby() {
+    Vec3 lo_all = new_faces_[0].c[0], hi_all = lo_all;
+    for (const NewFace& nf : new_faces_)
+      for (const Vec3& c : nf.c) {
+        lo_all = lo_all.cwiseMin(c);
+        hi_all = hi_all.cwiseMax(c);
+      }
+    bool hit = false;
+    for_cells(lo_all, hi_all, [&](size_t cell) {
+      auto& list = grid_[cell];
+      for (size_t e = 0; e < list.size() && !hit;) {
+        const std::int32_t h = list[e];
+        if (!face_alive_[static_cast<size_t>(h)]) {
+          list[e] = list.back();
+          list.pop_back();
+          continue;
+        }
+        ++e;
+        if (seen_[static_cast<size_t>(h)] == visit_) continue;
+        seen_[static_cast<size_t>(h)] = visit_;
+        const Tri& o = tris_[static_cast<size_t>(h)];
+        const Vec3 s3[3] = {x_[static_cast<size_t>(o[0])], x_[static_cast<size_t>(o[1])],
+                            x_[static_cast<size_t>(o[2])]};
+        const Vec3 slo = s3[0].cwiseMin(s3[1]).cwiseMin(s3[2]),
+                   shi = s3[0].cwiseMax(s3[1]).cwiseMax(s3[2]);
+        if ((slo.array() > hi_all.array()).any() || (shi.array() < lo_all.array()).any()) continue;
+        for (const NewFace& nf : new_faces_) {
+          const Vec3* c = nf.c;
+          const Vec3 lo = c[0].cwiseMin(c[1]).cwiseMin(c[2]), hi = c[0].cwiseMax(c[1]).cwiseMax(c[2]);
+          if ((slo.array() > hi.array()).any() || (shi.array() < lo.array()).any()) continue;
+          int ts = -1, os = -1, common = 0;
+          for (int i = 0; i < 3; ++i)
+            for (int j = 0; j < 3; ++j)
+              if (nf.id[static_cast<size_t>(i)] == o[static_cast<size_t>(j)]) {
+                ++common;
+                ts = i;
+                os = j;
+              }
+          if (common >= 2) continue;
+          if (common == 1 ? meet_beyond_shared_vertex(c[ts], c[(ts + 1) % 3], c[(ts + 2) % 3],
+                                                      s3[(os + 1) % 3], s3[(os + 2) % 3])
+                          : triangles_overlap(c, s3)) {
+            hit = true;
+            break;
+          }
+        }
+      }
+    });
+    return hit;
+  }
+
+  void push(std::int32_t u, std::int32_t v) {
+    Quadric q = quadric_[static_cast<size_t>(u)];
+    q.add(quadric_[static_cast<size_t>(v)]);
+    const Vec3 x = place(u, v, q);
+    heap_.push({std::max(q.eval(x), 0.0), u, v, stamp_[static_cast<size_t>(u)], stamp_[static_cast<size_t>(v)]});
+  }
+
+  // The merged vertex's position before the projection: the quadric minimiser when it lies near
+  // the edge, otherwise the best of the edge's ends and middle.
+  Vec3 place(std::int32_t u, std::int32_t v, const Quadric& q) const {
+    const Vec3& a = x_[static_cast<size_t>(u)];
+    const Vec3& b = x_[static_cast<size_t>(v)];
+    const Vec3 mid = 0.5 * (a + b);
+    Vec3 x;
+    if (q.minimiser(&x) && (x - mid).norm() <= 0.5 * (b - a).norm()) return x;
+    Vec3 best = mid;
+    double e = q.eval(mid);
+    for (const Vec3& c : {a, b}) {
+      const double ec = q.eval(c);
+      if (ec < e) {
+        e = ec;
+        best = c;
+      }
+    }
+    return best;
+  }
+
+  void try_collapse(std::int32_t u, std::int32_t v) {
+    const auto& fu = faces_of_[static_cast<size_t>(u)];
+    const auto& fv = faces_of_[static_cast<size_t>(v)];
+    // The two faces of the edge and their opposite vertices.
+    std::int32_t shared[2], opposite[2];
+    int ns = 0;
+    for (std::int32_t f : fu) {
+      const Tri& t = tris_[static_cast<size_t>(f)];
+      if (t[0] != v && t[1] != v && t[2] != v) continue;
+      if (ns == 2) {
+        ++stats_.refused_topology;
+        return;
+      }
+      shared[ns] = f;
+      opposite[ns] = t[0] != u && t[0] != v ? t[0] : t[1] != u && t[1] != v ? t[1] : t[2];
+      ++ns;
+    }
+    if (ns != 2 || opposite[0] == opposite[1]) {
+      ++stats_.refused_topology;
+      return;
+    }
+    // Degrees: the opposite vertices lose a face, the merged vertex has |fu| + |fv| - 4.
+    if (faces_of_[static_cast<size_t>(opposite[0])].size() <= 3 ||
+        faces_of_[static_cast<size_t>(opposite[1])].size() <= 3 || fu.size() + fv.size() < 7) {
+      ++stats_.refused_topology;
+      return;
+    }
+    // Link condition: the ends share no neighbour but the two opposite vertices.
+    neighbours(u, nu_);
+    neighbours(v, nv_);
+    for (std::int32_t w : nu_) {
+      if (w == v || w == opposite[0] || w == opposite[1]) continue;
+      if (std::binary_search(nv_.begin(), nv_.end(), w)) {
+        ++stats_.refused_topology;
+        return;
+      }
+    }
+
+    Quadric q = quadric_[static_cast<size_t>(u)];
+    q.add(quadric_[static_cast<size_t>(v)]);
+    const Vec3& a = x_[static_cast<size_t>(u)];
+    const Vec3& b = x_[static_cast<size_t>(v)];
+    const double len = (b - a).norm();
+    const Vec3 x = project(g_, place(u, v, q), std::max(len, 0.5));
+    const double tol = options_.tolerance;
+    if (!(line_distance(g_, x, tol) <= tol)) {
+      ++stats_.refused_error;
+      return;
+    }
+
+    // The faces that stay, with u or v replaced by x.
+    changed_.clear();
+    for (int side = 0; side < 2; ++side)
+      for (std::int32_t f : side == 0 ? fu : fv) {
+        if (f == shared[0] || f == shared[1]) continue;
+        changed_.push_back(f);
+      }
+    auto corner = [&](std::int32_t w) -> Vec3 {
+      return w == u || w == v ? x : x_[static_cast<size_t>(w)];
+    };
+    for (std::int32_t f : changed_) {
+      const Tri& t = tris_[static_cast<size_t>(f)];
+      const Vec3 p0 = x_[static_cast<size_t>(t[0])], p1 = x_[static_cast<size_t>(t[1])],
+                 p2 = x_[static_cast<size_t>(t[2])];
+      const Vec3 c0 = corner(t[0]), c1 = corner(t[1]), c2 = corner(t[2]);
+      const Vec3 n_old = (p1 - p0).cross(p2 - p0), n_new = (c1 - c0).cross(c2 - c0);
+      const double lo = n_old.norm(), ln = n_new.norm();
+      if (!(ln > 0.0) || n_old.dot(n_new) < kMaxTurnCos * lo * ln) {
+        ++stats_.refused_shape;
+        return;
+      }
+      const double s_new = shape(c0, c1, c2);
+      if (s_new < kMinShape && s_new < shape(p0, p1, p2)) {
+        ++stats_.refused_shape;
+        return;
+      }
+    }
+    for (std::int32_t f : changed_) {
+      const Tri& t = tris_[static_cast<size_t>(f)];
+      const Vec3 c0 = corner(t[0]), c1 = corner(t[1]), c2 = corner(t[2]);
+      if (!(line_distance(g_, (c0 + c1 + c2) / 3.0, tol) <= tol)) {
+        ++stats_.refused_error;
+        return;
+      }
+      // The midpoint of each edge from the merged vertex.
+      for (int k = 0; k < 3; ++k) {
+        const std::int32_t w = t[static_cast<size_t>(k)];
+        if (w != u && w != v) continue;
+        for (int j = 1; j <= 2; ++j) {
+          const std::int32_t o = t[static_cast<size_t>((k + j) % 3)];
+          if (!(line_distance(g_, 0.5 * (x + x_[static_cast<size_t>(o)]), tol) <= tol)) {
+            ++stats_.refused_error;
+            return;
+          }
+        }
+      }
+    }
+    // No new face may cross a face it shares no vertex with.
+    ++visit_;
+    for (std::int32_t f : changed_) seen_[static_cast<size_t>(f)] = visit_;
+    seen_[static_cast<size_t>(shared[0])] = visit_;
+    seen_[static_cast<size_t>(shared[1])] = visit_;
+    new_faces_.clear();
+    for (std::int32_t f : changed_) {
+      NewFace nf;
+      const Tri& t = tris_[static_cast<size_t>(f)];
+      for (int k = 0; k < 3; ++k) {
+        const std::int32_t w = t[static_cast<size_t>(k)];
+        nf.id[static_cast<size_t>(k)] = w == v ? u : w;
+        nf.c[k] = corner(w);
+      }
+      new_faces_.push_back(nf);
+    }
+    if (crosses_nearby()) {
+      ++stats_.refused_intersection;
+      return;
+    }
+
+    // Apply: v merges into u at x.
+    x_[static_cast<size_t>(u)] = x;
+    for (int k = 0; k < 2; ++k) {
+      face_alive_[static_cast<size_t>(shared[k])] = 0;
+      for (std::int32_t w : tris_[static_cast<size_t>(shared[k])])
+        if (w != u && w != v) erase(faces_of_[static_cast<size_t>(w)], shared[k]);
+    }
+    std::vector<std::int32_t> merged;
+    merged.reserve(changed_.size());
+    for (std::int32_t f : changed_) {
+      for (std::int32_t& w : tris_[static_cast<size_t>(f)])
+        if (w == v) w = u;
+      merged.push_back(f);
+      insert_face(f);
+    }
+    faces_of_[static_cast<size_t>(u)] = std::move(merged);
+    std::vector<std::int32_t>().swap(faces_of_[static_cast<size_t>(v)]);
+    vertex_alive_[static_cast<size_t>(v)] = 0;
+    quadric_[static_cast<size_t>(u)] = q;
+    ++stamp_[static_cast<size_t>(u)];
+    ++stamp_[static_cast<size_t>(v)];
+    ++stats_.collapses;
+    // The edges at u changed cost; the others are re-checked when they come up.
+    neighbours(u, nu_);
+    for (std::int32_t w : nu_) push(std::min(u, w), std::max(u, w));
+  }
+
+  static void erase(std::vector<std::int32_t>& list, std::int32_t f) {
+    const auto it = std::find(list.begin(), list.end(), f);
+    if (it != list.end()) {
+      *it = list.back();
+      list.pop_back();
+    }
+  }
+
+  void neighbours(std::int32_t u, std::vector<std::int32_t>& out) const {
+    out.clear();
+    for (std::int32_t f : faces_of_[static_cast<size_t>(u)])
+      for (std::int32_t w : tris_[static_cast<size_t>(f)])
+        if (w != u) out.push_back(w);
+    std::sort(out.begin(), out.end());
+    out.erase(std::unique(out.begin(), out.end()), out.end());
+  }
+
+  void compact() {
+    std::vector<std::int32_t> id(x_.size(), -1);
+    std::vector<Vec3> points;
+    for (std::size_t v = 0; v < x_.size(); ++v)
+      if (vertex_alive_[v] && !faces_of_[v].empty()) {
+        id[v] = static_cast<std::int32_t>(points.size());
+        points.push_back(x_[v]);
+      }
+    std::vector<Tri> tris;
+    for (std::size_t f = 0; f < tris_.size(); ++f) {
+      if (!face_alive_[f]) continue;
+      const Tri& t = tris_[f];
+      tris.push_back({id[static_cast<size_t>(t[0])], id[static_cast<size_t>(t[1])],
+                      id[static_cast<size_t>(t[2])]});
+    }
+    x_.swap(points);
+    tris_.swap(tris);
+  }
+
+  const GridField& field_;
+  double iso_;
+  Signed g_;
+  const CollapseOptions& options_;
+  std::vector<Vec3>& x_;
+  std::vector<Tri>& tris_;
+  CollapseStats& stats_;
+  std::vector<std::vector<std::int32_t>> faces_of_;
+  std::vector<char> face_alive_, vertex_alive_;
+  std::vector<std::uint32_t> stamp_;
+  std::vector<Quadric> quadric_;
+  std::priority_queue<Candidate> heap_;
+  std::int64_t cells_[3] = {0, 0, 0};
+  std::vector<std::vector<std::int32_t>> grid_;
+  std::vector<std::array<std::int32_t, 6>> in_cells_;  // per face: the box of cells listing it
+  std::vector<NewFace> new_faces_;
+  std::vector<std::uint32_t> seen_;
+  std::uint32_t visit_ = 0;
+  std::vector<std::int32_t> nu_, nv_, changed_;
+};
+
+}  // namespace
+
+void collapse_edges(const GridField& field, double iso, const CollapseOptions& options,
+                    std::vector<Vec3>& points, std::vector<std::array<std::int32_t, 3>>& tris,
+                    CollapseStats* stats) {
+  const auto t0 = std::chrono::steady_clock::now();
+  CollapseStats local;
+  if (options.tolerance > 0.0 && !tris.empty()) {
+    Collapser c(field, iso, options, points, tris, local);
+    c.run();
+  }
+  local.seconds =
+      std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  if (stats != nullptr) *stats = local;
+}
+
+}  // namespace octomesh
