@@ -7,6 +7,8 @@
 #include <algorithm>
 #include <chrono>
 #include <cmath>
+#include <cstdio>
+#include <cstdlib>
 #include <limits>
 #include <sstream>
 #include <unordered_map>
@@ -274,38 +276,6 @@ class TetBuilder {
 // Per cell crossed by the surface: the surface vertex that each inside corner's pyramids and
 // diamonds use (corner c = bx + 2 by + 4 bz), -1 for outside corners.
 using CornerVertices = std::array<std::int32_t, 8>;
-
-// Spreads the vertices recorded at some inside corners (from the sign-change edges) to every
-// inside corner of the same edge-connected component. Returns false when one component has
-// recorded two different vertices (then the first one wins).
-bool spread_over_components(const std::array<bool, 8>& inside, CornerVertices& v) {
-  int parent[8];
-  for (int c = 0; c < 8; ++c) parent[c] = c;
-  auto find = [&](int c) {
-    while (parent[c] != c) c = parent[c] = parent[parent[c]];
-    return c;
-  };
-  for (int c = 0; c < 8; ++c)
-    for (int bit = 1; bit < 8; bit <<= 1) {
-      const int d = c | bit;
-      if (d == c || !inside[c] || !inside[d]) continue;
-      parent[find(c)] = find(d);
-    }
-  std::int32_t of_root[8];
-  for (int c = 0; c < 8; ++c) of_root[c] = -1;
-  bool consistent = true;
-  for (int c = 0; c < 8; ++c) {
-    if (!inside[c] || v[c] < 0) continue;
-    std::int32_t& r = of_root[find(c)];
-    if (r < 0) {
-      r = v[c];
-    } else if (r != v[c]) {
-      consistent = false;
-    }
-  }
-  for (int c = 0; c < 8; ++c) v[c] = inside[c] ? of_root[find(c)] : -1;
-  return consistent;
-}
 
 bool grid_flips_orientation(const GridGeometry& g) {
   const Mat3 m = g.direction * g.spacing.asDiagonal();
@@ -718,9 +688,10 @@ void tetrahedralize_adaptive(const GridField& field, const AdaptiveSurfaceMap& m
   struct Crossed {
     std::vector<std::int32_t> ids;
     std::array<std::int8_t, 12> edge_vertex{};
-    CornerVertices corner{};
-    Vec3 vertex = Vec3::Zero();  // index coordinates of the first vertex
-    bool conflict = false;
+    CornerVertices side{};       // leaves with several vertices: the point of each inside corner
+    std::uint8_t added_mask[8]{};  // inside components that touch several sheets (corner bits)
+    int added = 0;                 // how many of them
+    Vec3 vertex = Vec3::Zero();    // index coordinates of the first vertex
     bool unknown = false;
   };
   std::vector<Crossed> info(crossed.size());
@@ -743,7 +714,11 @@ void tetrahedralize_adaptive(const GridField& field, const AdaptiveSurfaceMap& m
     std::array<bool, 8> in{};
     for (int k = 0; k < 8; ++k)
       in[k] = tree.inside({o[0] + h * (k & 1), o[1] + h * (k >> 1 & 1), o[2] + h * (k >> 2 & 1)});
-    c.corner.fill(-1);
+    // As on the uniform grid: inside corners joined by inside edges or by a sheet they both
+    // touch form a component; a component touching one sheet uses that sheet's vertex, one
+    // touching several gets one added point (placed below).
+    std::array<std::array<std::int32_t, 3>, 8> sheets;
+    for (auto& list : sheets) list = {-1, -1, -1};
     for (int e = 0; e < 12; ++e) {
       const int axis = e / 4, u = (axis + 1) % 3, w = (axis + 2) % 3;
       int p[3] = {0, 0, 0};
@@ -751,18 +726,87 @@ void tetrahedralize_adaptive(const GridField& field, const AdaptiveSurfaceMap& m
       p[w] = e >> 1 & 1;
       const int lo = p[0] + 2 * p[1] + 4 * p[2], hi = lo + (1 << axis);
       if (in[lo] == in[hi]) continue;
-      const int corner = in[lo] ? lo : hi;
       const std::int32_t v = c.ids[static_cast<size_t>(ls.edge_vertex[e])];
-      if (c.corner[corner] >= 0 && c.corner[corner] != v) c.conflict = true;
-      if (c.corner[corner] < 0) c.corner[corner] = v;
+      for (std::int32_t& x : sheets[static_cast<size_t>(in[lo] ? lo : hi)]) {
+        if (x == v) break;
+        if (x < 0) {
+          x = v;
+          break;
+        }
+      }
     }
-    if (!spread_over_components(in, c.corner)) c.conflict = true;
+    int parent[8];
+    for (int k = 0; k < 8; ++k) parent[k] = k;
+    auto find = [&](int k) {
+      while (parent[k] != k) k = parent[k] = parent[parent[k]];
+      return k;
+    };
+    for (int k = 0; k < 8; ++k) {
+      if (!in[k]) continue;
+      for (int bit = 1; bit < 8; bit <<= 1) {
+        const int d = k | bit;
+        if (d != k && in[d]) parent[find(k)] = find(d);
+      }
+      for (int d = k + 1; d < 8; ++d)
+        for (std::int32_t v : sheets[static_cast<size_t>(k)])
+          if (v >= 0 && std::count(sheets[static_cast<size_t>(d)].begin(),
+                                   sheets[static_cast<size_t>(d)].end(), v) > 0)
+            parent[find(k)] = find(d);
+    }
+    c.side.fill(-1);
+    for (int root = 0; root < 8; ++root) {
+      if (!in[root] || find(root) != root) continue;
+      std::int32_t first = -1;
+      bool several = false;
+      std::uint8_t mask = 0;
+      for (int k = 0; k < 8; ++k) {
+        if (!in[k] || find(k) != root) continue;
+        mask = static_cast<std::uint8_t>(mask | 1u << k);
+        for (std::int32_t v : sheets[static_cast<size_t>(k)]) {
+          if (v < 0) continue;
+          if (first < 0) first = v;
+          if (v != first) several = true;
+        }
+      }
+      if (first < 0) {
+        c.unknown = true;  // an inside corner of a crossed leaf without a sheet
+        return;
+      }
+      for (int k = 0; k < 8; ++k)
+        if (mask >> k & 1u) c.side[k] = first;
+      if (several) c.added_mask[c.added++] = mask;
+    }
   });
-  for (const Crossed& c : info) {
+  // The added points of components touching several sheets: halfway between the mean of their
+  // sheets' vertices and the mean of their corners (then moved by the search below).
+  std::vector<std::pair<std::int32_t, size_t>> free_points;  // (point, crossed leaf)
+  for (size_t s = 0; s < crossed.size(); ++s) {
+    Crossed& c = info[s];
     if (c.unknown) surface_mismatch("a crossed leaf that is not a surface leaf");
-    if (c.conflict) {
+    if (c.added == 0) continue;
+    const Index3 o = tree.leaf_origin(crossed[s]);
+    const std::int64_t h = tree.leaf_size(crossed[s]);
+    for (int i = 0; i < c.added; ++i) {
+      Vec3 corner_sum = Vec3::Zero(), sheet_sum = Vec3::Zero();
+      int corners = 0;
+      std::vector<std::int32_t> distinct;
+      for (int k = 0; k < 8; ++k) {
+        if (!(c.added_mask[i] >> k & 1u)) continue;
+        ++corners;
+        corner_sum += Octree::to_index(Vec3(static_cast<double>(o[0] + h * (k & 1)),
+                                            static_cast<double>(o[1] + h * (k >> 1 & 1)),
+                                            static_cast<double>(o[2] + h * (k >> 2 & 1))));
+        if (std::find(distinct.begin(), distinct.end(), c.side[k]) == distinct.end())
+          distinct.push_back(c.side[k]);
+      }
+      for (std::int32_t v : c.ids) sheet_sum += out.point(v);
+      const Vec3 at = 0.5 * sheet_sum / static_cast<double>(c.ids.size()) +
+                      0.5 * g.to_physical(corner_sum / static_cast<double>(corners));
+      const std::int32_t id = out.add_point(at);
+      for (int k = 0; k < 8; ++k)
+        if (c.added_mask[i] >> k & 1u) c.side[k] = id;
+      free_points.push_back({id, s});
       ++stats.sheet_conflicts;
-      marked.insert(marked.end(), c.ids.begin(), c.ids.end());
     }
   }
 
@@ -828,6 +872,7 @@ void tetrahedralize_adaptive(const GridField& field, const AdaptiveSurfaceMap& m
     for (int a = 0; a < 3; ++a)
       if (mid_axes[s] >> a & 1u) at[a] = Octree::to_index(Vec3::Constant(static_cast<double>(o[a]) + h))[a];
     band_id[s] = out.add_point(g.to_physical(at));
+    free_points.push_back({band_id[s], s});
     ++stats.band_points;
   }
 
@@ -844,13 +889,16 @@ void tetrahedralize_adaptive(const GridField& field, const AdaptiveSurfaceMap& m
       const Crossed& c = info[static_cast<size_t>(s)];
       if (c.ids.size() == 1) {
         base[q] = c.ids[0];
-      } else if (e.sign_change()) {
-        base[q] = c.ids[static_cast<size_t>(c.edge_vertex[4 * e.axis + kRingLocalEdge[q]])];
-      } else {
-        const Index3 o = tree.leaf_origin(l);
-        base[q] = c.corner[corner_of(e.start, o)];
+        side[q] = band_id[static_cast<size_t>(s)] >= 0 ? band_id[static_cast<size_t>(s)] : base[q];
+        continue;
       }
-      side[q] = band_id[static_cast<size_t>(s)] >= 0 ? band_id[static_cast<size_t>(s)] : base[q];
+      Index3 end = e.start;
+      end[e.axis] += std::int64_t{1} << (tree.voxel_level() - e.level);
+      side[q] = c.side[corner_of(e.start_inside ? e.start : end, tree.leaf_origin(l))];
+      if (side[q] < 0) surface_mismatch("an inside corner of a crossed leaf without a sheet");
+      base[q] = e.sign_change()
+                    ? c.ids[static_cast<size_t>(c.edge_vertex[4 * e.axis + kRingLocalEdge[q]])]
+                    : side[q];
     }
   };
   struct PendingPyramid {
@@ -959,11 +1007,10 @@ void tetrahedralize_adaptive(const GridField& field, const AdaptiveSurfaceMap& m
   // lattice of the leaf) where the most of the tets it will be in are positive (exact predicate),
   // the best shape of the worst one breaking ties. Two sweeps: neighbouring added points share
   // tets.
-  if (stats.band_points > 0) {
+  if (!free_points.empty()) {
     std::unordered_map<std::int32_t, size_t> band_slot;
-    for (size_t s = 0; s < crossed.size(); ++s)
-      if (band_id[s] >= 0) band_slot.emplace(band_id[s], s);
-    std::vector<std::vector<Tet>> tets_of(crossed.size());
+    for (size_t i = 0; i < free_points.size(); ++i) band_slot.emplace(free_points[i].first, i);
+    std::vector<std::vector<Tet>> tets_of(free_points.size());
     auto note = [&](const Tet& t) {
       for (std::int32_t v : t) {
         const auto it = band_slot.find(v);
@@ -981,13 +1028,14 @@ void tetrahedralize_adaptive(const GridField& field, const AdaptiveSurfaceMap& m
     }
     constexpr double kLattice[] = {0.1, 0.3, 0.5, 0.7, 0.9};
     for (int sweep = 0; sweep < 2; ++sweep)
-      for (size_t s = 0; s < crossed.size(); ++s) {
-        if (band_id[s] < 0 || tets_of[s].empty()) continue;
-        Vec3& x = out.points()[static_cast<size_t>(band_id[s])];
+      for (size_t f = 0; f < free_points.size(); ++f) {
+        if (tets_of[f].empty()) continue;
+        const size_t s = free_points[f].second;
+        Vec3& x = out.points()[static_cast<size_t>(free_points[f].first)];
         auto score = [&] {
           int positive = 0;
           double worst = std::numeric_limits<double>::infinity();
-          for (const Tet& t : tets_of[s]) {
+          for (const Tet& t : tets_of[f]) {
             positive += out.positive_as_built(t) ? 1 : 0;
             worst = std::min(worst, out.shape_as_built(t));
           }
@@ -1313,6 +1361,29 @@ void relocate_interior_vertices(TetBuilder& out, std::int32_t first_interior, Te
               const Vec3 d(dx, dy, dz);
               targets.push_back(old + (f * reach / d.norm()) * d);
             }
+      // Then a 7^3 lattice of the box of half-width 0.6 x the nearest neighbour's distance.
+      {
+        double nearest = std::numeric_limits<double>::infinity();
+        for (size_t k = i; k < j; ++k)
+          for (std::int32_t w : tets[static_cast<size_t>(incident[k].second)])
+            if (w != v) nearest = std::min(nearest, (out.point(w) - old).norm());
+        const double r = 0.6 * nearest;
+        for (int dz = -3; dz <= 3; ++dz)
+          for (int dy = -3; dy <= 3; ++dy)
+            for (int dx = -3; dx <= 3; ++dx)
+              if (dx != 0 || dy != 0 || dz != 0) targets.push_back(old + (r / 3.0) * Vec3(dx, dy, dz));
+      }
+      // The first position where every tet of the vertex is positive; failing that, the one
+      // with the most positive tets when that beats where it stands (neighbouring vertices that
+      // each wait for the other to move get unstuck; no tet elsewhere changes).
+      auto positives = [&] {
+        size_t count = 0;
+        for (size_t k = i; k < j; ++k)
+          count += out.positive(tets[static_cast<size_t>(incident[k].second)]) ? 1 : 0;
+        return count;
+      };
+      size_t best = positives();
+      Vec3 best_at = old;
       bool ok = false;
       for (size_t ti = 0; ti < targets.size() && !ok; ++ti) {
         const Vec3& target = targets[ti];
@@ -1320,16 +1391,20 @@ void relocate_interior_vertices(TetBuilder& out, std::int32_t first_interior, Te
         for (double f : kRelocationFractions) {
           if (!towards_centroid && f != 1.0) continue;
           out.points()[static_cast<size_t>(v)] = old + f * (target - old);
-          ok = true;
-          for (size_t k = i; k < j && ok; ++k)
-            ok = out.positive(tets[static_cast<size_t>(incident[k].second)]);
+          const size_t count = positives();
+          ok = count == j - i;
           if (ok) break;
+          if (count > best) {
+            best = count;
+            best_at = out.point(v);
+          }
         }
       }
       if (ok) {
         ++moved;
       } else {
-        out.points()[static_cast<size_t>(v)] = old;
+        out.points()[static_cast<size_t>(v)] = best_at;
+        if (best_at != old) ++moved;
       }
       i = j;
     }
@@ -1381,6 +1456,19 @@ Mesh tetrahedralize_inside(const GridField& field, const TetOptions& options, Te
   relocate_interior_vertices(builder, first_interior, local);
   close_cavities(builder, surface, marked, first_interior, local);
   relocate_interior_vertices(builder, first_interior, local);
+  if (std::getenv("OCTO_DBG")) {
+    int shown = 0;
+    for (const Tet& t : builder.tets()) {
+      if (builder.positive(t)) continue;
+      if (shown++ > 12) break;
+      std::fprintf(stderr, "bad tet:");
+      for (std::int32_t v : t) {
+        const Vec3 x = field.geometry().to_index(builder.point(v));
+        std::fprintf(stderr, " %d%s(%.3f %.3f %.3f)", v, v < first_interior ? "S" : "", x[0], x[1], x[2]);
+      }
+      std::fprintf(stderr, " vol %d\n", orient3d(builder.point(t[0]), builder.point(t[1]), builder.point(t[2]), builder.point(t[3])));
+    }
+  }
   Mesh mesh;
   mesh.points = std::move(builder.points());
   mesh.tets.cells = std::move(builder.tets());
