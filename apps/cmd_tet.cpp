@@ -2,6 +2,7 @@
 // between two isosurfaces (--interval LO HI) (tetmesh/tetrahedralize.h), or of every label
 // region of a label image (--labels, apps/tet_labels.h),
 // then quality improvement (quality/tet_improve.h) unless --no-improve.
+#include <cmath>
 #include <cstdio>
 #include <memory>
 #include <optional>
@@ -34,6 +35,7 @@ struct TetCli {
   bool exterior = false;
   std::vector<double> interval;
   bool no_improve = false;
+  std::optional<double> max_size;
   std::string output;
   std::string report;
   OutputFrame frame = OutputFrame::kLps;
@@ -59,6 +61,18 @@ void check_region_options(TetCli& cli) {
   }
 }
 
+// --max-size MM: a positive, finite size (the voxel and --max-level checks are tetrahedralize's).
+void check_max_size(TetCli& cli) {
+  if (!cli.max_size) return;
+  const double mm = *cli.max_size;
+  if (!std::isfinite(mm) || !(mm > 0.0)) {
+    std::ostringstream msg;
+    msg << "--max-size: need a positive size in mm, got " << mm;
+    throw InputError(msg.str());
+  }
+  cli.tet.max_size = mm;
+}
+
 void run_tet(TetCli& cli) {
   Report report("tet");
   check_output_path(cli.output);
@@ -67,10 +81,12 @@ void run_tet(TetCli& cli) {
     // Multi-material tets (apps/tet_labels.h).
     if (cli.iso || cli.exterior || !cli.interval.empty() || cli.tet.adaptive)
       throw InputError("tet --labels takes neither --iso, --exterior, --interval nor --adaptive");
+    if (cli.max_size) throw InputError("tet --labels does not take --max-size (not available yet)");
     run_tet_labels({cli.input, !cli.no_improve, cli.output, cli.report, cli.frame}, report);
     return;
   }
   check_region_options(cli);
+  check_max_size(cli);
   LoadedInput input = [&] {
     PhaseTimer t(report, "read");
     return load_input(cli.input);
@@ -86,6 +102,7 @@ void run_tet(TetCli& cli) {
                                  {"iso", cli.tet.iso},
                                  {"interval", cli.interval},
                                  {"adaptive", cli.tet.adaptive},
+                                 {"max_size", cli.tet.max_size},
                                  {"improve", !cli.no_improve},
                                  {"octree", octree_parameters(cli.octree)}};
   Mesh mesh;
@@ -114,6 +131,7 @@ void run_tet(TetCli& cli) {
                                      {"band_points", stats.band_points},
                                      {"band_tets", stats.band_tets},
                                      {"leaves", stats.leaves},
+                                     {"largest_inside_leaf", stats.largest_inside_leaf},
                                      {"seconds_surface", stats.seconds_surface},
                                      {"seconds_tets", stats.seconds_tets},
                                      {"relocated_vertices", stats.relocated_vertices},
@@ -170,6 +188,8 @@ Command add_tet_command(CLI::App& app) {
   cmd->add_option("--interval", cli->interval,
                   "LO HI: the interval volume LO <= value <= HI between two isosurfaces (instead of --iso)")
       ->expected(2);
+  cmd->add_option("--max-size", cli->max_size,
+                  "MM: no cell larger than MM mm (adaptive: the octree's coarsest level allowed)");
   cmd->add_flag("--no-improve", cli->no_improve, "skip the quality improvement");
   add_octree_options(cmd, cli->octree);
   add_output_frame_option(cmd, cli->frame);

@@ -7,8 +7,6 @@
 #include <algorithm>
 #include <chrono>
 #include <cmath>
-#include <cstdio>
-#include <cstdlib>
 #include <limits>
 #include <sstream>
 #include <unordered_map>
@@ -668,6 +666,16 @@ void tetrahedralize_adaptive(const GridField& field, const AdaptiveSurfaceMap& m
   const GridGeometry& g = field.geometry();
   const Octree& tree = *map.tree;
   stats.leaves = static_cast<std::int64_t>(tree.leaf_count());
+  for (size_t l = 0; l < tree.leaf_count(); ++l) {
+    const Index3 o = tree.leaf_origin(l);
+    const std::int64_t h = tree.leaf_size(l);
+    bool all_in = true;
+    for (int k = 0; k < 8 && all_in; ++k)
+      all_in = tree.inside({o[0] + h * (k & 1), o[1] + h * (k >> 1 & 1), o[2] + h * (k >> 2 & 1)});
+    if (all_in)
+      stats.largest_inside_leaf =
+          std::max(stats.largest_inside_leaf, static_cast<double>(h) * g.spacing.maxCoeff());
+  }
 
   const std::vector<MinimalEdge> edges = tree.minimal_edges(false);
   std::vector<char> hetero(tree.leaf_count(), 0);
@@ -1417,8 +1425,41 @@ void relocate_interior_vertices(TetBuilder& out, std::int32_t first_interior, Te
 }
 
 
-Mesh tetrahedralize_inside(const GridField& field, const TetOptions& options, TetStats* stats,
+// options.max_size as the octree's min_level (adaptive) or a check of the voxel size.
+TetOptions with_max_size(const TetOptions& options, const GridGeometry& grid) {
+  TetOptions out = options;
+  if (options.max_size == 0.0) return out;
+  auto number = [](double v) {
+    std::ostringstream s;
+    s << v;
+    return s.str();
+  };
+  if (!std::isfinite(options.max_size) || options.max_size < 0.0) {
+    throw InputError("--max-size: need a positive size in mm, got " + number(options.max_size));
+  }
+  const double voxel = grid.spacing.maxCoeff();
+  if (options.max_size < voxel) {
+    throw InputError("--max-size: " + number(options.max_size) +
+                     " mm is smaller than a voxel (" + number(voxel) + " mm)");
+  }
+  if (!options.adaptive) return out;
+  const int depth = octree_voxel_level(grid);
+  int level = depth;
+  while (level > 0 && static_cast<double>(std::int64_t{1} << (depth - level + 1)) * voxel <=
+                          options.max_size)
+    --level;
+  const int max_level = options.octree.max_level < 0 ? depth : options.octree.max_level;
+  if (level > max_level) {
+    throw InputError("--max-size: " + number(options.max_size) + " mm needs level " +
+                     std::to_string(level) + ", beyond --max-level " + std::to_string(max_level));
+  }
+  out.octree.min_level = std::max(out.octree.min_level, level);
+  return out;
+}
+
+Mesh tetrahedralize_inside(const GridField& field, const TetOptions& options_in, TetStats* stats,
                           const std::string& region_name) {
+  const TetOptions options = with_max_size(options_in, field.geometry());
   if (!std::isfinite(options.iso)) {
     std::ostringstream msg;
     msg << "--iso: " << options.iso << " is not a finite number";
@@ -1451,24 +1492,12 @@ Mesh tetrahedralize_inside(const GridField& field, const TetOptions& options, Te
     tetrahedralize_adaptive(field, map, surface, builder, local, marked);
   } else {
     tetrahedralize_uniform(field, options, surface, builder, local, marked);
+    local.largest_inside_leaf = field.geometry().spacing.maxCoeff();
   }
   const auto first_interior = static_cast<std::int32_t>(surface.points.size());
   relocate_interior_vertices(builder, first_interior, local);
   close_cavities(builder, surface, marked, first_interior, local);
   relocate_interior_vertices(builder, first_interior, local);
-  if (std::getenv("OCTO_DBG")) {
-    int shown = 0;
-    for (const Tet& t : builder.tets()) {
-      if (builder.positive(t)) continue;
-      if (shown++ > 12) break;
-      std::fprintf(stderr, "bad tet:");
-      for (std::int32_t v : t) {
-        const Vec3 x = field.geometry().to_index(builder.point(v));
-        std::fprintf(stderr, " %d%s(%.3f %.3f %.3f)", v, v < first_interior ? "S" : "", x[0], x[1], x[2]);
-      }
-      std::fprintf(stderr, " vol %d\n", orient3d(builder.point(t[0]), builder.point(t[1]), builder.point(t[2]), builder.point(t[3])));
-    }
-  }
   Mesh mesh;
   mesh.points = std::move(builder.points());
   mesh.tets.cells = std::move(builder.tets());

@@ -35,6 +35,10 @@ struct TetOptions {
   double interval_lo = 0.0, interval_hi = 0.0;  // kInterval only; lo < hi
   bool adaptive = false;  // adaptive octree (options below); otherwise the voxel grid
   OctreeOptions octree;   // adaptive only: error_tol, min/max level, regions, balance
+  /// Largest cell (mm, the longest side of a leaf) allowed; 0: no limit. Adaptive: raises
+  /// octree.min_level to the coarsest level whose cells are no larger (so every leaf, inside
+  /// and crossed, obeys it, and the surface is that octree's). Uniform: the voxels must obey it.
+  double max_size = 0.0;
 };
 
 /// Counts and timings of one tetrahedralization.
@@ -65,6 +69,8 @@ struct TetStats {
   std::int64_t band_points = 0;          // adaptive: added points of crossed leaves that are the
                                          // doubled leaf of a diamond's 3-leaf ring
   std::int64_t leaves = 0;               // adaptive: leaves of the final octree
+  double largest_inside_leaf = 0.0;      // adaptive: longest side (mm) of the largest leaf with
+                                         // every corner inside (uniform: of a voxel)
   int surface_match_rounds = 0;  // adaptive: the surface's manifold repair rounds (its octree
                                  // and leaf -> vertex map are the tets' octree)
   double seconds_surface = 0.0;  // dual contouring
@@ -87,20 +93,28 @@ class EmptyRegionError : public MeshingError {
 /// The mesh has tets only (no tris); material 0.
 /// Uniform (options.adaptive false): the voxel grid, 12 tets per inside voxel away from the
 /// surface. Adaptive: the balanced octree, refined like adaptive_dual_contour refines it.
-/// Uniform: in a cell where one inside component of corners touches several surface sheets
-/// (next to ambiguous faces), the pyramids and diamonds at that component's corners use one added
-/// point for that cell instead of a surface vertex, and each pyramid closes the band between its
-/// side faces and its base with triangles shared by the pyramid across the same surface edge: no
-/// gap, no overlap. Adaptive octrees use the first sheet's vertex there and fill the gaps left
-/// (fans from a gap vertex, or the gap refilled with the tets around its interior vertices).
+/// In a cell (uniform) or voxel leaf (adaptive) where one inside component of corners touches
+/// several surface sheets (next to ambiguous faces), the pyramids and diamonds at that
+/// component's corners use one added point for that cell instead of a surface vertex, and each
+/// pyramid closes the band between its side faces and its base with triangles shared by the
+/// pyramid across the same surface edge: no gap, no overlap. Adaptive: a crossed leaf that is the
+/// doubled leaf of a diamond's 3-leaf ring (an inside minimal edge along the middle line of one
+/// of its faces) gets one added point too (its surface vertex far from that middle line would
+/// make the diamond's tets wind the wrong way round the edge), placed by a search over its leaf
+/// for the position where the most of its tets are positive; pyramids next to it close the band
+/// the same way. The octree and the leaf -> vertex ids are the surface's own
+/// (contour/adaptive_dc.h, AdaptiveSurfaceMap).
 /// Where the plain split of a diamond or a pyramid would give a non-positive tet, the split
 /// through the ring is tried, then a fan from an interior point of that polyhedron (same faces,
 /// so the mesh stays conforming); then interior vertices whose tets are not all positive are
-/// moved (towards the centroid of their neighbours, or along the 26 lattice directions; surface
-/// vertices never move). `stats->non_positive_tets` counts what remains. KNOWN LIMITS: uniform
-/// grids of the implicit shapes tested and of Colin27 (ch2bet, iso 60) give none; adaptive
-/// octrees invert diamonds whose ring has 3 leaves when the coarse leaf's surface vertex lies
-/// far from the middle of its face (the ring does not wind around the edge).
+/// moved (towards the centroid of their neighbours, along the 26 lattice directions, or to a
+/// lattice around them, keeping the best partial move; surface vertices never move).
+/// `stats->non_positive_tets` counts what remains. KNOWN LIMITS: uniform grids of the implicit
+/// shapes tested and of Colin27 (ch2bet, iso 60) give none, adaptive octrees of the implicit
+/// shapes tested (sphere, torus, shell, exterior) give none; adaptive Colin27 leaves a few
+/// pyramids whose surface triangle passes on the far side of their inside lattice vertex (48 of
+/// 825,215 tets at 2 mm, error_tol 16; 106 of 4.2 M at 1 mm), and blocks cut out of an image
+/// invert pyramids at the cut (vertices of the outside layer pressed against the border).
 /// kExterior and kInterval mesh the inside of a derived field with the same machinery: -value at
 /// iso -iso, and min(value - lo, hi - value) at iso 0 (a stored field is copied into a derived
 /// image, a computed one is wrapped: exact values and gradients of the active branch). Their
@@ -108,8 +122,9 @@ class EmptyRegionError : public MeshingError {
 /// the image box where the interval reaches it); crossings are exact on edges whose other end is
 /// nearer its own isosurface than the other one (always when the interval is at least two
 /// voxels thick).
-/// Throws InputError for a non-finite iso, an interval with lo >= hi (or not finite) or bad octree
-/// options; EmptyRegionError (a MeshingError) when no sample is in the region (nothing to
+/// Throws InputError for a non-finite iso, an interval with lo >= hi (or not finite), bad octree
+/// options, or a max_size that is negative, not finite, smaller than a voxel's longest side or
+/// that needs a level beyond octree.max_level; EmptyRegionError (a MeshingError) when no sample is in the region (nothing to
 /// mesh); MeshingError when the octree of the adaptive surface cannot be reproduced.
 /// `stats` may be null.
 Mesh tetrahedralize(const GridField& field, const TetOptions& options, TetStats* stats = nullptr);

@@ -1,0 +1,276 @@
+// Adaptive tetrahedra (tetrahedralize with options.adaptive): every tet positive (exact), the mesh
+// conforming with no hanging node, the boundary exactly the adaptive dual-contouring surface (same
+// points bit for bit, same oriented triangles), the volume within 1 % of the exact one at 64^3;
+// on the sphere, the torus, a shell (kInterval), the exterior of a sphere, a Colin27 block; with
+// --max-size; and after improve_tets.
+#include <gtest/gtest.h>
+
+#include <algorithm>
+#include <cmath>
+#include <cstdio>
+#include <string>
+#include <vector>
+
+#include "common/errors.h"
+#include "contour/adaptive_dc.h"
+#include "quality/tet_improve.h"
+#include "quality/validate.h"
+#include "tetmesh/tetrahedralize.h"
+#include "volumes/implicit.h"
+#include "volumes/read_volume.h"
+
+namespace octomesh {
+namespace {
+
+constexpr double kPi = 3.14159265358979323846;
+
+std::array<std::int32_t, 3> canonical(std::array<std::int32_t, 3> t) {
+  while (t[0] > t[1] || t[0] > t[2]) t = {t[1], t[2], t[0]};
+  return t;
+}
+
+std::vector<std::array<std::int32_t, 3>> sorted_tris(const Mesh& m) {
+  std::vector<std::array<std::int32_t, 3>> out;
+  for (const auto& t : m.tris.cells) out.push_back(canonical(t));
+  std::sort(out.begin(), out.end());
+  return out;
+}
+
+// min(value - lo, hi - value), or -value: the field whose inside tetrahedralize meshes for
+// kInterval / kExterior, written out here the same way (values and gradients of the active
+// branch), so that its adaptive surface is the expected boundary.
+class Derived final : public GridField {
+ public:
+  Derived(const GridField& base, bool interval, double lo, double hi)
+      : base_(base), interval_(interval), lo_(lo), hi_(hi) {}
+  const GridGeometry& geometry() const override { return base_.geometry(); }
+  float sample(std::int64_t i, std::int64_t j, std::int64_t k) const override {
+    return static_cast<float>(f(static_cast<double>(base_.sample(i, j, k))));
+  }
+  void sample_block(const Index3& lo, const Index3& n, float* out) const override {
+    base_.sample_block(lo, n, out);
+    for (std::int64_t t = 0; t < n[0] * n[1] * n[2]; ++t)
+      out[t] = static_cast<float>(f(static_cast<double>(out[t])));
+  }
+  double value(const Vec3& p) const override { return f(base_.value(p)); }
+  Vec3 gradient(const Vec3& p) const override {
+    const double v = base_.value(p);
+    const double slope = interval_ ? (v - lo_ <= hi_ - v ? 1.0 : -1.0) : -1.0;
+    return slope * base_.gradient(p);
+  }
+
+ private:
+  double f(double v) const { return interval_ ? std::min(v - lo_, hi_ - v) : -v; }
+  const GridField& base_;
+  bool interval_;
+  double lo_, hi_;
+};
+
+// Everything the construction promises, against adaptive_dual_contour(surface_field, iso).
+// `max_inverted`: 0 except for the known limit on Colin27 (see the brain test).
+VolumeCheck expect_valid(const GridField& surface_field, double iso, const TetOptions& o,
+                         const Mesh& tets, const TetStats& stats, std::int64_t max_inverted = 0) {
+  SurfaceOptions so;
+  so.iso = iso;
+  so.adaptive = true;
+  so.octree = o.octree;
+  const Mesh surface = adaptive_dual_contour(surface_field, so);
+  const VolumeCheck check = check_volume(tets);
+  std::printf("tets %lld leaves %lld band points %lld conflicts %lld steiner %lld relocated %lld "
+              "non-positive %lld largest inside leaf %.3f mm\n",
+              static_cast<long long>(stats.tets), static_cast<long long>(stats.leaves),
+              static_cast<long long>(stats.band_points),
+              static_cast<long long>(stats.sheet_conflicts),
+              static_cast<long long>(stats.steiner_points),
+              static_cast<long long>(stats.relocated_vertices),
+              static_cast<long long>(stats.non_positive_tets), stats.largest_inside_leaf);
+  EXPECT_EQ(check.inverted, stats.non_positive_tets);
+  EXPECT_LE(check.inverted, max_inverted);
+  if (max_inverted == 0) {
+    EXPECT_TRUE(check.valid());
+  }
+  EXPECT_TRUE(check.conforming());
+  EXPECT_EQ(check.overshared_faces, 0);
+  EXPECT_EQ(check.hanging_nodes, 0);
+  EXPECT_EQ(check.boundary.boundary_edges, 0);
+  EXPECT_EQ(check.boundary.nonmanifold_edges, 0);
+  EXPECT_TRUE(check.boundary.oriented());
+  EXPECT_EQ(stats.boundary_points, static_cast<std::int64_t>(surface.points.size()));
+  bool same_points = tets.points.size() >= surface.points.size();
+  for (size_t v = 0; same_points && v < surface.points.size(); ++v)
+    same_points = tets.points[v] == surface.points[v];
+  EXPECT_TRUE(same_points);
+  const Mesh boundary = boundary_surface(tets);
+  EXPECT_TRUE(sorted_tris(boundary) == sorted_tris(surface));
+  const SurfaceCheck s = check_surface(surface);
+  EXPECT_NEAR(check.total_volume, s.enclosed_volume, 1e-9 * std::abs(s.enclosed_volume));
+  return check;
+}
+
+TEST(TetAdaptive, SphereHasNoInvertedTetAndTheAdaptiveSurfaceAsBoundary) {
+  const auto sphere = make_sphere(Vec3::Zero(), 20.0);
+  const ImplicitField field(sphere, grid_for(*sphere, 64));
+  TetOptions o;
+  o.adaptive = true;
+  o.octree.error_tol = 0.2;
+  TetStats stats;
+  const Mesh mesh = tetrahedralize(field, o, &stats);
+  const VolumeCheck c = expect_valid(field, 0.0, o, mesh, stats);
+  // The 3-leaf rings whose coarse crossed leaf used to invert its diamonds are there.
+  EXPECT_GT(stats.band_points, 0);
+  EXPECT_EQ(c.boundary.genus, 0);
+  EXPECT_EQ(c.boundary.components, 1);
+  const double exact = 4.0 / 3.0 * kPi * 20.0 * 20.0 * 20.0;
+  EXPECT_NEAR(c.total_volume, exact, 0.01 * exact);
+}
+
+TEST(TetAdaptive, TorusIsValidWithGenusOneAndCoarserThanUniform) {
+  const auto torus = make_torus(Vec3::Zero(), 20.0, 8.0);
+  const ImplicitField field(torus, grid_for(*torus, 64));
+  TetOptions o;
+  TetStats uniform;
+  tetrahedralize(field, o, &uniform);
+  o.adaptive = true;
+  o.octree.error_tol = 0.1;
+  TetStats stats;
+  const Mesh mesh = tetrahedralize(field, o, &stats);
+  const VolumeCheck c = expect_valid(field, 0.0, o, mesh, stats);
+  EXPECT_EQ(c.boundary.genus, 1);
+  EXPECT_LT(stats.tets, uniform.tets / 2);
+  const double exact = 2.0 * kPi * kPi * 20.0 * 8.0 * 8.0;
+  EXPECT_NEAR(c.total_volume, exact, 0.01 * exact);
+}
+
+TEST(TetAdaptive, ShellIntervalIsValidAndBoundedByBothSpheres) {
+  // The sphere's field is 20 - |x|: the interval [0, 8] is the shell 12 <= |x| <= 20.
+  const auto sphere = make_sphere(Vec3::Zero(), 20.0);
+  const ImplicitField field(sphere, grid_for(*sphere, 64));
+  TetOptions o;
+  o.adaptive = true;
+  o.octree.error_tol = 0.2;
+  o.region = TetRegion::kInterval;
+  o.interval_lo = 0.0;
+  o.interval_hi = 8.0;
+  TetStats stats;
+  const Mesh mesh = tetrahedralize(field, o, &stats);
+  const Derived shell(field, true, 0.0, 8.0);
+  const VolumeCheck c = expect_valid(shell, 0.0, o, mesh, stats);
+  EXPECT_EQ(c.boundary.components, 2);
+  const double exact = 4.0 / 3.0 * kPi * (20.0 * 20.0 * 20.0 - 12.0 * 12.0 * 12.0);
+  EXPECT_NEAR(c.total_volume, exact, 0.01 * exact);
+}
+
+TEST(TetAdaptive, ExteriorOfASphereIsValid) {
+  const auto sphere = make_sphere(Vec3::Zero(), 12.0);
+  const ImplicitField field(sphere, grid_for(*sphere, 40));
+  TetOptions o;
+  o.adaptive = true;
+  o.octree.error_tol = 0.2;
+  o.region = TetRegion::kExterior;
+  TetStats stats;
+  const Mesh mesh = tetrahedralize(field, o, &stats);
+  const Derived outside(field, false, 0.0, 0.0);
+  const VolumeCheck c = expect_valid(outside, -0.0, o, mesh, stats);
+  EXPECT_EQ(c.boundary.components, 2);
+}
+
+TEST(TetAdaptive, MaxSizeBoundsTheInsideLeavesAndKeepsTheMeshValid) {
+  const auto sphere = make_sphere(Vec3::Zero(), 20.0);
+  const ImplicitField field(sphere, grid_for(*sphere, 64));
+  TetOptions o;
+  o.adaptive = true;
+  o.octree.error_tol = 0.2;
+  TetStats free_size;
+  tetrahedralize(field, o, &free_size);
+  const double voxel = field.geometry().spacing.maxCoeff();
+  o.max_size = 4.0 * voxel;
+  TetStats stats;
+  const Mesh mesh = tetrahedralize(field, o, &stats);
+  expect_valid(field, 0.0, [&] {
+    TetOptions s = o;
+    s.octree.min_level = octree_voxel_level(field.geometry()) - 2;  // cells of 4 voxels
+    return s;
+  }(), mesh, stats);
+  EXPECT_GT(free_size.largest_inside_leaf, o.max_size);
+  EXPECT_LE(stats.largest_inside_leaf, o.max_size);
+  EXPECT_DOUBLE_EQ(stats.largest_inside_leaf, 4.0 * voxel);
+  EXPECT_GT(stats.tets, free_size.tets);
+  // Bad sizes.
+  for (double bad : {-1.0, 0.5 * voxel, std::nan("")}) {
+    o.max_size = bad;
+    EXPECT_THROW(tetrahedralize(field, o), InputError) << bad;
+  }
+  o.max_size = 2.0 * voxel;
+  o.octree.max_level = 3;
+  EXPECT_THROW(tetrahedralize(field, o), InputError);
+}
+
+TEST(TetAdaptive, ImprovementKeepsTheAdaptiveMeshValid) {
+  const auto torus = make_torus(Vec3::Zero(), 14.0, 6.0);
+  const ImplicitField field(torus, grid_for(*torus, 48));
+  TetOptions o;
+  o.adaptive = true;
+  o.octree.error_tol = 0.1;
+  Mesh mesh = tetrahedralize(field, o);
+  ASSERT_TRUE(check_volume(mesh).valid());
+  const double before = check_volume(mesh).total_volume;
+  TetImproveOptions io;
+  const TetImproveStats s = improve_tets(mesh, io);
+  const VolumeCheck after = check_volume(mesh);
+  EXPECT_TRUE(after.valid());
+  EXPECT_EQ(after.inverted, 0);
+  EXPECT_TRUE(after.conforming());
+  EXPECT_GE(s.min_dihedral_after, s.min_dihedral_before);
+  // Without projection the boundary does not move: same volume.
+  EXPECT_NEAR(after.total_volume, before, 1e-9 * before);
+}
+
+}  // namespace
+}  // namespace octomesh
+
+namespace octomesh {
+namespace {
+
+// The average of the 2^3 blocks of `v` (sample (0,0,0) at the centre of the first block).
+Volume average2(const Volume& v) {
+  Volume out;
+  out.geometry = v.geometry;
+  for (int a = 0; a < 3; ++a) out.geometry.dims[a] = v.geometry.dims[a] / 2;
+  out.geometry.spacing = v.geometry.spacing * 2.0;
+  out.geometry.origin = v.geometry.to_physical(Vec3(0.5, 0.5, 0.5));
+  const Index3 n = out.geometry.dims;
+  out.values.resize(static_cast<size_t>(n[0] * n[1] * n[2]));
+  size_t at = 0;
+  for (std::int64_t k = 0; k < n[2]; ++k)
+    for (std::int64_t j = 0; j < n[1]; ++j)
+      for (std::int64_t i = 0; i < n[0]; ++i) {
+        double s = 0.0;
+        for (int c = 0; c < 8; ++c) s += v.at(2 * i + (c & 1), 2 * j + (c >> 1 & 1), 2 * k + (c >> 2 & 1));
+        out.values[at++] = static_cast<float>(s / 8.0);
+      }
+  return out;
+}
+
+TEST(TetAdaptive, Colin27At2mmAndIso60IsConformingAndBoundedByTheSurface) {
+  const Volume full = read_volume(std::string(OCTOMESH_MRICRON_DIR) + "/ch2bet.nii.gz");
+  // The whole brain at 2 mm (the surface stays off the image border).
+  const Volume brain = average2(full);
+  const VolumeField field(brain);
+  TetOptions o;
+  o.iso = 60.0;
+  o.adaptive = true;
+  o.octree.error_tol = 16.0;
+  TetStats stats;
+  const Mesh mesh = tetrahedralize(field, o, &stats);
+  // KNOWN LIMIT (tetrahedralize.h): pyramids whose surface triangle passes on the far side of
+  // their inside lattice vertex (adaptive DC vertices moved onto the trilinear isosurface next to
+  // a sample barely above iso) stay inverted when no move of that vertex fixes them all: 48 of
+  // 825,215 tets here. Everything else (conforming, closed, boundary = surface, volume) holds.
+  expect_valid(field, 60.0, o, mesh, stats, 48);
+  EXPECT_GT(stats.sheet_conflicts, 0);
+  EXPECT_GT(stats.band_points, 0);
+
+}
+
+}  // namespace
+}  // namespace octomesh
