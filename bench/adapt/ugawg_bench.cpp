@@ -48,6 +48,11 @@ int main(int argc, char** argv) {
   double collapse_max_edge = std::sqrt(2.0);
   app.add_option("--collapse-max-edge", collapse_max_edge,
                  "longest metric edge a collapse may create (default sqrt 2)");
+  double smooth_quality = octomesh::AdaptOptions{}.smooth_quality;
+  double sliver_below = octomesh::AdaptOptions{}.sliver_below;
+  app.add_option("--smooth-quality", smooth_quality,
+                 "length smoothing keeps tets >= min(this, the ball's worst)");
+  app.add_option("--sliver-below", sliver_below, "sliver removal works below this quality");
   double scale = 1.0;
   app.add_option("--size-scale", scale,
                  "multiply the metric's sizes by this (the tests use 3 on a 4^3 start)")
@@ -66,6 +71,8 @@ int main(int argc, char** argv) {
       if (exact) opt.exact_metric = f;
       opt.verbose = verbose;
       opt.collapse_max_edge = collapse_max_edge;
+      opt.smooth_quality = smooth_quality;
+      opt.sliver_below = sliver_below;
       double seconds = 0, cpu = 0;
       bool valid = true;
       for (int k = 0; k < cycles; ++k) {

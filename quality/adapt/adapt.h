@@ -37,8 +37,8 @@ struct AdaptOptions {
   int optimize_sweeps = 2;            // swap + move sweeps per pass
   int final_sweeps = 4;               // swap + smooth + move + sliver sweeps after the last pass
   bool smooth = true;                 // length smoothing of every free vertex in each sweep
-  double smooth_quality = 0.4;        // smoothing keeps tets >= min(this, the ball's worst)
-  double sliver_below = 0.3;          // sliver removal works on tets below this quality
+  double smooth_quality = 0.55;       // smoothing keeps tets >= min(this, the ball's worst)
+  double sliver_below = 0.5;          // sliver removal works on tets below this quality
   double sliver_max_edge = 2.0;       // a sliver's collapse may create edges up to this long
   double ridge_angle_deg = tol::kAdaptRidgeAngleDeg;
   double stop_fraction = 0.002;  // stop when fewer than this share of edges changed
