@@ -247,34 +247,14 @@ class HexImprover {
     used_.assign(n, 0);
     for (const Hex& h : hexes)
       for (std::int32_t v : h) used_[static_cast<size_t>(v)] = 1;
-    // Boundary quads: the faces used by one hex (outward, from quality/validate's face table).
-    struct FaceRef {
-      std::array<std::int32_t, 4> key;
-      std::int64_t hex;
-      int face;
-    };
-    std::vector<FaceRef> faces;
-    faces.reserve(hexes.size() * 6);
-    for (size_t c = 0; c < hexes.size(); ++c) {
-      for (int f = 0; f < 6; ++f) {
-        FaceRef r{{}, static_cast<std::int64_t>(c), f};
-        for (int k = 0; k < 4; ++k) r.key[k] = hexes[c][kHexFaces[f][k]];
-        std::sort(r.key.begin(), r.key.end());
-        faces.push_back(r);
-      }
-    }
-    std::sort(faces.begin(), faces.end(),
-              [](const FaceRef& a, const FaceRef& b) { return a.key < b.key; });
-    for (size_t i = 0; i < faces.size();) {
-      size_t j = i + 1;
-      while (j < faces.size() && faces[j].key == faces[i].key) ++j;
-      if (j - i == 1) {
-        Quad q;
-        for (int k = 0; k < 4; ++k)
-          q[k] = hexes[static_cast<size_t>(faces[i].hex)][kHexFaces[faces[i].face][k]];
-        quads_.push_back(q);
-      }
-      i = j;
+    // Boundary quads: the faces used by one hex (outward, from quality/validate's face table),
+    // in hex order.
+    const auto nt = static_cast<std::int64_t>(mesh_.tets.size());
+    for (const auto& [cell, local] : match_faces(mesh_).boundary) {
+      if (cell < nt) continue;
+      const Hex& h = hexes[static_cast<size_t>(cell - nt)];
+      quads_.push_back({h[kHexFaces[local][0]], h[kHexFaces[local][1]], h[kHexFaces[local][2]],
+                        h[kHexFaces[local][3]]});
     }
     quad_of_vertex_ = vertex_to_cells(quads_, n);
     boundary_.assign(n, 0);

@@ -23,41 +23,30 @@ struct LayerFace {
   bool boundary;     // on the domain boundary (else on an interface)
 };
 
-// The faces of each region's boundary: used by one hex, or by hexes of different regions.
+// The faces of each region's boundary: used by one hex, or by hexes of different regions (from
+// the shared face table of quality/validate), ordered by hex and local face.
 std::vector<LayerFace> layer_faces(const Mesh& mesh, const std::vector<std::int32_t>& region) {
-  struct FaceRef {
-    std::array<std::int32_t, 4> key;
-    std::int64_t hex;
-    int face;
-  };
-  const auto& hexes = mesh.hexes.cells;
-  std::vector<FaceRef> faces;
-  faces.reserve(hexes.size() * 6);
-  for (size_t c = 0; c < hexes.size(); ++c) {
-    for (int f = 0; f < 6; ++f) {
-      FaceRef r{{}, static_cast<std::int64_t>(c), f};
-      for (int k = 0; k < 4; ++k) r.key[k] = hexes[c][kHexFaces[f][k]];
-      std::sort(r.key.begin(), r.key.end());
-      faces.push_back(r);
-    }
-  }
-  std::sort(faces.begin(), faces.end(), [](const FaceRef& a, const FaceRef& b) {
-    return a.key != b.key ? a.key < b.key : a.hex < b.hex;
-  });
+  const std::vector<CellFace> faces = cell_faces(mesh);
+  const auto nt = static_cast<std::int64_t>(mesh.tets.size());
+  auto hex_of = [&](const CellFace& f) { return f.cell() - nt; };
   std::vector<LayerFace> out;
   for (size_t i = 0; i < faces.size();) {
     size_t j = i + 1;
-    while (j < faces.size() && faces[j].key == faces[i].key) ++j;
+    while (j < faces.size() && faces[j].same_face(faces[i])) ++j;
+    if (faces[i].cell() < nt) {  // a tet face (pillow works on the hexes only)
+      i = j;
+      continue;
+    }
     if (j - i == 1) {
-      out.push_back({faces[i].hex, faces[i].face, true});
+      out.push_back({hex_of(faces[i]), faces[i].local(), true});
     } else {
       for (size_t a = i; a < j; ++a) {
         bool foreign = false;
         for (size_t b = i; b < j; ++b)
-          if (b != a && region[static_cast<size_t>(faces[b].hex)] !=
-                            region[static_cast<size_t>(faces[a].hex)])
+          if (b != a && region[static_cast<size_t>(hex_of(faces[b]))] !=
+                            region[static_cast<size_t>(hex_of(faces[a]))])
             foreign = true;
-        if (foreign) out.push_back({faces[a].hex, faces[a].face, false});
+        if (foreign) out.push_back({hex_of(faces[a]), faces[a].local(), false});
       }
     }
     i = j;

@@ -280,20 +280,6 @@ SurfaceCheck check_faces(const std::vector<Vec3>& points, const FaceList& faces)
 
 // ---- volumes ----------------------------------------------------------------------------------
 
-// A face of a cell, packed for a fast integer sort. The face is identified by its ids: a
-// triangle by its sorted ids (the last slot padded with 0xffffffff, which no id reaches), a quad
-// by its smallest id, the opposite id and the two others sorted; `hi` and `lo` hold these four
-// 32-bit slots. `tag` = ((cell * 8 + local face) * 2 + forward), cells numbered tets first, then
-// hexes; forward is the cyclic direction of the face relative to its key.
-struct CellFace {
-  std::uint64_t hi, lo;
-  std::uint64_t tag;
-  bool same_face(const CellFace& o) const { return hi == o.hi && lo == o.lo; }
-  std::int64_t cell() const { return static_cast<std::int64_t>(tag >> 4); }
-  int local() const { return static_cast<int>((tag >> 1) & 7u); }
-  int forward() const { return static_cast<int>(tag & 1u); }
-};
-
 std::uint64_t pack(Id a, Id b) {
   return (static_cast<std::uint64_t>(static_cast<std::uint32_t>(a)) << 32) |
          static_cast<std::uint32_t>(b);
@@ -326,7 +312,10 @@ CellFace quad_face(const Id v[4], std::int64_t cell, int local) {
   return {pack(v[m], n2), pack(std::min(n1, n3), std::max(n1, n3)), face_tag(cell, local, n1 < n3)};
 }
 
+}  // namespace
+
 std::vector<CellFace> cell_faces(const Mesh& mesh) {
+  check_vertex_ids(mesh);
   const size_t nt = mesh.tets.size(), nh = mesh.hexes.size();
   std::vector<CellFace> faces(4 * nt + 6 * nh);
   tbb::parallel_for(size_t{0}, nt, [&](size_t t) {
@@ -354,11 +343,6 @@ std::vector<CellFace> cell_faces(const Mesh& mesh) {
       });
 }
 
-struct FaceMatching {
-  std::vector<std::pair<std::int64_t, int>> boundary;  // (cell, local face), sorted
-  std::int64_t interior = 0, overshared = 0, misoriented = 0;
-};
-
 FaceMatching match_faces(const Mesh& mesh) {
   const std::vector<CellFace> faces = cell_faces(mesh);
   FaceMatching out;
@@ -377,6 +361,8 @@ FaceMatching match_faces(const Mesh& mesh) {
   std::sort(out.boundary.begin(), out.boundary.end());
   return out;
 }
+
+namespace {
 
 Mesh make_boundary_mesh(const Mesh& mesh, const FaceMatching& matching) {
   Mesh out;

@@ -9,6 +9,8 @@
 
 #include <array>
 #include <cstdint>
+#include <utility>
+#include <vector>
 
 #include "mesh/mesh.h"
 
@@ -103,6 +105,36 @@ struct VolumeCheck {
 /// Checks the tetrahedra and hexahedra of `mesh`.
 /// Throws InputError when a cell references a vertex id outside [0, mesh.points.size()).
 VolumeCheck check_volume(const Mesh& mesh);
+
+/// One entry of the face table of a cell mesh (shared by check_volume, boundary_surface and the
+/// hex code of quality/: pillow, improve_hexes). Cells are numbered tets first, then hexes. A face
+/// is identified by its ids: a triangle by its sorted ids (the last slot padded with 0xffffffff,
+/// which no id reaches), a quad by its smallest id, the opposite id and the two others sorted
+/// (so the same four ids in another cyclic order are another face); `hi` and `lo` hold these four
+/// 32-bit slots. `tag` = ((cell * 8 + local face) * 2 + forward); forward is the cyclic direction
+/// of the face relative to its key.
+struct CellFace {
+  std::uint64_t hi, lo;
+  std::uint64_t tag;
+  bool same_face(const CellFace& o) const { return hi == o.hi && lo == o.lo; }
+  std::int64_t cell() const { return static_cast<std::int64_t>(tag >> 4); }
+  int local() const { return static_cast<int>((tag >> 1) & 7u); }  // kTetFaces / kHexFaces
+  int forward() const { return static_cast<int>(tag & 1u); }
+};
+
+/// Every (cell, local face) of the tets and hexes of `mesh`, sorted by face key and then by tag,
+/// so the entries of one face are adjacent and in cell order. Linear time (bucketed by the
+/// smallest id). Throws InputError like check_volume.
+std::vector<CellFace> cell_faces(const Mesh& mesh);
+
+/// The matching of cell_faces(): the faces in exactly one cell (as (cell, local face), sorted),
+/// and the counts of faces in two cells, in more than two, and in two cells traversed the same
+/// way. Throws InputError like check_volume.
+struct FaceMatching {
+  std::vector<std::pair<std::int64_t, int>> boundary;  // (cell, local face), sorted
+  std::int64_t interior = 0, overshared = 0, misoriented = 0;
+};
+FaceMatching match_faces(const Mesh& mesh);
 
 /// The faces of the tets and hexes of `volume_mesh` that belong to exactly one cell, oriented
 /// outward from that cell (triangles from tets, quads from hexes), each with its cell's material.
