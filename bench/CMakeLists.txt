@@ -39,3 +39,10 @@ if(CGAL_FOUND AND TARGET octomesh_tetmesh AND TARGET octomesh_hexmesh)
     target_link_libraries(tet_bench PRIVATE CGAL::TBB_support)
   endif()
 endif()
+
+# hex_bench: the hex pipeline (mesh, pillow, improvement by phase) on an image or a block of it.
+if(TARGET octomesh_hexmesh AND TARGET octomesh_volume_io)
+  add_executable(hex_bench hex_bench.cpp)
+  target_link_libraries(hex_bench PRIVATE octomesh_hexmesh octomesh_quality octomesh_volume_io
+                        octomesh_volumes octomesh_warnings CLI11::CLI11)
+endif()

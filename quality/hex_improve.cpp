@@ -3,6 +3,7 @@
 
 #include <Eigen/Dense>
 #include <algorithm>
+#include <chrono>
 #include <cmath>
 #include <limits>
 #include <string>
@@ -34,21 +35,38 @@ std::array<Vec3, 3> principal_axes(const std::array<Vec3, 8>& p) {
           (p[4] - p[0]) + (p[5] - p[1]) + (p[6] - p[2]) + (p[7] - p[3])};
 }
 
-// Sum of squared corner condition numbers (the optimisation objective of one hex); +infinity
-// when a corner is not positive.
-double hex_condition_energy(const std::array<Vec3, 8>& p) {
-  double e = 0.0;
-  for (const auto& t : kHexCornerTets) {
-    const Vec3 c1 = p[t[1]] - p[t[0]], c2 = p[t[2]] - p[t[0]], c3 = p[t[3]] - p[t[0]];
-    const double det = c1.dot(c2.cross(c3));
-    if (det <= tol::kMetricDegenerate) return std::numeric_limits<double>::infinity();
-    const double f2 = c1.squaredNorm() + c2.squaredNorm() + c3.squaredNorm();
-    const double g2 =
-        c2.cross(c3).squaredNorm() + c3.cross(c1).squaredNorm() + c1.cross(c2).squaredNorm();
-    e += f2 * g2 / (9.0 * det * det);
-  }
-  return e;
+// Squared condition number of corner c of a hex (a term of the optimisation objective);
+// +infinity when the corner is not positive.
+double corner_condition_energy(const std::array<Vec3, 8>& p, int c) {
+  const auto& t = kHexCornerTets[static_cast<size_t>(c)];
+  const Vec3 c1 = p[t[1]] - p[t[0]], c2 = p[t[2]] - p[t[0]], c3 = p[t[3]] - p[t[0]];
+  const double det = c1.dot(c2.cross(c3));
+  if (det <= tol::kMetricDegenerate) return std::numeric_limits<double>::infinity();
+  const double f2 = c1.squaredNorm() + c2.squaredNorm() + c3.squaredNorm();
+  const double g2 =
+      c2.cross(c3).squaredNorm() + c3.cross(c1).squaredNorm() + c1.cross(c2).squaredNorm();
+  return f2 * g2 / (9.0 * det * det);
 }
+
+// For hex corner i: the 4 corner tets of kHexCornerTets that contain vertex i (its own and its
+// three edge neighbours'), and the 4 that do not.
+struct CornerSplit {
+  std::array<std::array<int, 4>, 8> moving{}, fixed{};
+  CornerSplit() {
+    for (int i = 0; i < 8; ++i) {
+      int m = 0, f = 0;
+      for (int c = 0; c < 8; ++c) {
+        const auto& t = kHexCornerTets[static_cast<size_t>(c)];
+        const bool has = std::find(t.begin(), t.end(), i) != t.end();
+        (has ? moving[static_cast<size_t>(i)][static_cast<size_t>(m++)]
+             : fixed[static_cast<size_t>(i)][static_cast<size_t>(f++)]) = c;
+      }
+    }
+  }
+};
+const CornerSplit kCornerSplit;
+const auto& kMovingCorners = kCornerSplit.moving;
+const auto& kFixedCorners = kCornerSplit.fixed;
 
 // Compressed adjacency: the items of key i are items[offset[i] .. offset[i + 1]).
 struct Csr {
@@ -109,6 +127,10 @@ QuadAreaGradient quad_area_gradient(const Vec3& a, const Vec3& b, const Vec3& c,
   return out;
 }
 
+double seconds_since(std::chrono::steady_clock::time_point t) {
+  return std::chrono::duration<double>(std::chrono::steady_clock::now() - t).count();
+}
+
 class HexImprover {
  public:
   HexImprover(Mesh& mesh, const HexImproveOptions& options, const SurfaceProjector& project,
@@ -119,22 +141,56 @@ class HexImprover {
   }
 
   // One Gauss-Seidel pass over the active vertices (only those with `only` set, when given).
+  // A full pass (no `only`) visits only the vertices whose star changed in the pass before (all
+  // of them the first time): a vertex whose neighbours stood still has the same target as when
+  // it last moved or was refused. A vertex whose target is within tol::kHexSettledMove of its
+  // mean edge length is left where it is.
   void sweep(HexImproveStats& stats, const std::vector<char>* only = nullptr) {
     compute_curvatures();
+    if (dirty_.empty()) dirty_ = active_;
+    std::vector<char> next(only ? 0 : pts_.size(), 0);
     for (size_t v = 0; v < pts_.size(); ++v) {
-      if (!active_[v] || (only && !(*only)[v])) continue;
+      if (!active_[v] || (only && !(*only)[v]) || (!only && !dirty_[v])) continue;
+      const Vec3 x = pts_[v];
       const Vec3 target = boundary_[v] ? boundary_target(v) : interior_target(v);
+      const double settled = tol::kHexSettledMove * mean_edge(v);
+      if ((target - x).norm() <= settled) continue;
       try_move(v, target, stats);
+      if (!only && (pts_[v] - x).norm() > settled) {
+        hex_of_vertex_.for_each(v, [&](std::int32_t hi) {
+          for (std::int32_t u : mesh_.hexes.cells[static_cast<size_t>(hi)])
+            next[static_cast<size_t>(u)] = 1;
+        });
+      }
     }
+    if (!only) dirty_.swap(next);
+  }
+
+  // Mean length of the edges at v.
+  double mean_edge(size_t v) const {
+    double sum = 0.0;
+    int k = 0;
+    neighbours_.for_each(v, [&](std::int32_t u) {
+      sum += (pts_[static_cast<size_t>(u)] - pts_[v]).norm();
+      ++k;
+    });
+    return k > 0 ? sum / k : 0.0;
   }
 
   void smooth(HexImproveStats& stats) {
+    const auto t0 = std::chrono::steady_clock::now();
     for (int it = 0; it < opt_.smoothing_iterations; ++it) sweep(stats);
+    stats.seconds_smooth = seconds_since(t0);
+    const auto t1 = std::chrono::steady_clock::now();
     // Fitting: sweeps over the vertices within two rings of the boundary vertices still too far
     // from the surface, with a compass search at each of those.
+    // Stops when a sweep did not lower the number of far vertices.
+    std::int64_t last_far = std::numeric_limits<std::int64_t>::max();
     for (int it = 0; it < opt_.fit_iterations; ++it) {
       std::vector<char> near = far_vertices();
-      if (std::find(near.begin(), near.end(), 1) == near.end()) break;
+      const std::int64_t far_now = std::count(near.begin(), near.end(), 1);
+      if (far_now == 0 || far_now >= last_far) break;
+      last_far = far_now;
       const std::vector<char> far = near;
       for (int ring = 0; ring < opt_.band_rings; ++ring) grow(near);
       push(stats, near);
@@ -143,6 +199,7 @@ class HexImprover {
         if (far[v] && active_[v]) compass(v, stats);
       ++stats.fit_sweeps;
     }
+    stats.seconds_fit = seconds_since(t1);
   }
 
   // Boundary vertices further from the surface than the tolerance.
@@ -177,48 +234,52 @@ class HexImprover {
   // vertex tries steps along the axes (tangent and normal ones on the boundary), shrinking, and
   // keeps every step that raises its local minimum.
   void maximin(HexImproveStats& stats) {
-    for (int round = 0; round < opt_.maximin_rounds; ++round) {
+    worst_rounds(opt_.maximin_rounds, [&](size_t v) { compass(v, stats); });
+  }
+
+  void optimise(HexImproveStats& stats) {
+    worst_rounds(opt_.optimisation_rounds, [&](size_t v) {
+      optimise_vertex(v, stats);
+      ++stats.optimised_vertices;
+    });
+  }
+
+  // Rounds of `work` on the active vertices of the hexes below optimise_below. From the second
+  // round on only the vertices whose star changed in the round before are visited (the work is
+  // deterministic, so an unchanged star would give the same refusal); stops when nothing moved.
+  template <class Work>
+  void worst_rounds(int rounds, Work&& work) {
+    std::vector<char> woken;  // empty: every vertex
+    for (int round = 0; round < rounds; ++round) {
+      compute_curvatures();
       std::vector<char> worst(pts_.size(), 0);
       std::int64_t count = 0;
       for (const Hex& h : mesh_.hexes.cells) {
         if (hex_scaled_jacobian9(corners(h)) >= opt_.optimise_below) continue;
         for (std::int32_t v : h) {
           const size_t u = static_cast<size_t>(v);
-          if (!worst[u] && active_[u]) {
+          if (!worst[u] && active_[u] && (woken.empty() || woken[u])) {
             worst[u] = 1;
             ++count;
           }
         }
       }
       if (count == 0) break;
-      compute_curvatures();
-      std::int64_t improved = 0;
-      for (size_t v = 0; v < pts_.size(); ++v)
-        if (worst[v] && compass(v, stats)) ++improved;
-      if (improved == 0) break;
-    }
-  }
-
-  void optimise(HexImproveStats& stats) {
-    for (int round = 0; round < opt_.optimisation_rounds; ++round) {
-      compute_curvatures();
-      std::vector<char> worst(pts_.size(), 0);
-      std::int64_t count = 0;
-      for (const Hex& h : mesh_.hexes.cells) {
-        if (hex_scaled_jacobian9(corners(h)) >= opt_.optimise_below) continue;
-        for (std::int32_t v : h) {
-          if (!worst[static_cast<size_t>(v)] && active_[static_cast<size_t>(v)]) {
-            worst[static_cast<size_t>(v)] = 1;
-            ++count;
-          }
-        }
-      }
-      if (count == 0) break;
+      std::vector<char> next(pts_.size(), 0);
+      std::int64_t movers = 0;
       for (size_t v = 0; v < pts_.size(); ++v) {
         if (!worst[v]) continue;
-        optimise_vertex(v, stats);
-        ++stats.optimised_vertices;
+        const Vec3 x = pts_[v];
+        work(v);
+        if (pts_[v] == x) continue;
+        ++movers;
+        hex_of_vertex_.for_each(v, [&](std::int32_t hi) {
+          for (std::int32_t u : mesh_.hexes.cells[static_cast<size_t>(hi)])
+            next[static_cast<size_t>(u)] = 1;
+        });
       }
+      if (movers == 0) break;
+      woken.swap(next);
     }
   }
 
@@ -510,23 +571,69 @@ class HexImprover {
     return pts_[v] + opt_.relaxation * (m / vol - pts_[v]);
   }
 
+  // The local index of v in hex hi.
+  int local_of(size_t v, std::int32_t hi) const {
+    const Hex& h = mesh_.hexes.cells[static_cast<size_t>(hi)];
+    for (int i = 0; i < 8; ++i)
+      if (static_cast<size_t>(h[i]) == v) return i;
+    return 0;
+  }
+
+  // The star of v (its hexes and v's corner in each) and the smallest scaled Jacobian of the 4
+  // corners of each hex that do not contain v: only v moves while v is worked on, so that part
+  // is computed once per vertex (recomputed when another vertex moved since).
+  void load_star(size_t v) const {
+    if (star_vertex_ == v) return;
+    star_vertex_ = v;
+    star_.clear();
+    star_fixed_min_ = 1.0;
+    for (std::int64_t k = hex_of_vertex_.offset[v]; k < hex_of_vertex_.offset[v + 1]; ++k) {
+      const std::int32_t hi = hex_of_vertex_.items[static_cast<size_t>(k)];
+      const int i = local_of(v, hi);
+      star_.push_back({hi, i});
+      const std::array<Vec3, 8> p = corners(mesh_.hexes.cells[static_cast<size_t>(hi)]);
+      for (int c : kFixedCorners[i]) {
+        const auto& t = kHexCornerTets[c];
+        star_fixed_min_ =
+            std::min(star_fixed_min_, scaled_det(p[t[1]] - p[t[0]], p[t[2]] - p[t[0]],
+                                                 p[t[3]] - p[t[0]]));
+      }
+    }
+  }
+
+  // Called after pts_[v] changed for good.
+  void moved(size_t v) const {
+    if (star_vertex_ != v) star_vertex_ = kNoVertex;
+  }
+
   // The smallest 9-point scaled Jacobian of the hexes around v; with `stop_below`, the scan may
   // stop at the first hex below it (the value returned is then some value below it).
   double local_min_sj(size_t v, double stop_below = -2.0) const {
-    double s = 1.0;
-    for (std::int64_t k = hex_of_vertex_.offset[v]; k < hex_of_vertex_.offset[v + 1]; ++k) {
-      const std::int32_t hi = hex_of_vertex_.items[static_cast<size_t>(k)];
-      s = std::min(s, hex_scaled_jacobian9(corners(mesh_.hexes.cells[static_cast<size_t>(hi)])));
+    load_star(v);
+    double s = star_fixed_min_;
+    if (s < stop_below) return s;
+    for (const StarHex& sh : star_) {
+      const std::array<Vec3, 8> p = corners(mesh_.hexes.cells[static_cast<size_t>(sh.hex)]);
+      for (int c : kMovingCorners[sh.local]) {
+        const auto& t = kHexCornerTets[c];
+        s = std::min(s, scaled_det(p[t[1]] - p[t[0]], p[t[2]] - p[t[0]], p[t[3]] - p[t[0]]));
+      }
+      const auto x = principal_axes(p);
+      s = std::min(s, scaled_det(x[0], x[1], x[2]));
       if (s < stop_below) break;
     }
     return s;
   }
 
+  // The part of the condition energy of the hexes around v that depends on v (the 4 corners of
+  // each hex that contain v); +infinity when one of them is not positive.
   double local_energy(size_t v) const {
+    load_star(v);
     double e = 0.0;
-    hex_of_vertex_.for_each(v, [&](std::int32_t hi) {
-      e += hex_condition_energy(corners(mesh_.hexes.cells[static_cast<size_t>(hi)]));
-    });
+    for (const StarHex& sh : star_) {
+      const std::array<Vec3, 8> p = corners(mesh_.hexes.cells[static_cast<size_t>(sh.hex)]);
+      for (int c : kMovingCorners[sh.local]) e += corner_condition_energy(p, c);
+    }
     return e;
   }
 
@@ -723,8 +830,18 @@ class HexImprover {
   std::vector<int> depth_;  // edge rings below the boundary (-1: deeper than band_rings)
   std::vector<Quad> quads_;
   std::vector<char> used_, boundary_, fixed_, active_;
+  std::vector<char> dirty_;  // the vertices the next full sweep visits
   std::vector<double> curvature_;
   std::vector<Vec3> normal_;
+  // The star cache of load_star().
+  struct StarHex {
+    std::int32_t hex;
+    int local;
+  };
+  static constexpr size_t kNoVertex = static_cast<size_t>(-1);
+  mutable size_t star_vertex_ = kNoVertex;
+  mutable std::vector<StarHex> star_;
+  mutable double star_fixed_min_ = 1.0;
 };
 
 void sj_summary(const Mesh& mesh, double* min_out, double* mean_out) {
@@ -794,13 +911,19 @@ void improve_hexes(Mesh& mesh, const HexImproveOptions& options, const SurfacePr
   s = HexImproveStats{};
   sj_summary(mesh, &s.min_scaled_jacobian_before, &s.mean_scaled_jacobian_before);
   if (!mesh.hexes.empty()) {
+    auto t = std::chrono::steady_clock::now();
     HexImprover improver(mesh, options, project, distance);
+    s.seconds_setup = seconds_since(t);
     s.boundary_vertices = improver.boundary_count();
     s.fixed_vertices = improver.fixed_count();
     s.active_vertices = improver.active_count();
     improver.smooth(s);
+    t = std::chrono::steady_clock::now();
     improver.optimise(s);
+    s.seconds_optimise = seconds_since(t);
+    t = std::chrono::steady_clock::now();
     improver.maximin(s);
+    s.seconds_maximin = seconds_since(t);
     s.max_surface_distance = improver.max_surface_distance();
     s.far_vertices = improver.far_count();
   }

@@ -37,6 +37,9 @@ inline constexpr double kHexFlowMaxNormalStep = 0.1;
 /// Optimisation: finite-difference step of the condition-number gradient, as a fraction of the
 /// vertex's mean edge length.
 inline constexpr double kHexGradientStep = 1e-4;
+/// Smoothing: a vertex whose target is closer than this fraction of its mean edge length is
+/// settled and not moved (and does not wake its neighbours for the next sweep).
+inline constexpr double kHexSettledMove = 1e-3;
 }  // namespace tol
 
 /// A point-to-surface projection (mm -> mm): returns the point of the target surface nearest to
@@ -79,7 +82,8 @@ struct HexImproveOptions {
   /// part of the way to it, so vertices that start off the surface approach it step by step.
   double surface_tolerance = 1e-3;
   /// After the smoothing sweeps, up to this many more sweeps while a boundary vertex is further
-  /// from the surface than surface_tolerance.
+  /// from the surface than surface_tolerance and the sweep before lowered the number of such
+  /// vertices.
   int fit_iterations = 0;
   /// Only vertices within this many hex rings of a boundary vertex or of a hex with a 9-point
   /// scaled Jacobian below 0.99 move (the rest of a grid-like interior is left as it is).
@@ -104,6 +108,10 @@ struct HexImproveStats {
   std::int64_t far_vertices = 0;    // boundary vertices further than surface_tolerance, after
   std::int64_t fit_sweeps = 0;      // fitting sweeps used
   std::int64_t active_vertices = 0; // vertices allowed to move (band_rings)
+  // Wall seconds of the phases: setup (topology, band), smoothing sweeps, fitting sweeps,
+  // condition-number optimisation, compass search.
+  double seconds_setup = 0, seconds_smooth = 0, seconds_fit = 0, seconds_optimise = 0,
+         seconds_maximin = 0;
 };
 
 /// Improves the hexes of `mesh` in place (other cell blocks are ignored; points used by no hex are

@@ -186,7 +186,7 @@ void expect_shape(const GridField& field, const ImplicitFunction& f, const Pipel
   EXPECT_GT(raw.min_sj, 0.0);
   EXPECT_EQ(quality(p.pillowed, p.pillow_check).two_plus, 0);
   EXPECT_EQ(fin.two_plus, 0);
-  // Measured (2026-12-14): min 0.659 / 0.655 / 0.716, mean 0.948 / 0.914 / 0.996, boundary
+  // Measured (2026-12-14, session 3): min 0.656 / 0.664 / 0.716, mean 0.948 / 0.914 / 0.996, boundary
   // within 0.394 / 0.387 / 0.318 voxel, volume off by 0.06 / 0.22 / 0.09 %.
   EXPECT_GE(fin.min_sj, 0.65);
   EXPECT_GE(fin.mean_sj, 0.9);
@@ -254,23 +254,46 @@ TEST(HexmeshHexahedralize, ExteriorOfSphere) {
 namespace octomesh {
 namespace {
 
-TEST(HexmeshHexahedralize, BrainMaskPillowedAndSmoothed) {
-  // ch2bet >= 60 on the level-(L-1) grid (2 mm cells).
+// A block of ch2bet (the N^3 samples from lo), padded with one sample of the image's minimum on
+// every side, so that the block's solid is closed by a real isosurface where it is cut (the
+// same block as `hex_bench --block`).
+Volume brain_block(const Index3& lo, std::int64_t n) {
   const Volume v = read_volume(std::string(OCTOMESH_MRICRON_DIR) + "/ch2bet.nii.gz");
+  float lowest = v.values.front();
+  for (float x : v.values) lowest = std::min(lowest, x);
+  Volume out;
+  out.geometry = v.geometry;
+  out.geometry.dims = {n + 2, n + 2, n + 2};
+  out.geometry.origin = v.geometry.to_physical(Vec3(static_cast<double>(lo[0] - 1),
+                                                    static_cast<double>(lo[1] - 1),
+                                                    static_cast<double>(lo[2] - 1)));
+  out.values.assign(static_cast<size_t>(out.geometry.sample_count()), lowest);
+  for (std::int64_t k = 0; k < n; ++k)
+    for (std::int64_t j = 0; j < n; ++j)
+      for (std::int64_t i = 0; i < n; ++i)
+        out.values[static_cast<size_t>(out.geometry.flat_index(i + 1, j + 1, k + 1))] =
+            v.values[static_cast<size_t>(v.geometry.flat_index(lo[0] + i, lo[1] + j, lo[2] + k))];
+  return out;
+}
+
+TEST(HexmeshHexahedralize, BrainBlockPillowedAndSmoothed) {
+  // ch2bet >= 60 in the 40^3 block from (20, 60, 80) (cortex with sulci) at the voxel level
+  // (1 mm cells, as `octomesh hex` picks for the whole brain). The whole brain is
+  // `hex_bench` without --block (bench/, not a test: minutes).
+  const Volume v = brain_block({20, 60, 80}, 40);
   const VolumeField field(v);
   HexOptions o;
   o.iso = 60;
-  o.level = octree_voxel_level(v.geometry) - 1;
+  o.level = octree_voxel_level(v.geometry);
   HexStats hs;
   const Mesh raw = hexahedralize(field, o, &hs);
   const VolumeCheck raw_check = check_volume(raw);
-  EXPECT_EQ(hs.cell_voxels, 2);
+  EXPECT_EQ(hs.cell_voxels, 1);
   EXPECT_TRUE(raw_check.valid());
   EXPECT_TRUE(raw_check.boundary.closed_manifold());
   EXPECT_GT(quality(raw, raw_check).min_sj, 0.0);
-  // About 1.7 litres inside the mask at 2 mm cells: 8 mm^3 per hex.
-  EXPECT_NEAR(raw_check.total_volume, 8.0 * static_cast<double>(hs.hexes),
-              0.05 * raw_check.total_volume);
+  // 1 mm^3 per hex, up to the cut of the QEF points at the boundary.
+  EXPECT_NEAR(raw_check.total_volume, static_cast<double>(hs.hexes), 0.05 * raw_check.total_volume);
 
   PillowStats ps;
   bool from_boxes = false;
@@ -287,18 +310,20 @@ TEST(HexmeshHexahedralize, BrainMaskPillowedAndSmoothed) {
   const Quality q = quality(m, fc);
   const BoundaryDistance bd = boundary_distance(m, field, 60.0);
   std::printf(
-      "brain: boxes %d, %zu hexes, SJ min %.3f mean %.3f, fixes %lld; boundary max %.3f mean %.3f "
-      "voxel, %lld of %lld beyond 0.5\n",
+      "brain block: boxes %d, %zu hexes, SJ min %.3f mean %.3f, fixes %lld; boundary max %.3f "
+      "mean %.3f voxel, %lld of %lld beyond 0.5\n",
       from_boxes, m.hexes.size(), q.min_sj, q.mean_sj, static_cast<long long>(hs.manifold_fixes),
       bd.max_voxels, bd.mean_voxels, static_cast<long long>(bd.beyond_half_voxel),
       static_cast<long long>(bd.vertices));
   EXPECT_TRUE(fc.valid());
   EXPECT_EQ(q.two_plus, 0);
   EXPECT_GE(q.min_sj, is.min_scaled_jacobian_before - 1e-12);
-  // Measured (2026-12-14, from boxes): min 0.301, mean 0.860; 5668 of 50506 boundary vertices
-  // still beyond 0.5 voxel at these 2-voxel cells (the fitting stops at the quality floor).
+  EXPECT_EQ(bd.vertices, fc.boundary.vertices);
+  // Measured (2026-12-14, session 3): 60,362 hexes from boxes, min 0.389, mean 0.950, 145 of
+  // 10,134 boundary vertices beyond 0.5 voxel (target 0: not met).
   EXPECT_GE(q.min_sj, 0.3);
   EXPECT_GE(q.mean_sj, 0.855);
+  EXPECT_LE(bd.beyond_half_voxel, 145);
   EXPECT_NEAR(fc.total_volume, raw_check.total_volume, 0.03 * raw_check.total_volume);
 }
 

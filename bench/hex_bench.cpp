@@ -1,0 +1,125 @@
+// hex_bench: the hex pipeline of `octomesh hex` (hexahedralize_pillowed, then improve_hexes with
+// hex_fit_options and the isosurface projector) on one image or on a block of it, with the
+// improvement's phases timed apart (wall and this process's CPU seconds) and the figures of
+// tracker issue #5: hexes, min / mean 9-point scaled Jacobian, hexes with two or more boundary
+// faces, boundary distance to the trilinear isosurface (max, count beyond 0.5 voxel), peak memory.
+//
+//   hex_bench [IMAGE] --iso 60 [--block I J K N] [--level L]
+//
+// --block crops the N^3 samples from (I, J, K) and pads them with one sample of the image's
+// minimum on every side, so the block's solid is closed by a real isosurface at the cut.
+#include <sys/resource.h>
+
+#include <CLI/CLI.hpp>
+#include <algorithm>
+#include <chrono>
+#include <cstdio>
+#include <ctime>
+#include <limits>
+#include <string>
+#include <vector>
+
+#include "common/errors.h"
+#include "hexmesh/hexahedralize.h"
+#include "quality/hex_improve.h"
+#include "quality/validate.h"
+#include "volumes/grid_field.h"
+#include "volumes/read_volume.h"
+
+namespace {
+
+using namespace octomesh;
+
+Volume crop_padded(const Volume& v, const Index3& lo, std::int64_t n) {
+  float lowest = std::numeric_limits<float>::infinity();
+  for (float x : v.values) lowest = std::min(lowest, x);
+  Volume out;
+  out.geometry = v.geometry;
+  out.geometry.dims = {n + 2, n + 2, n + 2};
+  out.geometry.origin = v.geometry.to_physical(Vec3(static_cast<double>(lo[0] - 1),
+                                                    static_cast<double>(lo[1] - 1),
+                                                    static_cast<double>(lo[2] - 1)));
+  out.values.assign(static_cast<size_t>(out.geometry.sample_count()), lowest);
+  for (std::int64_t k = 0; k < n; ++k)
+    for (std::int64_t j = 0; j < n; ++j)
+      for (std::int64_t i = 0; i < n; ++i) {
+        const std::int64_t a = lo[0] + i, b = lo[1] + j, c = lo[2] + k;
+        if (a < 0 || b < 0 || c < 0 || a >= v.geometry.dims[0] || b >= v.geometry.dims[1] ||
+            c >= v.geometry.dims[2])
+          continue;
+        out.values[static_cast<size_t>(out.geometry.flat_index(i + 1, j + 1, k + 1))] =
+            v.values[static_cast<size_t>(v.geometry.flat_index(a, b, c))];
+      }
+  return out;
+}
+
+double cpu_seconds() { return static_cast<double>(std::clock()) / CLOCKS_PER_SEC; }
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  CLI::App app("hex_bench: octomesh's hex pipeline on one image, phases timed");
+  std::string path = "/usr/share/mricron/templates/ch2bet.nii.gz";
+  double iso = 60.0;
+  std::vector<std::int64_t> block;
+  int level = -1;
+  app.add_option("image", path, "input image (default: Colin27 ch2bet)");
+  app.add_option("--iso", iso, "isovalue (default 60)");
+  app.add_option("--block", block, "I J K N: the N^3 block from (I, J, K), padded")->expected(4);
+  app.add_option("--level", level, "octree level (default: automatic, as octomesh hex)");
+  CLI11_PARSE(app, argc, argv);
+  try {
+    Volume v = read_volume(path);
+    if (!block.empty()) v = crop_padded(v, {block[0], block[1], block[2]}, block[3]);
+    const VolumeField field(v);
+    HexOptions o;
+    o.iso = iso;
+    o.level = level;
+    const auto t0 = std::chrono::steady_clock::now();
+    const double c0 = cpu_seconds();
+    bool from_boxes = false;
+    Mesh m = hexahedralize_pillowed(field, o, PillowOptions{}, nullptr, nullptr, &from_boxes);
+    const double mesh_wall =
+        std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+    const double mesh_cpu = cpu_seconds() - c0;
+    HexImproveStats is;
+    const auto t1 = std::chrono::steady_clock::now();
+    const double c1 = cpu_seconds();
+    improve_hexes(m, hex_fit_options(field.geometry()), isosurface_projector(field, iso), &is,
+                  isosurface_distance(field, iso));
+    const double improve_wall =
+        std::chrono::duration<double>(std::chrono::steady_clock::now() - t1).count();
+    const double improve_cpu = cpu_seconds() - c1;
+    const VolumeCheck vc = check_volume(m);
+    std::int64_t two_plus = 0;
+    for (size_t k = 2; k < vc.hexes_by_boundary_faces.size(); ++k)
+      two_plus += vc.hexes_by_boundary_faces[k];
+    const BoundaryDistance bd = boundary_distance(m, field, iso);
+    rusage usage{};
+    getrusage(RUSAGE_SELF, &usage);
+    std::printf("input %s%s, iso %g, from boxes %d\n", path.c_str(),
+                block.empty() ? "" : " (block)", iso, from_boxes);
+    std::printf("hexes %zu valid %d, SJ min %.4f mean %.4f, 2+ boundary faces %lld\n",
+                m.hexes.size(), vc.valid(), is.min_scaled_jacobian_after,
+                is.mean_scaled_jacobian_after, static_cast<long long>(two_plus));
+    std::printf("boundary vertices %lld: max %.3f mean %.3f voxel, %lld beyond 0.5\n",
+                static_cast<long long>(bd.vertices), bd.max_voxels, bd.mean_voxels,
+                static_cast<long long>(bd.beyond_half_voxel));
+    std::printf("seconds wall/cpu: mesh %.2f/%.2f improve %.2f/%.2f\n", mesh_wall, mesh_cpu,
+                improve_wall, improve_cpu);
+    std::printf("improve phases wall: smooth %.2f fit %.2f optimise %.2f maximin %.2f\n",
+                is.seconds_smooth, is.seconds_fit, is.seconds_optimise, is.seconds_maximin);
+    std::printf("moves accepted %lld rejected %lld, optimised vertices %lld, active %lld, fit sweeps %lld\n",
+                static_cast<long long>(is.moves_accepted), static_cast<long long>(is.moves_rejected),
+                static_cast<long long>(is.optimised_vertices),
+                static_cast<long long>(is.active_vertices), static_cast<long long>(is.fit_sweeps));
+    std::printf("peak memory %.0f MB\n", static_cast<double>(usage.ru_maxrss) / 1024.0);
+    return vc.valid() ? 0 : 1;
+  } catch (const InputError& e) {
+    std::fprintf(stderr, "hex_bench: %s\n", e.what());
+    return 2;
+  } catch (const MeshingError& e) {
+    std::fprintf(stderr, "hex_bench: %s\n", e.what());
+    return 1;
+  }
+}
