@@ -2,6 +2,7 @@
 // between two isosurfaces (--interval LO HI) (tetmesh/tetrahedralize.h), or of every label
 // region of a label image (--labels, apps/tet_labels.h),
 // then quality improvement (quality/tet_improve.h) unless --no-improve.
+#include <algorithm>
 #include <cmath>
 #include <cstdio>
 #include <memory>
@@ -143,12 +144,26 @@ void run_tet(TetCli& cli) {
     TetImproveOptions improve;
     // Boundary vertices move along the isosurface (Newton steps on the interpolant).
     improve.project = isosurface_projector(*input.field, cli.tet.iso);
+    // Inside an isosurface (whose boundary is all on it): dual-contouring vertices farther than
+    // 0.1 voxel are fitted onto the isosurface; caps on the surface are removed when it moves by
+    // at most half a voxel.
+    if (cli.tet.region == TetRegion::kInside) {
+      const double voxel = input.geometry().spacing.minCoeff();
+      improve.fit_distance = 0.1 * voxel;
+      improve.surface_tolerance = 0.5 * voxel;
+    }
     const TetImproveStats s = improve_tets(mesh, improve);
     report.json()["improve"] = {{"moves", s.moves},
                                 {"boundary_moves", s.boundary_moves},
                                 {"edge_removals", s.edge_removals},
                                 {"face_swaps", s.face_swaps},
                                 {"contractions", s.contractions},
+                                {"optimised", s.optimised},
+                                {"fits", s.fits},
+                                {"fits_refused", s.fits_refused},
+                                {"far_before", s.far_before},
+                                {"far_after", s.far_after},
+                                {"caps_removed", s.caps_removed},
                                 {"rounds", s.rounds},
                                 {"bad_before", s.bad_before},
                                 {"bad_after", s.bad_after},
@@ -157,6 +172,26 @@ void run_tet(TetCli& cli) {
                                 {"min_mean_ratio_after", s.min_mean_ratio_after},
                                 {"min_dihedral_before", s.min_dihedral_before},
                                 {"min_dihedral_after", s.min_dihedral_after}};
+  }
+  if (cli.tet.region == TetRegion::kInside) {
+    // The distance of the boundary vertices (kTagBoundary) to the isosurface, in voxels.
+    PhaseTimer t(report, "boundary_distance");
+    const SurfaceDistance distance = isosurface_distance(*input.field, cli.tet.iso);
+    const double voxel = input.geometry().spacing.minCoeff();
+    std::vector<double> d;
+    for (size_t v = 0; v < mesh.points.size() && v < mesh.point_tags.size(); ++v)
+      if (mesh.point_tags[v] & kTagBoundary) d.push_back(distance(mesh.points[v]) / voxel);
+    double sum = 0.0, worst = 0.0;
+    std::int64_t beyond = 0;
+    for (double x : d) {
+      sum += x;
+      worst = std::max(worst, x);
+      beyond += x > 0.5;
+    }
+    report.json()["boundary_distance"] = {{"vertices", d.size()},
+                                          {"mean_voxels", d.empty() ? 0.0 : sum / d.size()},
+                                          {"max_voxels", worst},
+                                          {"beyond_half_voxel", beyond}};
   }
   {
     PhaseTimer t(report, "quality");

@@ -127,7 +127,7 @@ class Work {
 
   std::vector<std::int32_t> gid;  // local vertex -> global
   std::vector<Vec3> P;
-  std::vector<char> active, boundary, fixed, removed;
+  std::vector<char> active, boundary, fixed, removed, far;  // far: to be fitted onto the surface
   std::vector<Tet> T;
   std::vector<std::int32_t> mat;
   std::vector<char> alive;
@@ -141,6 +141,7 @@ class Work {
     boundary.push_back(0);
     fixed.push_back(0);
     removed.push_back(0);
+    far.push_back(0);
     vt.emplace_back();
     return static_cast<std::int32_t>(P.size() - 1);
   }
@@ -229,6 +230,11 @@ class Work {
     return x.dihedral < opt_.target_dihedral || x.mean_ratio < opt_.target_mean_ratio;
   }
 
+  bool all_boundary(std::int32_t a, std::int32_t b, std::int32_t c, std::int32_t d) const {
+    return boundary[static_cast<size_t>(a)] && boundary[static_cast<size_t>(b)] &&
+           boundary[static_cast<size_t>(c)] && boundary[static_cast<size_t>(d)];
+  }
+
   // Edge removal of (a, b): false when not applicable or refused.
   bool remove_edge(std::int32_t a, std::int32_t b) {
     if (!active[static_cast<size_t>(a)] && !active[static_cast<size_t>(b)]) return false;
@@ -269,6 +275,10 @@ class Work {
                          rj = ring[static_cast<size_t>(j)];
       worst_of(quality_of({ri, rk, rj, b}), &w);
       worst_of(quality_of({ri, rj, rk, a}), &w);
+      // No new tet with four boundary vertices under min_flat_dihedral (see contract()).
+      if (w.dihedral < opt_.min_flat_dihedral &&
+          (all_boundary(ri, rk, rj, a) || all_boundary(ri, rk, rj, b)))
+        w = Quality{};
       return w;
     };
     constexpr int kMax = 16;
@@ -392,6 +402,10 @@ class Work {
       nq.push_back(quality_of(t));
       worst_of(nq.back(), &now);
       if (!better(now, old)) return false;
+      // No new tet with four boundary vertices under min_flat_dihedral: flat on the surface,
+      // moves of its vertices along the surface cannot repair it.
+      if (nq.back().dihedral < opt_.min_flat_dihedral && all_boundary(t[0], t[1], t[2], t[3]))
+        return false;
     }
     // Link condition: Lk(u) n Lk(v) = Lk(uv), for vertices and edges.
     std::vector<std::int32_t> nu, nv, luv;
@@ -582,9 +596,293 @@ class Work {
     return false;
   }
 
+  // The minimum dihedral angle (degrees) of the star tet t with v at p, for the search only
+  // (floating-point sign; every committed position is checked exactly by quality_of).
+  double search_dihedral(std::int32_t t, std::int32_t v, const Vec3& p) const {
+    std::array<Vec3, 4> c = corners_of(T[static_cast<size_t>(t)]);
+    c[static_cast<size_t>(index_in(T[static_cast<size_t>(t)], v))] = p;
+    if (!((c[1] - c[0]).cross(c[2] - c[0]).dot(c[3] - c[0]) > 0.0)) return -90.0;
+    const std::array<double, 6> cs = dihedral_cosines(c);
+    return std::acos(std::clamp(*std::max_element(cs.begin(), cs.end()), -1.0, 1.0)) *
+           (180.0 / kPi);
+  }
+
+  // The boundary triangles of v turn by at most max_normal_turn from their original normals.
+  bool normals_kept(const std::vector<std::array<std::int32_t, 3>>& faces,
+                    const std::vector<Vec3>& normals) const {
+    const double cos_turn = std::cos(opt_.max_normal_turn * kPi / 180.0);
+    for (size_t k = 0; k < faces.size(); ++k) {
+      const Vec3 n = normal(faces[k]);
+      const double den = n.norm() * normals[k].norm();
+      if (!(den > 0.0 && n.dot(normals[k]) > cos_turn * den)) return false;
+    }
+    return true;
+  }
+
+  // Sliver-specific smoothing of v (non-smooth ascent of the worst dihedral angle of its star):
+  // the gradients of the tets within kActive degrees of the worst one (central differences)
+  // give candidate directions (each gradient, their normalised sum, the min-norm point of their
+  // convex hull); the one whose smallest directional derivative is largest is searched with
+  // halving steps. A boundary vertex moves in the plane of its boundary triangles and is then
+  // projected onto the surface. Every accepted step raises the star's worst dihedral angle and
+  // passes the exact check (better() on the star); true when v moved.
+  bool optimise(std::int32_t v) {
+    const auto vs = static_cast<size_t>(v);
+    if (!active[vs] || fixed[vs] || removed[vs] || vt[vs].empty()) return false;
+    if (!one_material(vt[vs])) return false;
+    const bool on_boundary = boundary[vs];
+    if (on_boundary && !opt_.project) return false;
+    Quality cur{kInf, kInf};
+    for (std::int32_t t : vt[vs]) worst_of(q[static_cast<size_t>(t)], &cur);
+    if (!(cur.dihedral < opt_.target_dihedral)) return false;
+    const Vec3 start = P[vs];
+    double scale = kInf;  // the shortest edge at v
+    for (std::int32_t t : vt[vs])
+      for (std::int32_t w : T[static_cast<size_t>(t)])
+        if (w != v) scale = std::min(scale, (P[static_cast<size_t>(w)] - start).norm());
+    if (!(scale > 0.0) || !std::isfinite(scale)) return false;
+    std::vector<std::array<std::int32_t, 3>> faces;
+    std::vector<Vec3> normals;
+    if (on_boundary) {
+      boundary_faces(v, &faces);
+      if (faces.empty()) return false;
+      for (const auto& f : faces) normals.push_back(original_normal(f));
+    }
+    constexpr double kActive = 0.05;  // degrees
+    constexpr int kIterations = 12, kHalvings = 8;
+    const double h = 1e-6 * scale;
+    const auto& star = vt[vs];
+    std::vector<double> val(star.size());
+    std::vector<Vec3> grads;
+    std::vector<Quality> trial;
+    bool moved = false;
+    for (int it = 0; it < kIterations; ++it) {
+      const Vec3 p = P[vs];
+      double worst = kInf;
+      for (size_t k = 0; k < star.size(); ++k) {
+        val[k] = search_dihedral(star[k], v, p);
+        worst = std::min(worst, val[k]);
+      }
+      Vec3 tangent_normal = Vec3::Zero();
+      if (on_boundary) {
+        for (const auto& f : faces) tangent_normal += normal(f);
+        if (!(tangent_normal.norm() > 0.0)) break;
+        tangent_normal.normalize();
+      }
+      grads.clear();
+      for (size_t k = 0; k < star.size() && grads.size() < 6; ++k) {
+        if (val[k] > worst + kActive) continue;
+        Vec3 g;
+        for (int a = 0; a < 3; ++a) {
+          Vec3 e = Vec3::Zero();
+          e[a] = h;
+          g[a] = (search_dihedral(star[k], v, p + e) - search_dihedral(star[k], v, p - e)) /
+                 (2.0 * h);
+        }
+        if (on_boundary) g -= g.dot(tangent_normal) * tangent_normal;
+        if (g.allFinite()) grads.push_back(g);
+      }
+      if (grads.empty()) break;
+      // Candidate directions; the min-norm point of the hull by a few Frank-Wolfe steps.
+      std::vector<Vec3> dirs = grads;
+      Vec3 sum = Vec3::Zero();
+      for (const Vec3& g : grads)
+        if (g.norm() > 0.0) sum += g.normalized();
+      dirs.push_back(sum);
+      Vec3 m = grads[0];
+      for (int k = 0; k < 32 && grads.size() > 1; ++k) {
+        size_t best = 0;
+        for (size_t i = 1; i < grads.size(); ++i)
+          if (grads[i].dot(m) < grads[best].dot(m)) best = i;
+        const Vec3 dlt = grads[best] - m;
+        const double dd = dlt.squaredNorm();
+        if (!(dd > 0.0)) break;
+        const double lambda = std::clamp(-m.dot(dlt) / dd, 0.0, 1.0);
+        m += lambda * dlt;
+      }
+      dirs.push_back(m);
+      Vec3 dir = Vec3::Zero();
+      double rate = 0.0;
+      for (const Vec3& d : dirs) {
+        if (!(d.norm() > 0.0)) continue;
+        const Vec3 u = d.normalized();
+        double r = kInf;
+        for (const Vec3& g : grads) r = std::min(r, g.dot(u));
+        if (r > rate) {
+          rate = r;
+          dir = u;
+        }
+      }
+      if (!(rate > 0.0)) break;
+      bool stepped = false;
+      double s = std::min(0.5 * scale, 2.0 * std::max(worst, 1.0) / rate);
+      for (int k = 0; k < kHalvings && !stepped; ++k, s *= 0.5) {
+        Vec3 x = p + s * dir;
+        if (on_boundary) {
+          const Vec3 flat = x;
+          x = opt_.project(flat);
+          if (x == flat) continue;
+        }
+        if (!x.allFinite() || x == p) continue;
+        double w = kInf;
+        for (size_t i = 0; i < star.size() && w > worst; ++i)
+          w = std::min(w, search_dihedral(star[i], v, x));
+        if (!(w > worst)) continue;
+        P[vs] = x;
+        if ((on_boundary && !normals_kept(faces, normals)) ||
+            !better(star_quality(v, cur, &trial), cur)) {
+          P[vs] = p;
+          continue;
+        }
+        for (size_t i = 0; i < star.size(); ++i) q[static_cast<size_t>(star[i])] = trial[i];
+        cur = Quality{kInf, kInf};
+        for (const Quality& t : trial) worst_of(t, &cur);
+        stepped = true;
+        moved = true;
+      }
+      if (!stepped) break;
+    }
+    if (moved) {
+      if (on_boundary)
+        ++stats_.boundary_moves;
+      else
+        ++stats_.moves;
+      ++stats_.optimised;
+    }
+    return moved;
+  }
+
+  // Fitting of the boundary vertex v onto the surface (P[v] -> project(P[v])). Unlike the other
+  // operations it may lower the star's quality, but never below the floor (fit_min_dihedral and
+  // fit_min_mean_ratio, raised to the mesh's minima before improvement): so the mesh minimum
+  // never drops. No inverted tet (exact), normals kept.
+  bool fit(std::int32_t v) {
+    const auto vs = static_cast<size_t>(v);
+    if (!active[vs] || !boundary[vs] || !far[vs] || fixed[vs] || removed[vs] || vt[vs].empty() ||
+        !opt_.project)
+      return false;
+    if (!one_material(vt[vs])) return false;
+    const Vec3 start = P[vs];
+    const Vec3 p = opt_.project(start);
+    if (p == start || !p.allFinite()) return false;
+    Quality old{kInf, kInf};
+    for (std::int32_t t : vt[vs]) worst_of(q[static_cast<size_t>(t)], &old);
+    const Quality floor{std::min(old.dihedral, std::max(opt_.fit_min_dihedral,
+                                                        stats_.min_dihedral_before)),
+                        std::min(old.mean_ratio, std::max(opt_.fit_min_mean_ratio,
+                                                          stats_.min_mean_ratio_before))};
+    std::vector<std::array<std::int32_t, 3>> faces;
+    std::vector<Vec3> normals;
+    boundary_faces(v, &faces);
+    for (const auto& f : faces) normals.push_back(original_normal(f));
+    P[vs] = p;
+    std::vector<Quality> trial;
+    Quality now{kInf, kInf};
+    for (std::int32_t t : vt[vs]) {
+      trial.push_back(quality_of(T[static_cast<size_t>(t)]));
+      worst_of(trial.back(), &now);
+    }
+    if (now.dihedral < floor.dihedral || now.mean_ratio < floor.mean_ratio ||
+        !(now.dihedral > -kInf) || !normals_kept(faces, normals)) {
+      P[vs] = start;
+      ++stats_.fits_refused;
+      return false;
+    }
+    const auto& st = vt[vs];
+    for (size_t k = 0; k < st.size(); ++k) q[static_cast<size_t>(st[k])] = trial[k];
+    far[vs] = 0;
+    ++stats_.fits;
+    return true;
+  }
+
+  // Removal of the boundary tet t with exactly two boundary faces (a cap on the surface edge
+  // a-b): its two other faces become boundary faces. Only when the surface stays a manifold (the
+  // new boundary edge c-d is not a boundary edge yet, a-b is in no other tet, a and b keep other
+  // tets), stays within surface_tolerance (the distance between the edges a-b and c-d, and of the
+  // new faces' centres to their projection) and does not fold (each new face's normal within 90
+  // degrees of both old ones). No tet is created, so no quality drops.
+  bool remove_cap(std::int32_t t) {
+    if (!(opt_.surface_tolerance > 0.0) || !opt_.project) return false;
+    const Tet tt = T[static_cast<size_t>(t)];
+    for (std::int32_t v : tt)
+      if (!active[static_cast<size_t>(v)] || fixed[static_cast<size_t>(v)]) return false;
+    std::array<int, 4> open_face{};
+    int nb = 0;
+    for (int f = 0; f < 4; ++f) {
+      const auto& fc = kTetFaces[static_cast<size_t>(f)];
+      open_face[static_cast<size_t>(f)] =
+          face_tets(tt[static_cast<size_t>(fc[0])], tt[static_cast<size_t>(fc[1])],
+                    tt[static_cast<size_t>(fc[2])], t) < 0;
+      nb += open_face[static_cast<size_t>(f)];
+    }
+    if (nb != 2) return false;
+    // The corners: a, b on both boundary faces, c, d on one each.
+    std::array<int, 4> count{};
+    for (int f = 0; f < 4; ++f)
+      if (open_face[static_cast<size_t>(f)])
+        for (int k : kTetFaces[static_cast<size_t>(f)]) ++count[static_cast<size_t>(k)];
+    std::vector<std::int32_t> ab, cd;
+    for (int k = 0; k < 4; ++k) (count[static_cast<size_t>(k)] == 2 ? ab : cd).push_back(tt[static_cast<size_t>(k)]);
+    if (ab.size() != 2 || cd.size() != 2) return false;
+    const std::int32_t a = ab[0], b = ab[1], c = cd[0], d = cd[1];
+    if (vt[static_cast<size_t>(a)].size() < 2 || vt[static_cast<size_t>(b)].size() < 2) return false;
+    for (std::int32_t o : vt[static_cast<size_t>(a)])
+      if (o != t && index_in(T[static_cast<size_t>(o)], b) >= 0) return false;
+    std::vector<std::array<std::int32_t, 3>> faces;
+    boundary_faces(c, &faces);
+    for (const auto& f : faces)
+      if (std::find(f.begin(), f.end(), d) != f.end()) return false;
+    // Geometry: the old and new boundary faces (outward).
+    std::vector<Vec3> old_n, new_n;
+    std::vector<std::array<std::int32_t, 3>> new_faces;
+    for (int f = 0; f < 4; ++f) {
+      const auto& fc = kTetFaces[static_cast<size_t>(f)];
+      const std::array<std::int32_t, 3> face = {tt[static_cast<size_t>(fc[0])],
+                                                tt[static_cast<size_t>(fc[1])],
+                                                tt[static_cast<size_t>(fc[2])]};
+      if (open_face[static_cast<size_t>(f)]) {
+        old_n.push_back(normal(face));
+      } else {
+        // Seen from the remaining neighbour the face is reversed: outward is -normal.
+        new_faces.push_back({face[0], face[2], face[1]});
+        new_n.push_back(normal(new_faces.back()));
+      }
+    }
+    // Not folded: each new face within 90 degrees of both old ones (the surface there may be
+    // creased; its distance to the surface is bounded below).
+    for (const Vec3& n : new_n)
+      for (const Vec3& o : old_n)
+        if (!(n.dot(o) > 0.0)) return false;
+    const Vec3 &pa = P[static_cast<size_t>(a)], &pb = P[static_cast<size_t>(b)],
+               &pc = P[static_cast<size_t>(c)], &pd = P[static_cast<size_t>(d)];
+    if (segment_distance(pa, pb, pc, pd) > opt_.surface_tolerance) return false;
+    for (const auto& f : new_faces) {
+      const Vec3 x = (P[static_cast<size_t>(f[0])] + P[static_cast<size_t>(f[1])] +
+                      P[static_cast<size_t>(f[2])]) /
+                     3.0;
+      const Vec3 y = opt_.project(x);
+      if (!y.allFinite() || (y - x).norm() > opt_.surface_tolerance) return false;
+    }
+    kill_tet(t);
+    ++stats_.caps_removed;
+    return true;
+  }
+
+  // The distance between the segments p0-p1 and q0-q1 (sampled closest pair, then clamped).
+  static double segment_distance(const Vec3& p0, const Vec3& p1, const Vec3& q0, const Vec3& q1) {
+    const Vec3 u = p1 - p0, v = q1 - q0, w = p0 - q0;
+    const double a = u.dot(u), b = u.dot(v), c = v.dot(v), d = u.dot(w), e = v.dot(w);
+    const double den = a * c - b * b;
+    double s = den > 1e-300 ? std::clamp((b * e - c * d) / den, 0.0, 1.0) : 0.0;
+    double t = c > 0.0 ? std::clamp((b * s + e) / c, 0.0, 1.0) : 0.0;
+    s = a > 0.0 ? std::clamp((b * t - d) / a, 0.0, 1.0) : 0.0;
+    return (p0 + s * u - (q0 + t * v)).norm();
+  }
+
   // One round on the sub-mesh.
   void run() {
     find_boundary();
+    for (size_t v = 0; v < P.size(); ++v) fit(static_cast<std::int32_t>(v));
     if (opt_.swaps) {
       for (size_t t = 0; t < T.size(); ++t) {
         if (!alive[t] || !bad(q[t])) continue;
@@ -606,6 +904,9 @@ class Work {
         for (int f = 0; f < 4 && !done; ++f) done = swap_face(static_cast<std::int32_t>(t), f);
       }
     }
+    if (opt_.surface_tolerance > 0.0)
+      for (size_t t = 0; t < T.size(); ++t)
+        if (alive[t] && bad(q[t])) remove_cap(static_cast<std::int32_t>(t));
     if (opt_.contraction) {
       for (size_t t = 0; t < T.size(); ++t) {
         if (!alive[t] || !bad(q[t])) continue;
@@ -634,6 +935,19 @@ class Work {
         if (moved == 0) break;
       }
     }
+    if (opt_.optimisation) {
+      // The worst tets first: their vertices by the ascent of the star's worst dihedral angle.
+      std::vector<std::pair<double, std::int32_t>> order;
+      for (size_t t = 0; t < T.size(); ++t)
+        if (alive[t] && q[t].dihedral < opt_.target_dihedral)
+          order.push_back({q[t].dihedral, static_cast<std::int32_t>(t)});
+      std::sort(order.begin(), order.end());
+      for (const auto& [d, t] : order) {
+        if (!alive[static_cast<size_t>(t)]) continue;
+        const Tet tt = T[static_cast<size_t>(t)];
+        for (std::int32_t v : tt) optimise(v);
+      }
+    }
   }
 
  private:
@@ -654,6 +968,13 @@ void check_options(const TetImproveOptions& o) {
   if (o.rounds < 0 || o.smoothing_passes < 0) fail("rounds and smoothing_passes must be >= 0");
   if (!(o.step > 0.0 && o.step <= 1.0)) fail("step must be in (0, 1]");
   if (o.max_ring < 3 || o.max_ring > 12) fail("max_ring must be in [3, 12]");
+  if (!(o.min_flat_dihedral >= 0.0 && o.min_flat_dihedral <= 70.5))
+    fail("min_flat_dihedral must be in [0, 70.5] degrees");
+  if (!(o.fit_distance >= 0.0) || !(o.surface_tolerance >= 0.0))
+    fail("fit_distance and surface_tolerance must be >= 0");
+  if (!(o.fit_min_dihedral >= 0.0 && o.fit_min_dihedral <= 70.5) ||
+      !(o.fit_min_mean_ratio >= 0.0 && o.fit_min_mean_ratio <= 1.0))
+    fail("fit_min_dihedral must be in [0, 70.5] degrees and fit_min_mean_ratio in [0, 1]");
   if (!(o.max_normal_turn > 0.0 && o.max_normal_turn < 90.0))
     fail("max_normal_turn must be in (0, 90) degrees");
 }
@@ -701,13 +1022,28 @@ TetImproveStats improve_tets(Mesh& mesh, const TetImproveOptions& options) {
   const std::vector<Vec3> original = options.project ? mesh.points : std::vector<Vec3>{};
   std::vector<char> in_a(n, 0);
   std::vector<std::int32_t> local(n, -1);
+  // Boundary vertices (tagged kTagBoundary) farther than fit_distance from their projection.
+  std::vector<char> far(n, 0);
+  std::int64_t far_count = 0;
+  if (options.fit_distance > 0.0 && options.project) {
+    tbb::parallel_for(size_t{0}, std::min(n, mesh.point_tags.size()), [&](size_t v) {
+      if (!(mesh.point_tags[v] & kTagBoundary) || fixed[v]) return;
+      const Vec3& x = mesh.points[v];
+      const Vec3 p = options.project(x);
+      far[v] = p.allFinite() && (p - x).norm() > options.fit_distance;
+    });
+    far_count = std::count(far.begin(), far.end(), 1);
+  }
+  stats.far_before = far_count;
   std::int64_t bad_prev = stats.bad_before;
-  for (int round = 0; round < options.rounds && bad_prev > 0; ++round) {
+  for (int round = 0; round < options.rounds && (bad_prev > 0 || far_count > 0); ++round) {
     ++stats.rounds;
     std::fill(in_a.begin(), in_a.end(), 0);
     for (size_t t = 0; t < cells.size(); ++t)
       if (is_bad(quality[t]))
         for (std::int32_t v : cells[t]) in_a[static_cast<size_t>(v)] = 1;
+    if (far_count > 0)
+      for (size_t v = 0; v < n; ++v) in_a[v] |= far[v];
     Work w(options, stats, original);
     std::vector<size_t> slots;  // global tets copied out
     for (size_t t = 0; t < cells.size(); ++t) {
@@ -723,6 +1059,7 @@ TetImproveStats improve_tets(Mesh& mesh, const TetImproveOptions& options) {
           local[g] = w.add_vertex(c[k], mesh.points[g]);
           w.active.back() = in_a[g];
           w.fixed.back() = fixed[g];
+          w.far.back() = far[g];
         }
         lt[k] = local[g];
       }
@@ -735,6 +1072,7 @@ TetImproveStats improve_tets(Mesh& mesh, const TetImproveOptions& options) {
       const auto g = static_cast<size_t>(w.gid[v]);
       mesh.points[g] = w.P[v];
       if (w.removed[v]) removed[g] = 1;
+      far[g] = w.far[v];
       local[g] = -1;
     }
     std::vector<std::pair<Tet, std::int32_t>> out;
@@ -778,7 +1116,10 @@ TetImproveStats improve_tets(Mesh& mesh, const TetImproveOptions& options) {
     }
     std::int64_t bad = 0;
     for (const Quality& qq : quality) bad += is_bad(qq);
-    if (bad >= bad_prev && round > 0) {
+    const std::int64_t far_now = std::count(far.begin(), far.end(), 1);
+    const bool fitted = far_now < far_count;
+    far_count = far_now;
+    if (bad >= bad_prev && round > 0 && !fitted) {
       bad_prev = bad;
       break;
     }
@@ -803,6 +1144,7 @@ TetImproveStats improve_tets(Mesh& mesh, const TetImproveOptions& options) {
       for (std::int32_t& v : t) v = map[static_cast<size_t>(v)];
     stats.point_map = std::move(map);
   }
+  stats.far_after = far_count;
   stats.tets_after = static_cast<std::int64_t>(cells.size());
   minima(&stats.min_mean_ratio_after, &stats.min_dihedral_after, &stats.bad_after);
   return stats;

@@ -21,16 +21,34 @@
 //     only), then mapped back onto the modelled surface by `project`; a move of a boundary vertex
 //     is refused when one of its boundary triangles would have turned by more than
 //     `max_normal_turn` degrees from its normal before improvement, or degenerates (no fold).
-//     Step 1, 1/2, 1/4 of the way are tried.
+//     Step 1, 1/2, 1/4 of the way are tried;
+//  4. (`optimisation`) sliver-specific smoothing of the vertices of the tets still under
+//     `target_dihedral`, worst first: a non-smooth ascent of the worst dihedral angle of the
+//     vertex's star (gradients of the tets within 0.05 degrees of the worst, the direction whose
+//     smallest directional derivative is largest, halving line search); boundary vertices move in
+//     the plane of their boundary triangles and are projected back.
+// Edge removal and contraction never create a tet with four boundary vertices under
+// `min_flat_dihedral` (flat on the surface, which moves along the surface cannot repair).
+// Surface operations, off unless asked for (the CLI turns them on inside an isosurface):
+//  - fitting (`fit_distance` > 0): boundary vertices (kTagBoundary) farther than fit_distance from
+//    their projection are moved onto it, at the start of each round, when no tet inverts, the
+//    normals turn by at most max_normal_turn and the star's quality stays at least
+//    min(its quality before, max(fit_min_*, the mesh minimum before improvement)): so the mesh
+//    minimum still never drops;
+//  - cap removal (`surface_tolerance` > 0): a bad tet with two boundary faces is removed (its two
+//    other faces become boundary faces) when the surface stays a manifold, moves by at most
+//    surface_tolerance and does not fold.
 // A change is committed only when every new tet is positive (exact orient3d), and neither the
 // minimum dihedral angle nor the minimum mean ratio of the new tets is smaller than that of the
 // tets they replace, one of them being strictly larger. So neither the mesh's minimum dihedral angle nor its minimum
-// mean ratio ever drops, no tet is inverted, the boundary triangles stay (boundary vertices only
-// move along the surface), and the mesh stays conforming. Vertices tagged kTagFeature or
+// mean ratio ever drops, no tet is inverted, the boundary triangles stay unless cap removal is on
+// (boundary vertices only move along the surface), and the mesh stays conforming. Vertices tagged kTagFeature or
 // kTagInterface never move, and no topological change touches tets of two materials, so
 // material interfaces are kept. Contracted vertices are removed from mesh.points (ids are
 // compacted, order kept; boundary vertices are never removed).
-// NOT YET DONE: contraction of boundary edges (boundary vertices are only moved).
+// NOT YET DONE: contraction of boundary edges, boundary 2-3 / 4-4 swaps, removal of tets with
+// three boundary faces, point insertion (on ch2bet the worst tets left have three boundary
+// vertices and one boundary face).
 // Deterministic (serial local work; per-tet quality evaluated in parallel).
 #pragma once
 
@@ -53,12 +71,24 @@ struct TetImproveOptions {
   bool swaps = true;         // edge removal and 2-3 face swaps
   bool contraction = true;   // interior edge contraction
   bool smoothing = true;     // interior (and, with `project`, boundary) smoothing
+  bool optimisation = true;  // ascent of the worst dihedral angle of the stars of bad tets
   int max_ring = 7;          // largest ring of tets around an edge that edge removal tries
+  /// Edge removal and contraction create no tet with four boundary vertices whose minimum
+  /// dihedral angle is under this (degrees): vertex moves along the surface cannot repair it.
+  double min_flat_dihedral = 15.0;
   /// The largest turn (degrees) of a boundary triangle's normal from its normal before
   /// improvement.
   double max_normal_turn = 30.0;
-  /// Maps a point near the boundary back onto the modelled surface (physical, mm). Empty:
-  /// boundary vertices never move.
+  /// Boundary vertices farther than this (mm) from their projection are fitted onto the surface
+  /// (`project`) at the start, when their star keeps at least the floor below. 0: no fitting.
+  double fit_distance = 0.0;
+  double fit_min_dihedral = 20.0;   // degrees
+  double fit_min_mean_ratio = 0.3;
+  /// Boundary caps (tets with two boundary faces) are removed when the surface moves by at most
+  /// this (mm; see remove_cap). 0: the boundary triangles are never changed.
+  double surface_tolerance = 0.0;
+  /// Maps a point near the boundary back onto the modelled surface (physical, mm); with
+  /// fit_distance > 0 it is called from several threads. Empty: boundary vertices never move.
   std::function<Vec3(const Vec3&)> project;
 };
 
@@ -69,6 +99,10 @@ struct TetImproveStats {
   std::int64_t edge_removals = 0;   // edge removals committed (3-2 included)
   std::int64_t face_swaps = 0;      // 2-3 swaps committed
   std::int64_t contractions = 0;    // edges contracted (one vertex removed each)
+  std::int64_t optimised = 0;       // of the moves, those by the worst-angle ascent
+  std::int64_t fits = 0, fits_refused = 0;  // boundary vertices fitted onto the surface
+  std::int64_t far_before = 0, far_after = 0;  // boundary vertices beyond fit_distance
+  std::int64_t caps_removed = 0;    // boundary tets with two boundary faces removed
   std::int64_t tets_before = 0, tets_after = 0;
   std::int64_t bad_before = 0, bad_after = 0;  // tets under a target
   int rounds = 0;                              // rounds run

@@ -26,6 +26,7 @@ TetImproveOptions only(bool swaps, bool contraction, bool smoothing) {
   o.swaps = swaps;
   o.contraction = contraction;
   o.smoothing = smoothing;
+  o.optimisation = false;
   return o;
 }
 
