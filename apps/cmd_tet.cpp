@@ -145,8 +145,8 @@ void run_tet(TetCli& cli) {
     // Boundary vertices move along the isosurface (Newton steps on the interpolant).
     improve.project = isosurface_projector(*input.field, cli.tet.iso);
     // Inside an isosurface (whose boundary is all on it): dual-contouring vertices farther than
-    // 0.1 voxel are fitted onto the isosurface; caps on the surface are removed when it moves by
-    // at most half a voxel.
+    // 0.1 voxel are fitted onto the isosurface; caps on the surface are removed and boundary
+    // edges contracted when it moves by at most half a voxel.
     if (cli.tet.region == TetRegion::kInside) {
       const double voxel = input.geometry().spacing.minCoeff();
       improve.fit_distance = 0.1 * voxel;
@@ -158,6 +158,7 @@ void run_tet(TetCli& cli) {
                                 {"edge_removals", s.edge_removals},
                                 {"face_swaps", s.face_swaps},
                                 {"contractions", s.contractions},
+                                {"boundary_contractions", s.boundary_contractions},
                                 {"optimised", s.optimised},
                                 {"fits", s.fits},
                                 {"fits_refused", s.fits_refused},

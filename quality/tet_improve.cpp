@@ -377,7 +377,13 @@ class Work {
   // Contraction of the interior vertex u into its neighbour v (v keeps its position).
   bool contract(std::int32_t u, std::int32_t v) {
     const auto us = static_cast<size_t>(u), vs = static_cast<size_t>(v);
-    if (!active[us] || !active[vs] || boundary[us] || fixed[us] || removed[us]) return false;
+    if (!active[us] || !active[vs] || fixed[us] || removed[us]) return false;
+    // A boundary vertex only along a boundary edge no longer than surface_tolerance (the
+    // surface moves by at most that).
+    const bool on_surface = boundary[us];
+    if (on_surface && (!(opt_.surface_tolerance > 0.0) || !boundary[vs] ||
+                       (P[us] - P[vs]).norm() > opt_.surface_tolerance))
+      return false;
     const std::vector<std::int32_t>& su = vt[us];
     if (su.empty() || !one_material(su)) return false;
     // Geometry and quality first (cheap, and what refuses most).
@@ -434,6 +440,44 @@ class Work {
       pairs_of(tt, u, &eu, &nu);
     }
     for (std::int32_t t : vt[vs]) pairs_of(T[static_cast<size_t>(t)], v, &ev, &nv);
+    if (on_surface) {
+      // The boundary coned to a virtual vertex (kOmega): u-v must be a boundary edge, the
+      // boundary faces of u that change must not fold or turn by more than max_normal_turn.
+      constexpr std::int32_t kOmega = -1;
+      std::vector<std::array<std::int32_t, 3>> fu, fv;
+      boundary_faces(u, &fu);
+      boundary_faces(v, &fv);
+      bool edge = false;
+      const double cos_turn = std::cos(opt_.max_normal_turn * kPi / 180.0);
+      for (const auto& f : fu) {
+        const bool has_v = std::find(f.begin(), f.end(), v) != f.end();
+        for (std::int32_t x : f) {
+          if (x == u) continue;
+          eu.push_back(std::minmax(x, kOmega));
+          if (has_v && x != v) {
+            luv.push_back(x);
+            euv.push_back(std::minmax(x, kOmega));
+          }
+        }
+        edge = edge || has_v;
+        if (!has_v) {
+          std::array<std::int32_t, 3> g = f;
+          *std::find(g.begin(), g.end(), u) = v;
+          const Vec3 n0 = normal(f);
+          const Vec3 n1 = (P[static_cast<size_t>(g[1])] - P[static_cast<size_t>(g[0])])
+                              .cross(P[static_cast<size_t>(g[2])] - P[static_cast<size_t>(g[0])]);
+          const double den = n0.norm() * n1.norm();
+          if (!(den > 0.0 && n0.dot(n1) > cos_turn * den)) return false;
+        }
+      }
+      if (!edge) return false;
+      for (const auto& f : fv)
+        for (std::int32_t x : f)
+          if (x != v) ev.push_back(std::minmax(x, kOmega));
+      nu.push_back(kOmega);
+      nv.push_back(kOmega);
+      luv.push_back(kOmega);
+    }
     const auto uniq = [](auto& x) {
       std::sort(x.begin(), x.end());
       x.erase(std::unique(x.begin(), x.end()), x.end());
@@ -460,6 +504,7 @@ class Work {
     for (size_t k = 0; k < nt.size(); ++k) add_tet(nt[k], m, nq[k]);
     removed[us] = 1;
     ++stats_.contractions;
+    if (on_surface) ++stats_.boundary_contractions;
     return true;
   }
 
@@ -634,7 +679,7 @@ class Work {
     if (on_boundary && !opt_.project) return false;
     Quality cur{kInf, kInf};
     for (std::int32_t t : vt[vs]) worst_of(q[static_cast<size_t>(t)], &cur);
-    if (!(cur.dihedral < opt_.target_dihedral)) return false;
+    if (!(cur.dihedral < opt_.optimise_below)) return false;
     const Vec3 start = P[vs];
     double scale = kInf;  // the shortest edge at v
     for (std::int32_t t : vt[vs])
@@ -939,7 +984,7 @@ class Work {
       // The worst tets first: their vertices by the ascent of the star's worst dihedral angle.
       std::vector<std::pair<double, std::int32_t>> order;
       for (size_t t = 0; t < T.size(); ++t)
-        if (alive[t] && q[t].dihedral < opt_.target_dihedral)
+        if (alive[t] && q[t].dihedral < opt_.optimise_below)
           order.push_back({q[t].dihedral, static_cast<std::int32_t>(t)});
       std::sort(order.begin(), order.end());
       for (const auto& [d, t] : order) {
@@ -1017,7 +1062,7 @@ TetImproveStats improve_tets(Mesh& mesh, const TetImproveOptions& options) {
   for (size_t v = 0; v < mesh.point_tags.size() && v < n; ++v)
     if (mesh.point_tags[v] & (kTagFeature | kTagInterface)) fixed[v] = 1;
   const bool has_material = !mesh.tets.material.empty();
-  // Boundary triangles keep their ids (boundary vertices are never removed): their original
+  // Boundary triangles are named by global ids (removed vertices keep their slot until the end):
   // normals bound the turn of every boundary move.
   const std::vector<Vec3> original = options.project ? mesh.points : std::vector<Vec3>{};
   std::vector<char> in_a(n, 0);

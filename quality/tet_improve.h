@@ -13,8 +13,8 @@
 //     cannot be told from the sub-mesh) is refused;
 //  2. contraction of its short edges (under 0.6 times its longest) into one end: an interior
 //     vertex is merged into a neighbour (which keeps its position), when the link condition
-//     holds (Lk(u) n Lk(v) = Lk(uv), vertices and edges); boundary vertices are never removed,
-//     so the boundary triangles are kept;
+//     holds (Lk(u) n Lk(v) = Lk(uv), vertices and edges); boundary vertices are removed only by
+//     the boundary edge contraction below (off by default), so the boundary triangles are kept;
 //  3. smoothing of its vertices: interior vertices towards the volume-weighted mass centre of
 //     their star; boundary vertices (when `project` is given) by one step of the discrete
 //     Laplace-Beltrami flow (area-weighted centroid of their boundary triangles, tangential part
@@ -37,7 +37,12 @@
 //    minimum still never drops;
 //  - cap removal (`surface_tolerance` > 0): a bad tet with two boundary faces is removed (its two
 //    other faces become boundary faces) when the surface stays a manifold, moves by at most
-//    surface_tolerance and does not fold.
+//    surface_tolerance and does not fold;
+//  - boundary edge contraction (`surface_tolerance` > 0): step 2 also contracts a boundary vertex
+//    into a neighbour along a boundary edge no longer than surface_tolerance, when the link
+//    condition holds with the boundary coned to a virtual vertex and no boundary triangle turns
+//    by more than max_normal_turn (on ch2bet: the needle triangles of close dual-contouring
+//    vertices).
 // A change is committed only when every new tet is positive (exact orient3d), and neither the
 // minimum dihedral angle nor the minimum mean ratio of the new tets is smaller than that of the
 // tets they replace, one of them being strictly larger. So neither the mesh's minimum dihedral angle nor its minimum
@@ -45,10 +50,11 @@
 // (boundary vertices only move along the surface), and the mesh stays conforming. Vertices tagged kTagFeature or
 // kTagInterface never move, and no topological change touches tets of two materials, so
 // material interfaces are kept. Contracted vertices are removed from mesh.points (ids are
-// compacted, order kept; boundary vertices are never removed).
-// NOT YET DONE: contraction of boundary edges, boundary 2-3 / 4-4 swaps, removal of tets with
-// three boundary faces, point insertion (on ch2bet the worst tets left have three boundary
-// vertices and one boundary face).
+// compacted, order kept; boundary vertices only by boundary edge contraction).
+// NOT YET DONE: boundary 2-3 / 4-4 swaps and face flips, removal of tets with three boundary
+// faces, point insertion (on a ch2bet block the worst tets left have three boundary vertices and
+// one boundary face, a needle triangle whose short edge is longer than the tolerance or whose
+// contraction is refused).
 // Deterministic (serial local work; per-tet quality evaluated in parallel).
 #pragma once
 
@@ -71,7 +77,8 @@ struct TetImproveOptions {
   bool swaps = true;         // edge removal and 2-3 face swaps
   bool contraction = true;   // interior edge contraction
   bool smoothing = true;     // interior (and, with `project`, boundary) smoothing
-  bool optimisation = true;  // ascent of the worst dihedral angle of the stars of bad tets
+  bool optimisation = true;  // ascent of the worst dihedral angle of the stars of slivers:
+  double optimise_below = 15.0;  // tets under this minimum dihedral angle (degrees)
   int max_ring = 7;          // largest ring of tets around an edge that edge removal tries
   /// Edge removal and contraction create no tet with four boundary vertices whose minimum
   /// dihedral angle is under this (degrees): vertex moves along the surface cannot repair it.
@@ -84,8 +91,9 @@ struct TetImproveOptions {
   double fit_distance = 0.0;
   double fit_min_dihedral = 20.0;   // degrees
   double fit_min_mean_ratio = 0.3;
-  /// Boundary caps (tets with two boundary faces) are removed when the surface moves by at most
-  /// this (mm; see remove_cap). 0: the boundary triangles are never changed.
+  /// Boundary caps (tets with two boundary faces) are removed and boundary edges up to this long
+  /// contracted when the surface moves by at most this (mm). 0: the boundary triangles are never
+  /// changed.
   double surface_tolerance = 0.0;
   /// Maps a point near the boundary back onto the modelled surface (physical, mm); with
   /// fit_distance > 0 it is called from several threads. Empty: boundary vertices never move.
@@ -99,6 +107,7 @@ struct TetImproveStats {
   std::int64_t edge_removals = 0;   // edge removals committed (3-2 included)
   std::int64_t face_swaps = 0;      // 2-3 swaps committed
   std::int64_t contractions = 0;    // edges contracted (one vertex removed each)
+  std::int64_t boundary_contractions = 0;  // of those, boundary edges
   std::int64_t optimised = 0;       // of the moves, those by the worst-angle ascent
   std::int64_t fits = 0, fits_refused = 0;  // boundary vertices fitted onto the surface
   std::int64_t far_before = 0, far_after = 0;  // boundary vertices beyond fit_distance

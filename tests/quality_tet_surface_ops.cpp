@@ -260,5 +260,41 @@ TEST(QualityTetSurfaceOps, NewTetsFlatOnTheSurfaceAreRefused) {
   EXPECT_EQ(refused.tets.size(), 4u);
 }
 
+TEST(QualityTetSurfaceOps, BoundaryEdgeContractionWithinTheTolerance) {
+  // Vertex 4 on the base face, 0.014 from corner 0: a needle boundary triangle. Contracted into
+  // a neighbour along the boundary edge when the tolerance allows it; the corner tet is left.
+  TetImproveOptions o = none();
+  o.contraction = true;
+  o.project = onto_plane;
+  o.surface_tolerance = 0.05;
+  Mesh m = base_fan(Vec3(0.01, 0.01, 0));
+  const TetImproveStats s = improve_tets(m, o);
+  EXPECT_EQ(s.contractions, 1);
+  EXPECT_EQ(s.boundary_contractions, 1);
+  ASSERT_EQ(m.tets.size(), 1u);
+  ASSERT_EQ(m.points.size(), 4u);
+  EXPECT_EQ(non_positive(m), 0);
+  EXPECT_TRUE(check_volume(m).valid());
+  // Either end is kept (0 or 4): the tet left is the corner tet, up to that 0.014 shift.
+  ASSERT_EQ(s.point_map.size(), 5u);
+  EXPECT_EQ((s.point_map[0] < 0) + (s.point_map[4] < 0), 1);
+  for (size_t v = 1; v < 4; ++v) EXPECT_GE(s.point_map[v], 0) << v;
+  EXPECT_GT(min_dihedral(m), 53.0);
+  // The edge is longer than the tolerance: refused.
+  o.surface_tolerance = 0.01;
+  Mesh tight = base_fan(Vec3(0.01, 0.01, 0));
+  EXPECT_EQ(improve_tets(tight, o).contractions, 0);
+  EXPECT_EQ(tight.tets.size(), 3u);
+  // Vertex 4 off the plane (the fan is not flat): the contraction would turn the boundary
+  // triangles that change by more than max_normal_turn (2.5 degrees into 1-2, 0.8 into the
+  // side faces).
+  o.surface_tolerance = 0.05;
+  o.max_normal_turn = 0.5;
+  Mesh bent = base_fan(Vec3(0.01, 0.01, -0.03));
+  ASSERT_EQ(non_positive(bent), 0);
+  EXPECT_EQ(improve_tets(bent, o).contractions, 0);
+  EXPECT_EQ(bent.tets.size(), 3u);
+}
+
 }  // namespace
 }  // namespace octomesh
