@@ -1063,7 +1063,7 @@ TetImproveStats improve_tets(Mesh& mesh, const TetImproveOptions& options) {
     if (mesh.point_tags[v] & (kTagFeature | kTagInterface)) fixed[v] = 1;
   const bool has_material = !mesh.tets.material.empty();
   // Boundary triangles are named by global ids (removed vertices keep their slot until the end):
-  // normals bound the turn of every boundary move.
+  // their original normals bound the turn of every boundary move.
   const std::vector<Vec3> original = options.project ? mesh.points : std::vector<Vec3>{};
   std::vector<char> in_a(n, 0);
   std::vector<std::int32_t> local(n, -1);
