@@ -152,6 +152,8 @@ void run_tet(TetCli& cli) {
       improve.fit_distance = 0.1 * voxel;
       improve.surface_tolerance = 0.5 * voxel;
     }
+    // The worst-angle ascent on the slivers under 15 degrees only: half its cost on ch2bet.
+    improve.optimise_below = 15.0;
     const TetImproveStats s = improve_tets(mesh, improve);
     report.json()["improve"] = {{"moves", s.moves},
                                 {"boundary_moves", s.boundary_moves},

@@ -78,7 +78,7 @@ struct TetImproveOptions {
   bool contraction = true;   // interior edge contraction
   bool smoothing = true;     // interior (and, with `project`, boundary) smoothing
   bool optimisation = true;  // ascent of the worst dihedral angle of the stars of slivers:
-  double optimise_below = 15.0;  // tets under this minimum dihedral angle (degrees)
+  double optimise_below = 30.0;  // tets under this minimum dihedral angle (degrees)
   int max_ring = 7;          // largest ring of tets around an edge that edge removal tries
   /// Edge removal and contraction create no tet with four boundary vertices whose minimum
   /// dihedral angle is under this (degrees): vertex moves along the surface cannot repair it.

@@ -1,0 +1,140 @@
+// improve_tets (quality/tet_improve.h) with the options of `octomesh tet` on a block of the
+// Colin27 brain (ch2bet, iso 60): the floor it reaches, the mesh stays valid, the boundary
+// vertices move onto the isosurface.
+#include <gtest/gtest.h>
+
+#include <algorithm>
+#include <cmath>
+#include <cstdio>
+#include <functional>
+#include <string>
+
+#include "quality/metrics.h"
+#include "quality/tet_improve.h"
+#include "quality/validate.h"
+#include "tetmesh/tetrahedralize.h"
+#include "volumes/grid_field.h"
+#include "volumes/read_volume.h"
+
+namespace octomesh {
+namespace {
+
+// The box [lo, lo + n) of a volume, placed where it was.
+Volume crop_block(const Volume& v, const Index3& lo, const Index3& n) {
+  Volume out;
+  out.geometry = v.geometry;
+  out.geometry.dims = n;
+  out.geometry.origin = v.geometry.to_physical(
+      Vec3(static_cast<double>(lo[0]), static_cast<double>(lo[1]), static_cast<double>(lo[2])));
+  out.values.resize(static_cast<size_t>(n[0] * n[1] * n[2]));
+  size_t at = 0;
+  for (std::int64_t k = 0; k < n[2]; ++k)
+    for (std::int64_t j = 0; j < n[1]; ++j)
+      for (std::int64_t i = 0; i < n[0]; ++i)
+        out.values[at++] = v.at(lo[0] + i, lo[1] + j, lo[2] + k);
+  return out;
+}
+
+// Newton steps along the gradient onto value = iso (index coordinates inside), or the point
+// itself when the walk does not converge within 2 voxels.
+std::function<Vec3(const Vec3&)> onto_isosurface(const GridField& f, double iso) {
+  return [&f, iso](const Vec3& x) {
+    const Vec3 start = f.geometry().to_index(x);
+    Vec3 p = start;
+    for (int it = 0; it < 20; ++it) {
+      const double r = f.value(p) - iso;
+      const Vec3 g = f.gradient(p);
+      const double gg = g.squaredNorm();
+      if (!(gg > 0.0)) break;
+      if (std::abs(r) < 1e-6 * std::sqrt(gg)) return f.geometry().to_physical(p);
+      Vec3 step = r * g / gg;
+      if (step.norm() > 1.0) step.normalize();
+      p -= step;
+      if ((p - start).norm() > 2.0) break;
+    }
+    return x;
+  };
+}
+
+struct Shape {
+  double min_dihedral = 180.0;
+  std::int64_t under_10 = 0;
+  double max_distance = 0.0;  // boundary vertices away from the block's faces, voxels (first
+                              // order: |f - iso| / |grad f|)
+  std::int64_t beyond_half = 0;
+};
+
+Shape measure(const Mesh& m, const GridField& field, double iso) {
+  Shape s;
+  for (const auto& t : m.tets.cells) {
+    const double d = tet_metrics({m.points[static_cast<size_t>(t[0])],
+                                  m.points[static_cast<size_t>(t[1])],
+                                  m.points[static_cast<size_t>(t[2])],
+                                  m.points[static_cast<size_t>(t[3])]})
+                         .min_dihedral;
+    s.min_dihedral = std::min(s.min_dihedral, d);
+    s.under_10 += d < 10.0;
+  }
+  const GridGeometry& g = field.geometry();
+  for (size_t v = 0; v < m.points.size(); ++v) {
+    if (!(m.point_tags[v] & kTagBoundary)) continue;
+    const Vec3 p = g.to_index(m.points[v]);
+    bool at_face = false;  // where the block cuts the brain the surface is not the isosurface
+    for (int a = 0; a < 3; ++a) at_face = at_face || p[a] < 1.5 || p[a] > g.dims[a] - 2.5;
+    if (at_face) continue;
+    const double d = std::abs(field.value(p) - iso) / std::max(field.gradient(p).norm(), 1e-12);
+    s.max_distance = std::max(s.max_distance, d);
+    s.beyond_half += d > 0.5;
+  }
+  return s;
+}
+
+TEST(TetImproveBrain, BlockOfColin27ReachesTenDegreesWithTheSurfaceOperations) {
+  const Volume full = read_volume(std::string(OCTOMESH_MRICRON_DIR) + "/ch2bet.nii.gz");
+  // A 40^3 block of the left hemisphere's cortex.
+  const Volume brain = crop_block(full, {20, 80, 70}, {40, 40, 40});
+  const VolumeField field(brain);
+  TetOptions o;
+  o.iso = 60.0;
+  Mesh mesh = tetrahedralize(field, o);
+  const Shape before = measure(mesh, field, o.iso);
+  // As `octomesh tet` does inside an isosurface.
+  TetImproveOptions io;
+  io.project = onto_isosurface(field, o.iso);
+  const double voxel = field.geometry().spacing.minCoeff();
+  io.fit_distance = 0.1 * voxel;
+  io.surface_tolerance = 0.5 * voxel;
+  io.optimise_below = 15.0;
+  const TetImproveStats s = improve_tets(mesh, io);
+  const Shape after = measure(mesh, field, o.iso);
+  std::printf(
+      "brain block: %lld -> %lld tets, min dihedral %.3f -> %.3f, under 10 deg %lld -> %lld, "
+      "boundary max %.3f -> %.3f voxel (%lld -> %lld beyond 0.5), %lld fits, %lld caps, %lld "
+      "boundary contractions, %lld optimised\n",
+      static_cast<long long>(s.tets_before), static_cast<long long>(s.tets_after),
+      before.min_dihedral, after.min_dihedral, static_cast<long long>(before.under_10),
+      static_cast<long long>(after.under_10), before.max_distance, after.max_distance,
+      static_cast<long long>(before.beyond_half), static_cast<long long>(after.beyond_half),
+      static_cast<long long>(s.fits), static_cast<long long>(s.caps_removed),
+      static_cast<long long>(s.boundary_contractions), static_cast<long long>(s.optimised));
+  EXPECT_LT(before.min_dihedral, 0.1);
+  EXPECT_GT(before.under_10, 30000);
+  // The floor: the tracker's target of 10 degrees, no tet under it.
+  EXPECT_GE(after.min_dihedral, 10.0);
+  EXPECT_EQ(after.under_10, 0);
+  EXPECT_GE(s.min_dihedral_after, s.min_dihedral_before);
+  EXPECT_GE(s.min_mean_ratio_after, s.min_mean_ratio_before);
+  EXPECT_GT(s.fits, 1000);
+  EXPECT_GT(s.boundary_contractions, 0);
+  // Boundary vertices no farther than before; the few left beyond half a voxel are the ones whose
+  // fit would have gone under the floor.
+  EXPECT_LE(after.max_distance, before.max_distance + 1e-9);
+  EXPECT_LE(after.beyond_half, before.beyond_half);
+  const VolumeCheck c = check_volume(mesh);
+  EXPECT_EQ(c.inverted, 0);
+  EXPECT_TRUE(c.valid());
+  EXPECT_TRUE(c.boundary.closed_manifold());
+}
+
+}  // namespace
+}  // namespace octomesh
