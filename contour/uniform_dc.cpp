@@ -667,6 +667,26 @@ int facing_diagonals(const std::vector<Vec3>& pos, const std::array<std::int32_t
          (facing(a, b, e) && facing(b, c, e) ? 2 : 0);
 }
 
+// The two triangles of quad q split along diagonal 0 (a-c) or 1 (b-d), as faces 2 out and
+// 2 out + 1; mirror reverses them.
+inline void write_split(const std::array<std::int32_t, 4>& q, int diagonal, bool mirror,
+                        std::int64_t out, Mesh& mesh) {
+  std::array<std::int32_t, 3> ta, tb;
+  if (diagonal == 0) {
+    ta = {q[0], q[1], q[2]};
+    tb = {q[0], q[2], q[3]};
+  } else {
+    ta = {q[0], q[1], q[3]};
+    tb = {q[1], q[2], q[3]};
+  }
+  if (mirror) {
+    std::swap(ta[1], ta[2]);
+    std::swap(tb[1], tb[2]);
+  }
+  mesh.tris.cells[static_cast<size_t>(2 * out)] = ta;
+  mesh.tris.cells[static_cast<size_t>(2 * out + 1)] = tb;
+}
+
 // Writes face `out` of the mesh from quad q (outward direction dir, index space): the quad, or
 // its two triangles split along the diagonal facing_diagonals allows (both or neither: the
 // better one, measured in physical space). mirror reverses the orientation.
@@ -686,20 +706,7 @@ void write_face(const std::vector<Vec3>& pos, Mesh& mesh, const std::array<std::
         mesh.points[static_cast<size_t>(q[0])], mesh.points[static_cast<size_t>(q[1])],
         mesh.points[static_cast<size_t>(q[2])], mesh.points[static_cast<size_t>(q[3])]);
   }
-  std::array<std::int32_t, 3> ta, tb;
-  if (diagonal == 0) {
-    ta = {q[0], q[1], q[2]};
-    tb = {q[0], q[2], q[3]};
-  } else {
-    ta = {q[0], q[1], q[3]};
-    tb = {q[1], q[2], q[3]};
-  }
-  if (mirror) {
-    std::swap(ta[1], ta[2]);
-    std::swap(tb[1], tb[2]);
-  }
-  mesh.tris.cells[static_cast<size_t>(2 * out)] = ta;
-  mesh.tris.cells[static_cast<size_t>(2 * out + 1)] = tb;
+  write_split(q, diagonal, mirror, out, mesh);
 }
 
 // ---- stored fields: the bit-mask fast path ----------------------------------------------------
@@ -1180,26 +1187,6 @@ inline bool faces_along(const Vec3& x, const Vec3& y, const Vec3& z, bool negati
   const double u_p = y[p] - x[p], u_q = y[q] - x[q], v_p = z[p] - x[p], v_q = z[q] - x[q];
   const double c = u_p * v_q - u_q * v_p;
   return negative ? c < 0.0 : c > 0.0;
-}
-
-// The two triangles of quad q split along diagonal 0 (a-c) or 1 (b-d), as faces 2 out and
-// 2 out + 1; mirror reverses them.
-inline void write_split(const std::array<std::int32_t, 4>& q, int diagonal, bool mirror,
-                        std::int64_t out, Mesh& mesh) {
-  std::array<std::int32_t, 3> ta, tb;
-  if (diagonal == 0) {
-    ta = {q[0], q[1], q[2]};
-    tb = {q[0], q[2], q[3]};
-  } else {
-    ta = {q[0], q[1], q[3]};
-    tb = {q[1], q[2], q[3]};
-  }
-  if (mirror) {
-    std::swap(ta[1], ta[2]);
-    std::swap(tb[1], tb[2]);
-  }
-  mesh.tris.cells[static_cast<size_t>(2 * out)] = ta;
-  mesh.tris.cells[static_cast<size_t>(2 * out + 1)] = tb;
 }
 
 // Quads whose split is left to better_diagonal (both diagonals or neither face outward),
