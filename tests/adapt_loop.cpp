@@ -61,13 +61,13 @@ TEST(AdaptLoop, LinearCaseReachesTheUnitBand) {
         (p.x() == 0 || p.x() == 1) && (p.y() == 0 || p.y() == 1) && (p.z() == 0 || p.z() == 1);
   }
   EXPECT_EQ(corners, 8);
-  // Reached here: lengths 0.277..1.774, 89.3 % unit edges, min quality 0.173 (the brief's band
-  // [0.3, 3] is not met at the short end: a few short edges cannot be collapsed validly).
-  EXPECT_GE(s.min_length, 0.25);
-  EXPECT_LE(s.max_length, 2.0);
-  EXPECT_GE(s.unit_edge_share, 0.87);
-  EXPECT_GE(s.min_quality, 0.15);
-  EXPECT_GE(s.mean_quality, 0.75);
+  // Reached here: lengths 0.601..1.412, 96.66 % unit edges, min quality 0.544, mean 0.853: every
+  // edge inside the band [0.3, 3], and inside [0.5, 1.5].
+  EXPECT_GE(s.min_length, 0.5);
+  EXPECT_LE(s.max_length, 1.5);
+  EXPECT_GE(s.unit_edge_share, 0.96);
+  EXPECT_GE(s.min_quality, 0.5);
+  EXPECT_GE(s.mean_quality, 0.84);
 }
 
 }  // namespace
