@@ -10,6 +10,47 @@
 
 namespace octomesh {
 
+int label_face_diagonal(const std::int32_t lab[4]) {
+  const bool d0 = lab[0] == lab[2], d1 = lab[1] == lab[3];
+  if (d0 && d1) return lab[0] < lab[1] ? 0 : 1;
+  if (d1) return 1;
+  return 0;
+}
+
+int label_face_slot_corner(int a, int s, int x) {
+  static const int uv[4][2] = {{0, 0}, {1, 0}, {1, 1}, {0, 1}};
+  const int p = (a + 1) % 3, q = (a + 2) % 3;
+  return (s << a) | (uv[x][0] << p) | (uv[x][1] << q);
+}
+
+void label_corner_regions(const std::int32_t lab8[8], int region[8]) {
+  for (int b = 0; b < 8; ++b) region[b] = b;
+  auto find = [&](int x) {
+    while (region[x] != x) x = region[x];
+    return x;
+  };
+  auto unite = [&](int x, int y) {
+    x = find(x);
+    y = find(y);
+    if (x != y) region[std::max(x, y)] = std::min(x, y);
+  };
+  for (int b = 0; b < 8; ++b)
+    for (int a = 0; a < 3; ++a)
+      if (!((b >> a) & 1) && lab8[b] == lab8[b | (1 << a)]) unite(b, b | (1 << a));
+  for (int a = 0; a < 3; ++a)
+    for (int s = 0; s < 2; ++s) {
+      std::int32_t lab[4];
+      int corner[4];
+      for (int x = 0; x < 4; ++x) {
+        corner[x] = label_face_slot_corner(a, s, x);
+        lab[x] = lab8[corner[x]];
+      }
+      const int d = label_face_diagonal(lab);
+      if (lab[d] == lab[d + 2]) unite(corner[d], corner[d + 2]);
+    }
+  for (int b = 0; b < 8; ++b) region[b] = find(b);
+}
+
 namespace {
 
 // ---- vertex keys ------------------------------------------------------------------------------
@@ -74,15 +115,6 @@ void triangle_segments(const std::int32_t lab[3], const std::int8_t id[3], const
   }
 }
 
-// The diagonal of a face with corner labels lab[0..3] (counter-clockwise): 0 joins corners 0-2,
-// 1 joins corners 1-3 (see the header).
-int face_diagonal(const std::int32_t lab[4]) {
-  const bool d0 = lab[0] == lab[2], d1 = lab[1] == lab[3];
-  if (d0 && d1) return lab[0] < lab[1] ? 0 : 1;
-  if (d1) return 1;
-  return 0;
-}
-
 constexpr int kFaceTriangles[2][2][3] = {{{0, 1, 2}, {0, 2, 3}}, {{0, 1, 3}, {1, 2, 3}}};
 
 struct FaceInput {
@@ -95,7 +127,7 @@ struct FaceInput {
 // The graph of one face seen from its +axis side (corner ids 0-3). Without triangle_mode the
 // diagonal's midpoint (always of degree 2) is spliced out.
 void face_segments(const FaceInput& f, bool triangle_mode, std::vector<Seg>& out) {
-  const int d = face_diagonal(f.lab);
+  const int d = label_face_diagonal(f.lab);
   const std::size_t first = out.size();
   const std::uint64_t diag_key = f.base;
   for (int t = 0; t < 2; ++t) {
@@ -158,13 +190,6 @@ struct Grid {
 
 inline int corner_bit(int corner, int axis) { return (corner >> axis) & 1; }
 
-// The cube corner of face (axis a, side s) slot x (slots counter-clockwise seen from +a).
-int face_slot_corner(int a, int s, int x) {
-  static const int uv[4][2] = {{0, 0}, {1, 0}, {1, 1}, {0, 1}};
-  const int p = (a + 1) % 3, q = (a + 2) % 3;
-  return (s << a) | (uv[x][0] << p) | (uv[x][1] << q);
-}
-
 // One cell: its corners and the graph on its faces.
 struct CellView {
   std::int64_t base[3] = {0, 0, 0};
@@ -206,7 +231,7 @@ void cell_face_segments(const CellView& v, int a, int s, bool triangle_mode,
   FaceInput f;
   int corner[4];
   for (int x = 0; x < 4; ++x) {
-    corner[x] = face_slot_corner(a, s, x);
+    corner[x] = label_face_slot_corner(a, s, x);
     f.lab[x] = v.lab[corner[x]];
     f.pos[x] = v.pos[corner[x]];
   }
@@ -220,36 +245,6 @@ void cell_face_segments(const CellView& v, int a, int s, bool triangle_mode,
     sg.right = static_cast<std::int8_t>(corner[sg.right]);
     if (s == 0) std::swap(sg.left, sg.right);  // the cell sees this face from its -a side
   }
-}
-
-// Corner regions of a cell on its boundary: corners joined by a grid edge or by a face's
-// diagonal with equal labels.
-void corner_regions(const CellView& v, int region[8]) {
-  for (int b = 0; b < 8; ++b) region[b] = b;
-  auto find = [&](int x) {
-    while (region[x] != x) x = region[x];
-    return x;
-  };
-  auto unite = [&](int x, int y) {
-    x = find(x);
-    y = find(y);
-    if (x != y) region[std::max(x, y)] = std::min(x, y);
-  };
-  for (int b = 0; b < 8; ++b)
-    for (int a = 0; a < 3; ++a)
-      if (!corner_bit(b, a) && v.lab[b] == v.lab[b | (1 << a)]) unite(b, b | (1 << a));
-  for (int a = 0; a < 3; ++a)
-    for (int s = 0; s < 2; ++s) {
-      std::int32_t lab[4];
-      int corner[4];
-      for (int x = 0; x < 4; ++x) {
-        corner[x] = face_slot_corner(a, s, x);
-        lab[x] = v.lab[corner[x]];
-      }
-      const int d = face_diagonal(lab);
-      if (lab[d] == lab[d + 2]) unite(corner[d], corner[d + 2]);
-    }
-  for (int b = 0; b < 8; ++b) region[b] = find(b);
 }
 
 // Components of a segment set: comp[s] for each segment, returns the count.
@@ -286,7 +281,7 @@ int segment_components(const std::vector<Seg>& segs, std::vector<int>& comp,
 // True when one component of the cell's graph borders two separate regions of one label.
 bool cell_conflicts(const CellView& v, const std::vector<Seg>& segs, const std::vector<int>& comp) {
   int region[8];
-  corner_regions(v, region);
+  label_corner_regions(v.lab, region);
   // (component, label) -> region, found by a scan: cells hold a few dozen segments at most.
   std::vector<std::array<std::int32_t, 3>> seen;
   for (std::size_t s = 0; s < segs.size(); ++s) {
@@ -493,10 +488,10 @@ class Builder {
         std::int32_t lab[4];
         int slot[4];
         for (int x = 0; x < 4; ++x) {
-          slot[x] = face_slot_corner(a, s, x);
+          slot[x] = label_face_slot_corner(a, s, x);
           lab[x] = v.lab[slot[x]];
         }
-        const int d = face_diagonal(lab);
+        const int d = label_face_diagonal(lab);
         for (int t = 0; t < 2; ++t) {
           Tet tet;
           const int* c = kFaceTriangles[d][t];

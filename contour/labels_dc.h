@@ -100,6 +100,19 @@ std::string label_ranges(const std::vector<std::int32_t>& labels);
 std::vector<Mesh> label_region_surfaces(const Mesh& interfaces,
                                         const std::vector<std::int32_t>& labels);
 
+/// The cell rules the contourer follows, for code that must agree with it cell by cell
+/// (tetmesh/label_tets). Corner b of a cell has bit a set when it lies on the +a side.
+/// The diagonal of a cell face whose corners, counter-clockwise, carry lab[0..3]: 0 joins
+/// corners 0-2, 1 joins corners 1-3 (equal labels across a diagonal join; when both diagonals
+/// join, the one of the smaller label).
+int label_face_diagonal(const std::int32_t lab[4]);
+/// The cube corner (0-7) of slot x (0-3, counter-clockwise seen from +a) of the face on side s
+/// (0: -a, 1: +a) along axis a.
+int label_face_slot_corner(int a, int s, int x);
+/// The corner regions of a cell with corner labels lab8: corners joined by a grid edge or a
+/// face's diagonal with equal labels; region[b] is the smallest corner of b's region.
+void label_corner_regions(const std::int32_t lab8[8], int region[8]);
+
 /// Interfaces between the labels of `volume` (see above).
 /// Throws InputError when the volume holds no labels (a float image) or a negative label, when
 /// options.labels names

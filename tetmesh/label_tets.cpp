@@ -142,23 +142,11 @@ void triangle_pieces(const PV c[3], const std::int32_t lab[3], const int slot[3]
   }
 }
 
-// The diagonal of a face (labels_dc.h): 0 joins slots 0-2, 1 joins slots 1-3.
-int face_diagonal(const std::int32_t lab[4]) {
-  const bool d0 = lab[0] == lab[2], d1 = lab[1] == lab[3];
-  if (d0 && d1) return lab[0] < lab[1] ? 0 : 1;
-  if (d1) return 1;
-  return 0;
-}
 constexpr int kFaceTriangles[2][2][3] = {{{0, 1, 2}, {0, 2, 3}}, {{0, 1, 3}, {1, 2, 3}}};
 constexpr int kSlotUV[4][2] = {{0, 0}, {1, 0}, {1, 1}, {0, 1}};
 
 inline int corner_bit(int corner, int axis) { return (corner >> axis) & 1; }
 
-// The cube corner of face (axis a, side s) slot x (slots counter-clockwise seen from +a).
-int face_slot_corner(int a, int s, int x) {
-  const int p = (a + 1) % 3, q = (a + 2) % 3;
-  return (s << a) | (kSlotUV[x][0] << p) | (kSlotUV[x][1] << q);
-}
 
 bool has_ref(const Poly& p, std::int64_t ref) {
   for (const PV& v : p.v)
@@ -325,7 +313,7 @@ class LabelTetBuilder {
     PV edge[4];
     for (int x = 0; x < 4; ++x)
       if (labs[x] != labs[(x + 1) % 4]) edge[x] = surface_pv(mid(corner[x].at, corner[(x + 1) % 4].at));
-    const int d = face_diagonal(labs);
+    const int d = label_face_diagonal(labs);
     const bool diagonal_crossed = labs[d] != labs[d + 2];
     PV diag;
     if (diagonal_crossed) {
@@ -474,35 +462,6 @@ class LabelTetBuilder {
     std::vector<std::array<std::int32_t, 3>> sheets;     // outward surface triangles
   };
 
-  // Corner regions of a cell: corners joined by an equal-label edge or chosen diagonal.
-  void corner_regions(const std::int32_t lab8[8], int region[8]) const {
-    for (int b = 0; b < 8; ++b) region[b] = b;
-    auto find = [&](int x) {
-      while (region[x] != x) x = region[x];
-      return x;
-    };
-    auto unite = [&](int x, int y) {
-      x = find(x);
-      y = find(y);
-      if (x != y) region[std::max(x, y)] = std::min(x, y);
-    };
-    for (int b = 0; b < 8; ++b)
-      for (int a = 0; a < 3; ++a)
-        if (!corner_bit(b, a) && lab8[b] == lab8[b | (1 << a)]) unite(b, b | (1 << a));
-    for (int a = 0; a < 3; ++a)
-      for (int s = 0; s < 2; ++s) {
-        std::int32_t l[4];
-        int corner[4];
-        for (int x = 0; x < 4; ++x) {
-          corner[x] = face_slot_corner(a, s, x);
-          l[x] = lab8[corner[x]];
-        }
-        const int d = face_diagonal(l);
-        if (l[d] == l[d + 2]) unite(corner[d], corner[d + 2]);
-      }
-    for (int b = 0; b < 8; ++b) region[b] = find(b);
-  }
-
   void cell_labels(std::int32_t lab8[8]) const {
     for (int b = 0; b < 8; ++b)
       lab8[b] = lab(base_[0] + corner_bit(b, 0), base_[1] + corner_bit(b, 1), base_[2] + corner_bit(b, 2));
@@ -514,7 +473,7 @@ class LabelTetBuilder {
     std::int32_t lab8[8];
     cell_labels(lab8);
     int region[8];
-    corner_regions(lab8, region);
+    label_corner_regions(lab8, region);
     Region regions[8];
     for (int b = 0; b < 8; ++b) regions[b].label = lab8[b];
     load_cell_triangles(e);
@@ -527,14 +486,14 @@ class LabelTetBuilder {
         nb[a] += s ? 1 : -1;
         face_pieces(a, fb, is_tet_cell(nb[0], nb[1], nb[2]), face_tris_, face_segs_);
         for (const FaceTri& f : face_tris_) {
-          const int corner = face_slot_corner(a, s, f.slot);
+          const int corner = label_face_slot_corner(a, s, f.slot);
           if (lab8[corner] == 0) continue;
           Region& r = regions[region[corner]];
           r.faces.push_back(s ? std::array<PV, 3>{f.v[0], f.v[1], f.v[2]}
                               : std::array<PV, 3>{f.v[0], f.v[2], f.v[1]});
         }
         for (const FaceSeg& sg : face_segs_) {
-          int l = face_slot_corner(a, s, sg.left), r = face_slot_corner(a, s, sg.right);
+          int l = label_face_slot_corner(a, s, sg.left), r = label_face_slot_corner(a, s, sg.right);
           if (s == 0) std::swap(l, r);  // seen from outside the cell
           const std::int32_t apex = find_apex(sg.u, sg.w, -1);
           ++matched;
@@ -684,10 +643,10 @@ class LabelTetBuilder {
         int sc[4];
         std::int32_t fl[4];
         for (int x = 0; x < 4; ++x) {
-          sc[x] = face_slot_corner(a, s, x);
+          sc[x] = label_face_slot_corner(a, s, x);
           fl[x] = lab9[sc[x]];
         }
-        const int d = face_diagonal(fl);
+        const int d = label_face_diagonal(fl);
         for (int t = 0; t < 2; ++t) {
           const int* c = kFaceTriangles[d][t];
           const int oc[3] = {sc[c[0]], s ? sc[c[1]] : sc[c[2]], s ? sc[c[2]] : sc[c[1]]};
