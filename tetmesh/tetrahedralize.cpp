@@ -60,22 +60,21 @@ class TetBuilder {
   }
   const Vec3& point(std::int32_t i) const { return points_[static_cast<size_t>(i)]; }
 
+  // The triangles of a ring of n = 3 or 4 ids (counter-clockwise), a quad split along diagonal 0
+  // (r0-r2) or 1 (r1-r3).
+  static std::vector<Tri> ring_triangles(const std::int32_t* ring, int n, int diagonal) {
+    if (n == 3) return {{ring[0], ring[1], ring[2]}};
+    if (diagonal == 0) return {{ring[0], ring[1], ring[2]}, {ring[0], ring[2], ring[3]}};
+    return {{ring[1], ring[2], ring[3]}, {ring[1], ring[3], ring[0]}};
+  }
+
   // The pyramid of a sign-change edge: `ring` (n = 3 or 4 distinct ids, counter-clockwise seen
   // from the +axis end), `diagonal` 0 (r0-r2) or 1 (r1-r3) for n = 4, apex at the start (lower)
   // or the end of the edge.
   void pyramid(std::int32_t apex, bool apex_is_start, const std::int32_t* ring, int n,
                int diagonal) {
     std::vector<Tri> faces;  // outward, index-space orientation
-    std::vector<Tri> base;
-    if (n == 3) {
-      base.push_back({ring[0], ring[1], ring[2]});
-    } else if (diagonal == 0) {
-      base.push_back({ring[0], ring[1], ring[2]});
-      base.push_back({ring[0], ring[2], ring[3]});
-    } else {
-      base.push_back({ring[1], ring[2], ring[3]});
-      base.push_back({ring[1], ring[3], ring[0]});
-    }
+    std::vector<Tri> base = ring_triangles(ring, n, diagonal);
     for (Tri& t : base) {
       if (!apex_is_start) std::swap(t[1], t[2]);
       faces.push_back(t);
@@ -101,16 +100,7 @@ class TetBuilder {
   std::vector<Tet> band_fan(std::int32_t apex, bool apex_is_start, const std::int32_t* ring,
                             const std::array<std::int32_t, 2>* at, int diagonal, int count,
                             std::vector<Tri>* faces) const {
-    std::vector<Tri> cap;
-    if (count == 3) {
-      cap.push_back({ring[0], ring[1], ring[2]});
-    } else if (diagonal == 0) {
-      cap.push_back({ring[0], ring[1], ring[2]});
-      cap.push_back({ring[0], ring[2], ring[3]});
-    } else {
-      cap.push_back({ring[1], ring[2], ring[3]});
-      cap.push_back({ring[1], ring[3], ring[0]});
-    }
+    std::vector<Tri> cap = ring_triangles(ring, count, diagonal);
     for (int q = 0; q < count; ++q) {
       const int n = (q + 1) % count;
       const std::int32_t vq = ring[q], vn = ring[n], rq = at[q][0], rn = at[q][1];
