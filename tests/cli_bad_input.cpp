@@ -14,12 +14,6 @@ namespace {
 const std::string kBrain = std::string(OCTOMESH_MRICRON_DIR) + "/ch2bet.nii.gz";
 
 // The error message is one line that starts with "octomesh: error:".
-void expect_one_line_error(const RunResult& r) {
-  EXPECT_EQ(r.code, 2) << r.err;
-  EXPECT_TRUE(contains(r.err, "octomesh: error:")) << r.err;
-  EXPECT_EQ(std::count(r.err.begin(), r.err.end(), '\n'), 1) << r.err;
-}
-
 TEST(CliBadInput, NoSubcommandIsUsageError) {
   const std::string dir = scratch("no_subcommand");
   const RunResult r = run_octomesh("", dir);

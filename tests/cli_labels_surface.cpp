@@ -77,9 +77,7 @@ TEST(CliLabelsSurface, MissingLabelNamesTheLabelsThatExist) {
   write_two_halves(dir + "/l.nrrd");
   const RunResult r =
       run_octomesh("surface " + dir + "/l.nrrd --labels=2,7 -o " + dir + "/s.vtp", dir);
-  EXPECT_EQ(r.code, 2) << r.err;
-  EXPECT_EQ(std::count(r.err.begin(), r.err.end(), '\n'), 1) << r.err;
-  EXPECT_TRUE(contains(r.err, "label 7 does not exist")) << r.err;
+  expect_one_line_error(r, "label 7 does not exist");
   EXPECT_TRUE(contains(r.err, "its labels are 2 6 9")) << r.err;
   EXPECT_FALSE(exists(dir + "/s.vtp"));
 

@@ -2,12 +2,14 @@
 // header is plain text, so each bad-input case is built exactly as intended).
 #pragma once
 
+#include <gtest/gtest.h>
 #include <sys/wait.h>
 
 #include <cstdint>
 #include <cstdlib>
 #include <filesystem>
 #include <fstream>
+#include <regex>
 #include <sstream>
 #include <string>
 #include <vector>
@@ -84,6 +86,30 @@ inline std::vector<std::string> outputs_in(const std::string& dir) {
     if (n != "stdout.txt" && n != "stderr.txt") names.push_back(n);
   }
   return names;
+}
+
+/// Checks the bad-input contract: exit code 2 and one error line, "octomesh: error: ...", that
+/// mentions `what` and ends stderr. The only other lines allowed are progress lines (common/
+/// progress.cpp prints one per tenth of a phase longer than a second when stderr is not a
+/// terminal, which a loaded machine can trigger while reading a file).
+inline void expect_one_line_error(const RunResult& r, const std::string& what = "") {
+  EXPECT_EQ(r.code, 2) << r.err;
+  static const std::regex progress(R"(.+: (\d+% \(|running \(|done in )[0-9.]+s\)?)");
+  std::istringstream lines(r.err);
+  std::vector<std::string> errors;
+  std::string line, last;
+  while (std::getline(lines, line)) {
+    if (line.rfind("octomesh: error:", 0) == 0) {
+      errors.push_back(line);
+    } else {
+      EXPECT_TRUE(std::regex_match(line, progress)) << "not an error or progress line: " << line;
+    }
+    last = line;
+  }
+  ASSERT_EQ(errors.size(), 1u) << r.err;
+  EXPECT_EQ(last, errors[0]) << "the error is not the last line: " << r.err;
+  EXPECT_TRUE(!r.err.empty() && r.err.back() == '\n') << r.err;
+  EXPECT_TRUE(contains(errors[0], what)) << r.err;
 }
 
 }  // namespace octomesh::testing

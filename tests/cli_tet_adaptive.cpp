@@ -11,13 +11,6 @@
 namespace octomesh::testing {
 namespace {
 
-void expect_one_line_error(const RunResult& r, const std::string& what) {
-  EXPECT_EQ(r.code, 2) << r.err;
-  EXPECT_TRUE(contains(r.err, "octomesh: error:")) << r.err;
-  EXPECT_TRUE(contains(r.err, what)) << r.err;
-  EXPECT_EQ(std::count(r.err.begin(), r.err.end(), '\n'), 1) << r.err;
-}
-
 TEST(CliTetAdaptive, AdaptiveSphereWithMaxSizeIsValidAfterImprovement) {
   const std::string dir = scratch("tet_adaptive");
   const std::string base = "-q tet --implicit sphere:r=12 --resolution 32 --adaptive --error-tol 0.2";

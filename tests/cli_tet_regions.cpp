@@ -13,13 +13,6 @@ namespace {
 
 constexpr double kPi = 3.14159265358979323846;
 
-void expect_one_line_error(const RunResult& r, const std::string& what) {
-  EXPECT_EQ(r.code, 2) << r.err;
-  EXPECT_TRUE(contains(r.err, "octomesh: error:")) << r.err;
-  EXPECT_TRUE(contains(r.err, what)) << r.err;
-  EXPECT_EQ(std::count(r.err.begin(), r.err.end(), '\n'), 1) << r.err;
-}
-
 TEST(CliTetRegions, IntervalShellReportIsValidWithTheShellVolume) {
   const std::string dir = scratch("tet_interval");
   // sphere:r=12 has the field 12 - |x|: the interval [0, 6] is the shell 6 <= |x| <= 12.
