@@ -17,38 +17,10 @@
 #include "tetmesh/tetrahedralize.h"
 #include "volumes/grid_field.h"
 #include "volumes/read_volume.h"
+#include "volumes/volume.h"
 
 namespace octomesh {
 namespace {
-
-// The average of f^3 blocks of `v` from voxel `lo` over n blocks per axis; sample (0,0,0) sits
-// at the centre of the first block.
-Volume block_average(const Volume& v, Index3 lo, Index3 n, int f) {
-  Volume out;
-  out.geometry = v.geometry;
-  out.geometry.dims = n;
-  out.geometry.spacing = v.geometry.spacing * f;
-  out.geometry.origin =
-      v.geometry.to_physical(Vec3(lo[0] + 0.5 * (f - 1), lo[1] + 0.5 * (f - 1), lo[2] + 0.5 * (f - 1)));
-  out.values.resize(static_cast<size_t>(n[0] * n[1] * n[2]));
-  size_t at = 0;
-  for (std::int64_t k = 0; k < n[2]; ++k) {
-    for (std::int64_t j = 0; j < n[1]; ++j) {
-      for (std::int64_t i = 0; i < n[0]; ++i) {
-        double s = 0;
-        for (int c = 0; c < f; ++c) {
-          for (int b = 0; b < f; ++b) {
-            for (int a = 0; a < f; ++a) {
-              s += v.at(lo[0] + f * i + a, lo[1] + f * j + b, lo[2] + f * k + c);
-            }
-          }
-        }
-        out.values[at++] = static_cast<float>(s / (f * f * f));
-      }
-    }
-  }
-  return out;
-}
 
 double distance_to_triangles(const Vec3& p, const Mesh& surface) {
   double best = std::numeric_limits<double>::infinity();

@@ -125,4 +125,28 @@ Volume crop_padded(const Volume& v, const Index3& lo, std::int64_t n) {
   return out;
 }
 
+Volume block_average(const Volume& v, const Index3& lo, const Index3& n, int f) {
+  Volume out;
+  out.geometry = v.geometry;
+  out.geometry.dims = n;
+  out.geometry.spacing = v.geometry.spacing * f;
+  const double half = 0.5 * (f - 1);
+  out.geometry.origin = v.geometry.to_physical(Vec3(static_cast<double>(lo[0]) + half,
+                                                    static_cast<double>(lo[1]) + half,
+                                                    static_cast<double>(lo[2]) + half));
+  out.values.resize(static_cast<size_t>(out.geometry.sample_count()));
+  size_t at = 0;
+  for (std::int64_t k = 0; k < n[2]; ++k)
+    for (std::int64_t j = 0; j < n[1]; ++j)
+      for (std::int64_t i = 0; i < n[0]; ++i) {
+        double s = 0;
+        for (int c = 0; c < f; ++c)
+          for (int b = 0; b < f; ++b)
+            for (int a = 0; a < f; ++a)
+              s += v.at(lo[0] + f * i + a, lo[1] + f * j + b, lo[2] + f * k + c);
+        out.values[at++] = static_cast<float>(s / (f * f * f));
+      }
+  return out;
+}
+
 }  // namespace octomesh

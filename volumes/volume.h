@@ -87,4 +87,10 @@ Vec3 trilinear_gradient_physical(const Volume& volume, const Vec3& x);
 /// \pre !volume.values.empty(), n > 0
 Volume crop_padded(const Volume& volume, const Index3& lo, std::int64_t n);
 
+/// The averages of `factor`^3 blocks of samples of `volume`, n[a] blocks along axis a from index
+/// `lo`: a coarser image of the same region (spacing times `factor`, same direction; sample
+/// (0, 0, 0) at the centre of the first block). Used to make coarse inputs from Colin27.
+/// \pre factor >= 1, n > 0, lo >= 0 and lo + factor * n <= dims on every axis
+Volume block_average(const Volume& volume, const Index3& lo, const Index3& n, int factor);
+
 }  // namespace octomesh

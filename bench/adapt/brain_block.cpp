@@ -12,38 +12,7 @@
 #include "tetmesh/tetrahedralize.h"
 #include "volumes/grid_field.h"
 #include "volumes/read_volume.h"
-
-namespace {
-
-// The average of f^3 blocks of `v` from voxel `lo` over n blocks per axis; sample (0,0,0) sits at
-// the centre of the first block (the same block as tests/adapt_brain.cpp).
-octomesh::Volume block_average(const octomesh::Volume& v, octomesh::Index3 lo, octomesh::Index3 n,
-                               int f) {
-  octomesh::Volume out;
-  out.geometry = v.geometry;
-  out.geometry.dims = n;
-  out.geometry.spacing = v.geometry.spacing * f;
-  out.geometry.origin = v.geometry.to_physical(
-      octomesh::Vec3(lo[0] + 0.5 * (f - 1), lo[1] + 0.5 * (f - 1), lo[2] + 0.5 * (f - 1)));
-  out.values.resize(static_cast<size_t>(n[0] * n[1] * n[2]));
-  size_t at = 0;
-  for (std::int64_t k = 0; k < n[2]; ++k) {
-    for (std::int64_t j = 0; j < n[1]; ++j) {
-      for (std::int64_t i = 0; i < n[0]; ++i) {
-        double s = 0;
-        for (int c = 0; c < f; ++c) {
-          for (int b = 0; b < f; ++b) {
-            for (int a = 0; a < f; ++a) s += v.at(lo[0] + f * i + a, lo[1] + f * j + b, lo[2] + f * k + c);
-          }
-        }
-        out.values[at++] = static_cast<float>(s / (f * f * f));
-      }
-    }
-  }
-  return out;
-}
-
-}  // namespace
+#include "volumes/volume.h"
 
 int main(int argc, char** argv) {
   CLI::App app("a coarse tet mesh of a ch2bet block (the README's Hessian-metric example input)");
@@ -67,7 +36,7 @@ int main(int argc, char** argv) {
       }
     }
     const octomesh::Volume coarse =
-        block_average(full, {lo[0], lo[1], lo[2]}, {n[0], n[1], n[2]}, factor);
+        octomesh::block_average(full, {lo[0], lo[1], lo[2]}, {n[0], n[1], n[2]}, factor);
     const octomesh::VolumeField vf(coarse);
     octomesh::TetOptions to;
     to.iso = iso;
