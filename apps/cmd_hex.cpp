@@ -42,6 +42,18 @@ struct HexCli {
   OutputFrame frame = OutputFrame::kLps;
 };
 
+// --optimise 0: smoothing only: no condition-number optimisation, no compass search, no
+// worst-hex-first ascent and no fitting sweeps (whose steps include a compass search), whatever
+// the pipeline's own options ask for. improve_hexes' last approach of the boundary vertices still
+// far from the surface stays (it only moves those).
+void apply_optimise_flag(HexImproveOptions& o, int rounds) {
+  o.optimisation_rounds = rounds;
+  if (rounds > 0) return;
+  o.maximin_rounds = 0;
+  o.raise_below = 0.0;
+  o.fit_iterations = 0;
+}
+
 // The improvement's phase times and the "improve" fields both hex pipelines report.
 void report_improvement(Report& report, const HexImproveStats& is) {
   report.add_timing("improve_setup", is.seconds_setup);
@@ -53,7 +65,8 @@ void report_improvement(Report& report, const HexImproveStats& is) {
                               {"min_scaled_jacobian_after", is.min_scaled_jacobian_after},
                               {"mean_scaled_jacobian_before", is.mean_scaled_jacobian_before},
                               {"mean_scaled_jacobian_after", is.mean_scaled_jacobian_after},
-                              {"fixed_vertices", is.fixed_vertices}};
+                              {"fixed_vertices", is.fixed_vertices},
+                              {"optimised_vertices", is.optimised_vertices}};
 }
 
 // hex --labels: one hex per labelled grid vertex (hexmesh/label_hexes.h), pillowed along the
@@ -109,7 +122,7 @@ void run_hex_labels(HexCli& cli, const LoadedInput& input, Report& report) {
     PhaseTimer t(report, "improve");
     HexImproveOptions io;
     io.smoothing_iterations = cli.improve.smoothing_iterations;
-    io.optimisation_rounds = cli.improve.optimisation_rounds;
+    apply_optimise_flag(io, cli.improve.optimisation_rounds);
     io.feature_angle_deg = 180.0;
     HexImproveStats is;
     improve_hexes(mesh, io, nullptr, &is);
@@ -188,7 +201,7 @@ void run_hex(HexCli& cli) {
   const SurfaceDistance distance = isosurface_distance(*input.field, cli.hex.iso);
   HexImproveOptions improve = hex_fit_options(input.geometry());
   improve.smoothing_iterations = cli.improve.smoothing_iterations;
-  improve.optimisation_rounds = cli.improve.optimisation_rounds;
+  apply_optimise_flag(improve, cli.improve.optimisation_rounds);
   {
     PhaseTimer t(report, "hexahedralize");
     mesh = hexahedralize(*input.field, cli.hex, &hs);
@@ -249,6 +262,9 @@ void run_hex(HexCli& cli) {
     report.json()["improve"].update({{"moves_accepted", is.moves_accepted},
                                 {"moves_rejected", is.moves_rejected},
                                 {"fit_sweeps", is.fit_sweeps},
+                                {"fit_iterations", improve.fit_iterations},
+                                {"maximin_rounds", improve.maximin_rounds},
+                                {"raise_below", improve.raise_below},
                                 {"surface_tolerance_mm", improve.surface_tolerance},
                                 {"far_vertices", is.far_vertices},
                                 {"max_surface_distance_mm", is.max_surface_distance}});
@@ -309,7 +325,8 @@ Command add_hex_command(CLI::App& app) {
   add_octree_options(cmd, cli->octree);
   cmd->add_option("--smooth", cli->improve.smoothing_iterations, "smoothing sweeps (default 8)");
   cmd->add_option("--optimise", cli->improve.optimisation_rounds,
-                  "condition-number optimisation rounds (default 4)");
+                  "condition-number optimisation rounds (default 4; 0: smoothing only, no "
+                  "optimisation, compass search or fitting sweeps)");
   add_output_frame_option(cmd, cli->frame);
   cmd->add_option("--report", cli->report, "write a JSON report");
   return {cmd, [cli] { run_hex(*cli); }};

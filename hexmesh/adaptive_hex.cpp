@@ -14,6 +14,7 @@
 #include "hexmesh/hex_templates.h"
 #include "hexmesh/hexahedralize.h"
 #include "octree/octree.h"
+#include "quality/hex_improve.h"
 
 namespace octomesh {
 
@@ -106,6 +107,24 @@ void balance(Tree& t) {
   }
 }
 
+// The block's inner points (template height 1/4 of the layer) are placed at this height: the four
+// hexes under the block's whole face then have their worst corner at 0.27 instead of 0.17 in a
+// layer a quarter of the cube deep (the nine hexes over the 3 x 3 face keep 0.88 or better).
+constexpr double kBlockInnerHeight = 0.1;
+
+// The layer's point at template coordinates p (x, y along the face, z from the face (0) to the
+// copies (1)): bilinear over the face, linear across; z of the block's inner points remapped.
+Vec3 block_position(const std::array<Vec3, 4>& outer, const std::array<Vec3, 4>& inner,
+                    std::array<double, 3> p) {
+  if (p[2] == 0.25) p[2] = kBlockInnerHeight;
+  Vec3 x = Vec3::Zero();
+  for (int q = 0; q < 4; ++q) {
+    const double wu = (q & 1) ? p[0] : 1 - p[0], wv = (q >> 1) ? p[1] : 1 - p[1];
+    x += wu * wv * ((1 - p[2]) * outer[static_cast<size_t>(q)] + p[2] * inner[static_cast<size_t>(q)]);
+  }
+  return x;
+}
+
 // Whether the leaf (i, j, l) of level k and the transition blocks on its faces keep a 9-point
 // scaled Jacobian above kLayerMinScaledJacobian with the layer's copies in place (in the cube's
 // own units, before any point moves to the surface).
@@ -151,19 +170,64 @@ bool layer_shapes_ok(const Tree& t, int k, std::int64_t i, std::int64_t j, std::
     }
     for (const auto& bh : transition_block()) {
       std::array<Vec3, 8> p;
-      for (int v = 0; v < 8; ++v) {
-        const auto& u = bh[v];
-        Vec3 x = Vec3::Zero();
-        for (int q = 0; q < 4; ++q) {
-          const double wu = (q & 1) ? u[0] : 1 - u[0], wv = (q >> 1) ? u[1] : 1 - u[1];
-          x += wu * wv * ((1 - u[2]) * outer[q] + u[2] * inner[q]);
-        }
-        p[v] = x;
-      }
+      for (int v = 0; v < 8; ++v) p[v] = block_position(outer, inner, bh[v]);
       if (sj(p) <= kLayerMinScaledJacobian) return false;
     }
   }
   return true;
+}
+
+// A point of a transition block inside its layer hex: template coordinates p over the face
+// points `outer` and the copies `inner`.
+struct BlockPoint {
+  std::int32_t id;
+  std::array<std::int32_t, 4> outer, inner;
+  std::array<double, 3> p;
+};
+
+// The block points placed again from the actual face points and copies (the face's points of
+// boundary cells moved to their QEF points in place_points); a point whose move leaves a hex
+// invalid (9-point scaled Jacobian <= tol::kHexValidScaledJacobian) goes back, with the other
+// moved points of that hex, until every hex is valid (as it was). Returns how many moved.
+std::int64_t follow_face_points(Mesh& mesh, const std::vector<BlockPoint>& block_points) {
+  std::vector<Vec3> old(block_points.size());
+  std::vector<char> moved(mesh.points.size(), 0);
+  std::vector<size_t> slot(mesh.points.size(), 0);
+  for (size_t b = 0; b < block_points.size(); ++b) {
+    const BlockPoint& bp = block_points[b];
+    std::array<Vec3, 4> ox, ix;
+    for (size_t q = 0; q < 4; ++q) {
+      ox[q] = mesh.points[static_cast<size_t>(bp.outer[q])];
+      ix[q] = mesh.points[static_cast<size_t>(bp.inner[q])];
+    }
+    const size_t id = static_cast<size_t>(bp.id);
+    old[b] = mesh.points[id];
+    const Vec3 x = block_position(ox, ix, bp.p);
+    if ((x - old[b]).squaredNorm() == 0.0) continue;
+    mesh.points[id] = x;
+    moved[id] = 1;
+    slot[id] = b;
+  }
+  for (;;) {
+    std::int64_t reverted = 0;
+    for (const auto& hex : mesh.hexes.cells) {
+      bool any = false;
+      for (std::int32_t v : hex) any = any || moved[static_cast<size_t>(v)];
+      if (!any) continue;
+      std::array<Vec3, 8> p;
+      for (int c = 0; c < 8; ++c) p[c] = mesh.points[static_cast<size_t>(hex[c])];
+      if (hex_scaled_jacobian9(p) > tol::kHexValidScaledJacobian) continue;
+      for (std::int32_t v : hex) {
+        const size_t pv = static_cast<size_t>(v);
+        if (!moved[pv]) continue;
+        mesh.points[pv] = old[slot[pv]];
+        moved[pv] = 0;
+        ++reverted;
+      }
+    }
+    if (reverted == 0) break;
+  }
+  return std::count(moved.begin(), moved.end(), 1);
 }
 
 std::uint64_t point_key(const std::array<std::int64_t, 3>& d) {
@@ -339,6 +403,7 @@ Mesh hexahedralize_adaptive(const GridField& field, const HexOptions& options, H
   std::unordered_map<std::uint64_t, std::int32_t> point_of, copy_of, side_of[2];
   std::vector<Vec3> centre, qef;
   std::vector<char> boundary;
+  std::vector<BlockPoint> dependents;
   const Index3& dims = s.dims();
   auto new_point = [&](const Vec3& x) {
     centre.push_back(x);
@@ -459,13 +524,19 @@ Mesh hexahedralize_adaptive(const GridField& field, const HexOptions& options, H
           }
         }
         auto position = [&](const std::array<double, 3>& p) {
-          Vec3 x = Vec3::Zero();
+          std::array<Vec3, 4> ox, ix;
           for (int q = 0; q < 4; ++q) {
-            const double wu = (q & 1) ? p[0] : 1 - p[0], wv = (q >> 1) ? p[1] : 1 - p[1];
-            x += wu * wv * ((1 - p[2]) * centre[static_cast<size_t>(outer[q])] +
-                            p[2] * centre[static_cast<size_t>(inner[q])]);
+            ox[static_cast<size_t>(q)] = centre[static_cast<size_t>(outer[static_cast<size_t>(q)])];
+            ix[static_cast<size_t>(q)] = centre[static_cast<size_t>(inner[static_cast<size_t>(q)])];
           }
-          return x;
+          return block_position(ox, ix, p);
+        };
+        // A new point of the block, remembered with its frame so that it follows the face's
+        // points when they move to the surface.
+        auto block_new_point = [&](const std::array<double, 3>& p) {
+          const std::int32_t id = new_point(position(p));
+          dependents.push_back({id, outer, inner, p});
+          return id;
         };
         std::unordered_map<std::uint64_t, std::int32_t> inner_points;
         auto block_point = [&](const std::array<double, 3>& p) -> std::int32_t {
@@ -500,14 +571,14 @@ Mesh hexahedralize_adaptive(const GridField& field, const HexOptions& options, H
                 static_cast<std::uint64_t>(ea) << 32 | static_cast<std::uint32_t>(eb);
             const auto it = m.find(key);
             if (it != m.end()) return it->second;
-            const std::int32_t id = new_point(position(p));
+            const std::int32_t id = block_new_point(p);
             m.emplace(key, id);
             return id;
           }
           const std::uint64_t key = static_cast<std::uint64_t>(ux * 4 + uy);
           const auto it = inner_points.find(key);
           if (it != inner_points.end()) return it->second;
-          const std::int32_t id = new_point(position(p));
+          const std::int32_t id = block_new_point(p);
           inner_points.emplace(key, id);
           return id;
         };
@@ -521,6 +592,7 @@ Mesh hexahedralize_adaptive(const GridField& field, const HexOptions& options, H
   }
   st.boundary_cells = std::count(boundary.begin(), boundary.end(), 1);
   hexdetail::place_points(mesh, geom, centre, qef, boundary, options, st);
+  follow_face_points(mesh, dependents);
   st.hexes = static_cast<std::int64_t>(mesh.hexes.size());
   st.points = static_cast<std::int64_t>(mesh.points.size());
   st.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();

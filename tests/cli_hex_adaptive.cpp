@@ -42,6 +42,30 @@ TEST(CliHexAdaptive, AdaptiveSphereIsValidWithFewerHexesAndPhaseTimes) {
   EXPECT_EQ(a["hexahedralize"]["leaves_per_level"].size(), 4u);
 }
 
+TEST(CliHexAdaptive, OptimiseZeroSkipsOptimisationCompassAndFitting) {
+  // --optimise 0 reaches the improver: no condition-number optimisation, no fitting sweep, no
+  // compass rounds, no worst-first ascent (the fit options ask for 10 sweeps and 4 rounds).
+  const std::string dir = scratch("hex_optimise0");
+  const std::string base = "-q hex --implicit sphere:r=10 --resolution 32 --max-cell 1 --adaptive";
+  ASSERT_EQ(run_octomesh(base + " -o " + dir + "/d.vtu --report " + dir + "/d.json", dir).code, 0);
+  const RunResult r = run_octomesh(
+      base + " --optimise 0 -o " + dir + "/z.vtu --report " + dir + "/z.json", dir);
+  ASSERT_EQ(r.code, 0) << r.err;
+  const auto d = nlohmann::json::parse(slurp(dir + "/d.json"));
+  const auto z = nlohmann::json::parse(slurp(dir + "/z.json"));
+  EXPECT_EQ(d["improve"]["fit_iterations"].get<int>(), 10);
+  EXPECT_EQ(d["improve"]["maximin_rounds"].get<int>(), 4);
+  EXPECT_GT(d["improve"]["optimised_vertices"].get<long long>(), 0);
+  EXPECT_EQ(z["parameters"]["optimisation_rounds"].get<int>(), 0);
+  EXPECT_EQ(z["improve"]["fit_iterations"].get<int>(), 0);
+  EXPECT_EQ(z["improve"]["maximin_rounds"].get<int>(), 0);
+  EXPECT_EQ(z["improve"]["raise_below"].get<double>(), 0.0);
+  EXPECT_EQ(z["improve"]["fit_sweeps"].get<long long>(), 0);
+  EXPECT_EQ(z["improve"]["optimised_vertices"].get<long long>(), 0);
+  EXPECT_TRUE(z["quality"]["valid"].get<bool>());
+  EXPECT_EQ(z["counts"]["hexes"].get<long long>(), d["counts"]["hexes"].get<long long>());
+}
+
 TEST(CliHexAdaptive, BadRefinementsAreOneLineErrors) {
   const std::string dir = scratch("hex_bad_refinements");
   const std::string base = "-q hex --implicit sphere:r=8 --resolution 24 --adaptive -o " + dir + "/h.vtu";

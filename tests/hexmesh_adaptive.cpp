@@ -111,8 +111,9 @@ void expect_shape(const Result& r, const ImplicitFunction& f, std::int64_t genus
   EXPECT_GT(r.raw_stats.transition_blocks, 0);
   EXPECT_EQ(r.pillowed.hexes_by_boundary_faces[2] + r.pillowed.hexes_by_boundary_faces[3], 0);
   EXPECT_GT(r.min_sj, 0.0);
-  // Measured (2026-12-15, session 4): min 0.297 / 0.311 / 0.467, mean 0.715 / 0.794 / 0.858.
-  EXPECT_GE(r.min_sj, 0.25);
+  // Measured (2026-12-15, session 5): min 0.390 / 0.384 / 0.500, mean 0.712 / 0.794 / 0.861
+  // (target: min 0.3, mean 0.85: the mean is NOT met; the transition blocks average 0.54).
+  EXPECT_GE(r.min_sj, 0.3);
   EXPECT_GE(r.mean_sj, 0.7);
   EXPECT_EQ(r.distance.beyond_half_voxel, 0);
   EXPECT_NEAR(r.final_check.total_volume, f.exact_volume(), 0.01 * f.exact_volume());
