@@ -19,7 +19,7 @@ using Tet = std::array<std::int32_t, 4>;
 using Tri = std::array<std::int32_t, 3>;
 
 // Rounds of repair (each: moves, then fans of the tets still not positive), and the most faces a
-// region's boundary may have (the kernel search visits every triple of them).
+// region's boundary may have (each peeling step searches its faces and solves a kernel LP).
 constexpr int kRounds = 6;
 constexpr size_t kMaxRegionFaces = 400;
 
@@ -219,53 +219,105 @@ bool kernel_centre(const std::vector<Vec3>& points, const std::vector<Tri>& face
       hi = hi.cwiseMax(*p);
     }
   }
+  // The point of largest clearance r (distance to the nearest face plane) as the linear program
+  // max r subject to n_i . x - o_i >= r, in coordinates centred on the faces' box and scaled by
+  // its diagonal, the box's six planes added so that it is bounded. Solved through its dual
+  // (min sum w_i (-o_i) subject to sum w_i (-n_i, 1) = (0, 0, 0, 1), w >= 0: four equality rows)
+  // by the two-phase simplex method with Bland's rule; the primal optimum is the dual's simplex
+  // multipliers. Linear in the faces per pivot instead of the cubic count of plane triples.
+  const Vec3 mid = 0.5 * (lo + hi);
   const double scale = (hi - lo).norm();
-  const double slack = 1e-12 * scale;
-  // The kernel's vertices: points where three planes meet and every half-space holds. The last
-  // violated constraint is tried first (most candidates fail on it).
-  size_t last_violated = 0;
-  auto feasible = [&](const Vec3& x, double tolerance) {
-    if (normal[last_violated].dot(x) - offset[last_violated] < -tolerance) return false;
-    for (size_t l = 0; l < m; ++l)
-      if (normal[l].dot(x) - offset[l] < -tolerance) {
-        last_violated = l;
-        return false;
-      }
-    return true;
+  if (!(scale > 0.0)) return false;
+  const size_t rows = 4, cols = m + 6, width = cols + rows + 1;  // real, artificial, rhs
+  std::vector<double> cost(cols);
+  std::vector<double> tab(rows * width, 0.0);
+  auto cell = [&](size_t r, size_t c) -> double& { return tab[r * width + c]; };
+  auto set_column = [&](size_t j, const Vec3& n, double o) {
+    for (int k = 0; k < 3; ++k) cell(static_cast<size_t>(k), j) = -n[k];
+    cell(3, j) = 1.0;
+    cost[j] = -o;
   };
-  std::vector<Vec3> corners;
-  for (size_t i = 0; i < m; ++i)
-    for (size_t j = i + 1; j < m; ++j) {
-      const Vec3 nij = normal[i].cross(normal[j]);
-      if (nij.squaredNorm() < 1e-20) continue;
-      for (size_t k = j + 1; k < m; ++k) {
-        const double det = nij.dot(normal[k]);
-        if (std::fabs(det) < 1e-12) continue;
-        const Vec3 x = (offset[i] * normal[j].cross(normal[k]) +
-                        offset[j] * normal[k].cross(normal[i]) + offset[k] * nij) / det;
-        if (feasible(x, slack)) corners.push_back(x);
-      }
-    }
-  if (corners.size() < 4) return false;
-  Vec3 centre = Vec3::Zero();
-  for (const Vec3& x : corners) centre += x;
-  centre /= static_cast<double>(corners.size());
-  auto clearance = [&](const Vec3& x) {
-    double worst = std::numeric_limits<double>::infinity();
-    for (size_t l = 0; l < m; ++l) worst = std::min(worst, normal[l].dot(x) - offset[l]);
-    return worst;
-  };
-  Vec3 best = centre;
-  double best_clearance = clearance(centre);
-  for (const Vec3& x : corners) {
-    const Vec3 mid = 0.5 * (centre + x);
-    const double c = clearance(mid);
-    if (c > best_clearance) {
-      best_clearance = c;
-      best = mid;
-    }
+  for (size_t i = 0; i < m; ++i) set_column(i, normal[i], (offset[i] - normal[i].dot(mid)) / scale);
+  for (int k = 0; k < 3; ++k) {
+    const Vec3 e = Vec3::Unit(k);
+    set_column(m + 2 * static_cast<size_t>(k), e, (lo[k] - mid[k]) / scale);
+    set_column(m + 2 * static_cast<size_t>(k) + 1, -e, -(hi[k] - mid[k]) / scale);
   }
-  if (!(best_clearance > 0.0)) return false;
+  for (size_t r = 0; r < rows; ++r) cell(r, cols + r) = 1.0;
+  cell(3, width - 1) = 1.0;
+  std::array<size_t, 4> basis{cols, cols + 1, cols + 2, cols + 3};
+  std::vector<double> reduced(width);
+  constexpr double eps = 1e-12;
+  auto pivot = [&](size_t pr, size_t pc) {
+    const double inv = 1.0 / cell(pr, pc);
+    for (size_t c = 0; c < width; ++c) cell(pr, c) *= inv;
+    for (size_t r = 0; r < rows; ++r) {
+      if (r == pr) continue;
+      const double f = cell(r, pc);
+      if (f == 0.0) continue;
+      for (size_t c = 0; c < width; ++c) cell(r, c) -= f * cell(pr, c);
+    }
+    const double f = reduced[pc];
+    if (f != 0.0)
+      for (size_t c = 0; c < width; ++c) reduced[c] -= f * cell(pr, c);
+    basis[pr] = pc;
+  };
+  // Minimises the objective whose reduced costs are in `reduced` over the columns below `enter_end`.
+  auto run = [&](size_t enter_end) {
+    for (size_t iter = 0; iter < 64 * width; ++iter) {
+      size_t pc = enter_end;
+      for (size_t c = 0; c < enter_end; ++c)
+        if (reduced[c] < -eps) {
+          pc = c;
+          break;
+        }
+      if (pc == enter_end) return true;
+      size_t pr = rows;
+      double best = 0.0;
+      for (size_t r = 0; r < rows; ++r) {
+        if (!(cell(r, pc) > eps)) continue;
+        const double ratio = cell(r, width - 1) / cell(r, pc);
+        if (pr == rows || ratio < best - eps || (ratio <= best + eps && basis[r] < basis[pr])) {
+          pr = r;
+          best = ratio;
+        }
+      }
+      if (pr == rows) return false;  // unbounded: cannot happen for this dual
+      pivot(pr, pc);
+    }
+    return false;
+  };
+  // Phase 1: minimise the sum of the artificials.
+  std::fill(reduced.begin(), reduced.end(), 0.0);
+  for (size_t r = 0; r < rows; ++r)
+    for (size_t c = 0; c < width; ++c)
+      if (c < cols || c == width - 1) reduced[c] -= cell(r, c);
+  if (!run(cols) || -reduced[width - 1] > 1e-9) return false;
+  for (size_t r = 0; r < rows; ++r) {
+    if (basis[r] < cols) continue;
+    for (size_t c = 0; c < cols; ++c)
+      if (std::fabs(cell(r, c)) > 1e-9) {
+        pivot(r, c);
+        break;
+      }
+  }
+  // Phase 2: the dual's cost; artificials never enter again.
+  std::fill(reduced.begin(), reduced.end(), 0.0);
+  for (size_t c = 0; c < cols; ++c) reduced[c] = cost[c];
+  for (size_t r = 0; r < rows; ++r) {
+    if (basis[r] >= cols) continue;
+    const double cb = cost[basis[r]];
+    for (size_t c = 0; c < width; ++c) reduced[c] -= cb * cell(r, c);
+  }
+  if (!run(cols)) return false;
+  // Multipliers y_k = -reduced cost of artificial k: y = (x, r) in scaled coordinates.
+  const Vec3 x(-reduced[cols], -reduced[cols + 1], -reduced[cols + 2]);
+  const double radius = -reduced[cols + 3];
+  if (!(radius > 1e-12) || !x.allFinite()) return false;
+  const Vec3 best = mid + scale * x;
+  double clearance = std::numeric_limits<double>::infinity();
+  for (size_t l = 0; l < m; ++l) clearance = std::min(clearance, normal[l].dot(best) - offset[l]);
+  if (!(clearance > 0.0)) return false;
   *at = best;
   return true;
 }
@@ -384,8 +436,6 @@ KernelRepairStats repair_by_kernels(std::vector<Vec3>& points, std::vector<Tet>&
   }
   std::int64_t left = 0;
   for (const Tet& t : tets) left += positive(points, t) ? 0 : 1;
-  stats.left = left;
-
   // Interior points no tet uses any more: removed, the ids above them shifted down.
   std::vector<char> used(points.size(), 0);
   for (const Tet& t : tets)

@@ -38,10 +38,11 @@ KernelRepairStats repair_by_kernels(std::vector<Vec3>& points,
                                     std::int32_t first_interior, int max_growth = 3);
 
 /// The centre of the kernel of the faces `faces` (each (a, b, c): the kernel is on the side its
-/// counter-clockwise normal points to, orient3d(a, b, c, x) > 0): the mean of the kernel's
-/// vertices, or a point between it and one of them when that is further from the faces. False
-/// when the kernel is empty or flat (then `at` is unchanged). Floating point; callers check the
-/// tets they build with the exact predicate.
+/// counter-clockwise normal points to, orient3d(a, b, c, x) > 0): the point of the kernel
+/// furthest from the nearest face plane (its Chebyshev centre), found by a linear program in
+/// four variables (two-phase simplex on the dual, Bland's rule), linear in the faces per pivot.
+/// False when the kernel is empty or flat (then `at` is unchanged). Floating point; callers
+/// check the tets they build with the exact predicate.
 bool kernel_centre(const std::vector<Vec3>& points,
                    const std::vector<std::array<std::int32_t, 3>>& faces, Vec3* at);
 
