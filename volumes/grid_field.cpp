@@ -27,6 +27,10 @@ float ImplicitField::sample(std::int64_t i, std::int64_t j, std::int64_t k) cons
       Vec3(static_cast<double>(i), static_cast<double>(j), static_cast<double>(k)))));
 }
 
+void ImplicitField::sample_block(const Index3& lo, const Index3& n, float* out) const {
+  f_->sample_box(grid_, lo, n, out);
+}
+
 double ImplicitField::value(const Vec3& p) const { return f_->value(grid_.to_physical(p)); }
 
 Vec3 ImplicitField::gradient(const Vec3& p) const {

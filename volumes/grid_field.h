@@ -49,6 +49,9 @@ class ImplicitField final : public GridField {
   ImplicitField(ImplicitPtr f, const GridGeometry& grid);
   const GridGeometry& geometry() const override { return grid_; }
   float sample(std::int64_t i, std::int64_t j, std::int64_t k) const override;
+  /// The function's sample_box (per-axis tables for separable shapes): the same values as
+  /// sample(), faster.
+  void sample_block(const Index3& lo, const Index3& n, float* out) const override;
   double value(const Vec3& p) const override;
   Vec3 gradient(const Vec3& p) const override;
   const ImplicitFunction& function() const { return *f_; }

@@ -9,6 +9,7 @@
 #include <map>
 #include <sstream>
 #include <utility>
+#include <vector>
 
 #include "common/errors.h"
 #include "common/tolerances.h"
@@ -25,6 +26,16 @@ Vec3 ImplicitFunction::gradient(const Vec3& x) const {
     g[a] = (value(hi) - value(lo)) / (2.0 * kStep);
   }
   return g;
+}
+
+void ImplicitFunction::sample_box(const GridGeometry& grid, const Index3& lo, const Index3& n,
+                                  float* out) const {
+  for (std::int64_t k = 0; k < n[2]; ++k)
+    for (std::int64_t j = 0; j < n[1]; ++j)
+      for (std::int64_t i = 0; i < n[0]; ++i)
+        *out++ = static_cast<float>(value(grid.to_physical(
+            Vec3(static_cast<double>(lo[0] + i), static_cast<double>(lo[1] + j),
+                 static_cast<double>(lo[2] + k)))));
 }
 
 namespace {
@@ -204,6 +215,51 @@ class Gyroid final : public ImplicitFunction {
   // solid fills exactly half of the box.
   double exact_volume() const override { return t_ == 0.0 ? 4.0 * h_.prod() : -1.0; }
   std::pair<Vec3, Vec3> bounds() const override { return box_.bounds(); }
+  // Separable: with a diagonal direction matrix, coordinate a of grid.to_physical(index) depends
+  // on index a only (the products with the zero entries add zeros), so the physical coordinates
+  // and the sines and cosines along each axis are tabled once per call, and a sample is three
+  // products, three sums and the box's distance: the same operations on the same values as
+  // value(), so the same bits.
+  void sample_box(const GridGeometry& grid, const Index3& lo, const Index3& n,
+                  float* out) const override {
+    const Mat3& d = grid.direction;
+    const bool diagonal = d(0, 1) == 0.0 && d(0, 2) == 0.0 && d(1, 0) == 0.0 &&
+                          d(1, 2) == 0.0 && d(2, 0) == 0.0 && d(2, 1) == 0.0;
+    if (!diagonal || n[0] <= 0 || n[1] <= 0 || n[2] <= 0) {
+      ImplicitFunction::sample_box(grid, lo, n, out);
+      return;
+    }
+    std::vector<double> coord[3], sine[3], cosine[3];
+    for (int a = 0; a < 3; ++a) {
+      const size_t len = static_cast<size_t>(n[static_cast<size_t>(a)]);
+      coord[a].resize(len);
+      sine[a].resize(len);
+      cosine[a].resize(len);
+      for (size_t i = 0; i < len; ++i) {
+        Vec3 index = Vec3::Zero();
+        index[a] = static_cast<double>(lo[static_cast<size_t>(a)] + static_cast<std::int64_t>(i));
+        const double x = grid.to_physical(index)[a];
+        const double u = k_ * (x - c_[a]);
+        coord[a][i] = x;
+        sine[a][i] = std::sin(u);
+        cosine[a][i] = std::cos(u);
+      }
+    }
+    for (std::int64_t k = 0; k < n[2]; ++k) {
+      const double sz = sine[2][static_cast<size_t>(k)], cz = cosine[2][static_cast<size_t>(k)];
+      for (std::int64_t j = 0; j < n[1]; ++j) {
+        const double sy = sine[1][static_cast<size_t>(j)], cy = cosine[1][static_cast<size_t>(j)];
+        const double sycz = sy * cz;
+        for (std::int64_t i = 0; i < n[0]; ++i) {
+          const size_t ii = static_cast<size_t>(i);
+          const double g = (sine[0][ii] * cy + sycz + sz * cosine[0][ii] + t_) / k_;
+          const Vec3 x(coord[0][ii], coord[1][static_cast<size_t>(j)],
+                       coord[2][static_cast<size_t>(k)]);
+          *out++ = static_cast<float>(std::min(g, box_.value(x)));
+        }
+      }
+    }
+  }
 
  private:
   double gyroid(const Vec3& x) const {
@@ -512,14 +568,8 @@ Volume sample_implicit(const ImplicitFunction& f, const GridGeometry& grid) {
   const auto& d = grid.dims;
   tbb::parallel_for(
       tbb::blocked_range<std::int64_t>(0, d[2]), [&](const tbb::blocked_range<std::int64_t>& r) {
-        for (std::int64_t k = r.begin(); k != r.end(); ++k)
-          for (std::int64_t j = 0; j < d[1]; ++j)
-            for (std::int64_t i = 0; i < d[0]; ++i) {
-              const Vec3 x = grid.to_physical(
-                  Vec3(static_cast<double>(i), static_cast<double>(j), static_cast<double>(k)));
-              v.values[static_cast<size_t>(grid.flat_index(i, j, k))] =
-                  static_cast<float>(f.value(x));
-            }
+        f.sample_box(grid, Index3{0, 0, r.begin()}, Index3{d[0], d[1], r.end() - r.begin()},
+                     v.values.data() + grid.flat_index(0, 0, r.begin()));
       });
   return v;
 }

@@ -23,6 +23,14 @@ class ImplicitFunction {
   virtual double exact_volume() const { return -1.0; }
   /// Axis-aligned box (min, max) that contains the solid, in mm.
   virtual std::pair<Vec3, Vec3> bounds() const = 0;
+  /// The samples of the grid vertices of the box [lo, lo + n) of `grid` (index coordinates) into
+  /// out, i fastest (n[0] n[1] n[2] floats): float(value(grid.to_physical(index))), the values
+  /// point-by-point sampling gives (tests compare them exactly; a coordinate may differ in the
+  /// sign of a zero). The default samples point by point; the gyroid evaluates its sines and
+  /// cosines once per grid line (1-D tables along each axis) when the grid's direction matrix is
+  /// diagonal. \pre n >= 0 on every axis.
+  virtual void sample_box(const GridGeometry& grid, const Index3& lo, const Index3& n,
+                          float* out) const;
 };
 
 using ImplicitPtr = std::shared_ptr<const ImplicitFunction>;
@@ -83,7 +91,7 @@ std::vector<std::string> implicit_names();
 GridGeometry grid_for(const ImplicitFunction& f, int resolution, int margin_voxels = 2);
 
 /// Samples f at every grid vertex into a dense float Volume (pixel_type "implicit"); TBB parallel
-/// over z slices, the same result for any thread count.
+/// over z slices (f.sample_box per slice), the same result for any thread count.
 Volume sample_implicit(const ImplicitFunction& f, const GridGeometry& grid);
 
 }  // namespace octomesh
