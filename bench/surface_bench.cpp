@@ -122,18 +122,30 @@ Volume load(const Input& in) {
 
 enum class Kind { kFlyingEdges, kMarchingCubes, kOpenVdb, kOctomesh };
 
+// What octomesh meshes for an implicit input (images: always the stored samples). kFunction: the
+// implicit function itself (QEF vertices; the sampling is part of the mesh time); kSamples: the
+// pre-sampled grid, as the peers do; kFunctionMassPoints: the function with mass-point vertices
+// (SurfaceOptions::qef_vertices off), the same mesh as kSamples with the sampling in the time.
+enum class Source { kFunction, kSamples, kFunctionMassPoints };
+
 struct Method {
   std::string name;
   Kind kind;
   double parameter = 0.0;  // OpenVDB adaptivity; octomesh: > 0 adaptive, at this --error-tol
   bool serial = false;     // runs at one thread only
   double collapse_tol = 0.0;  // octomesh adaptive: SurfaceOptions::collapse_tol (voxels)
+  Source source = Source::kFunction;  // octomesh on implicit inputs
 };
 
 std::vector<Method> all_methods() {
   std::vector<Method> m;
 #if BENCH_HAS_OCTOMESH
   m.push_back({"octomesh DC uniform", Kind::kOctomesh, 0.0});
+  // Implicit inputs only:
+  m.push_back({"octomesh DC uniform, sampled grid", Kind::kOctomesh, 0.0, false, 0.0,
+               Source::kSamples});
+  m.push_back({"octomesh DC uniform, function, mass points", Kind::kOctomesh, 0.0, false, 0.0,
+               Source::kFunctionMassPoints});
   m.push_back({"octomesh DC adaptive (--error-tol 16 --collapse-tol 0)", Kind::kOctomesh, 16.0});
   m.push_back({"octomesh DC adaptive (--error-tol 16 --collapse-tol 0.4)", Kind::kOctomesh, 16.0,
                false, kCliCollapseTol});
@@ -307,9 +319,12 @@ Output run_once(const Method& method, const Volume& v, const GridField* exact, d
     case Kind::kOctomesh: {
 #if BENCH_HAS_OCTOMESH
       const VolumeField stored(v);
-      const GridField& field = exact != nullptr ? *exact : static_cast<const GridField&>(stored);
+      const GridField& field = exact != nullptr && method.source != Source::kSamples
+                                   ? *exact
+                                   : static_cast<const GridField&>(stored);
       SurfaceOptions options;
       options.iso = iso;
+      options.qef_vertices = method.source != Source::kFunctionMassPoints;
       options.adaptive = method.parameter > 0.0;
       if (options.adaptive) options.octree.error_tol = method.parameter;
       options.collapse_tol = method.collapse_tol;
@@ -656,8 +671,10 @@ int bench_main(int argc, char** argv) {
             << "prep s: OpenVDB dense -> FloatGrid (not in mesh s); Mvox/s from mesh s; peak MB: "
                "VmHWM above the loaded input, per child process\n"
             << "error: distance to the isosurface (contour/surface_error.h; the gyroid's exact "
-               "function) at vertices and face centroids (voxels); octomesh meshes the gyroid "
-               "from its function, the peers from its samples; zero-area "
+               "function) at vertices and face centroids (voxels); the peers mesh the gyroid's "
+               "pre-sampled grid (sampling not timed), octomesh DC uniform and adaptive its "
+               "function (sampling included in mesh s), \"sampled grid\" the peers' grid, "
+               "\"function, mass points\" the function with the sampled grid's mesh; zero-area "
                "and non-manifold from quality/validate.h\n"
             << "self-int. pairs: exact, zero-area faces tested like the others (quads split "
                "0-2); self-int. alt: pairs of non-zero-area faces + one per zero-area face (the "
@@ -665,6 +682,7 @@ int bench_main(int argc, char** argv) {
   std::vector<Row> rows;
   for (const Input& in : inputs) {
     for (const Method& m : methods) {
+      if (!in.path.empty() && m.source != Source::kFunction) continue;  // implicit inputs only
       bool measured = false;
       for (auto it = thread_counts.rbegin(); it != thread_counts.rend(); ++it) {
         if (m.serial && *it != 1) continue;
@@ -710,6 +728,19 @@ int bench_main(int argc, char** argv) {
                   << "input resident " << fmt("%.0f", r.r.input_mb) << " MB\n";
         break;
       }
+    }
+    if (!in.path.empty()) continue;
+    // The peers' grid costs one sample_implicit (the gyroid's sines and cosines tabled per grid
+    // line, TBB over z slices): its best time over the children at each thread count.
+    for (const int threads : thread_counts) {
+      double best = -1.0;
+      for (const Row& r : rows)
+        if (r.input == in.name && r.threads == threads && r.r.ok)
+          best = best < 0.0 ? r.r.load_seconds : std::min(best, r.r.load_seconds);
+      if (best >= 0.0)
+        std::cout << in.name << ": sampling the grid (sample_implicit) " << fmt("%.3f", best)
+                  << " s at " << threads << " thread(s): add it to the peers' and the sampled "
+                  << "grid's mesh s for a time from the function\n";
     }
   }
   std::cout << "\n";

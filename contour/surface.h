@@ -56,10 +56,12 @@ struct SurfaceStats {
 /// The result is a closed, consistently oriented 2-manifold; the mesh does not depend on the
 /// number of threads.
 /// Stored fields (field.dense()) are read in place, through one bit per sample (inside or not)
-/// and about 140 bytes per block of 8^3 cells; computed fields are sampled block by block
-/// (8^3 cells), so sample memory grows with the surface, not with the grid (time still visits
-/// every block once, and each block of the grid costs about 300 bytes of bookkeeping: uniform
-/// contouring of a 2048^3 grid needs about 5 GB; use the adaptive contourer there).
+/// and about 140 bytes per block of 8^3 cells; computed fields are sampled a band of rows at a
+/// time into the same bits and then one slab of 9 z layers at a time for the vertices (about
+/// twice the grid's samples in all), so their sample memory is one slab, not the grid; the bits
+/// and the block records still grow with the grid (a 2048^3 grid: about 1 GB of bits plus 2.3 GB
+/// of records; use the adaptive contourer there). options.qef_vertices off: a computed field's
+/// vertices at the mass points, as for images (the mesh of the sampled volume, bit for bit).
 /// A field with every sample inside gives the surface of the image box.
 /// Throws MeshingError when no sample is inside (the message gives iso), or when
 /// options.adaptive is set and the adaptive contourer is not available. Throws InputError for a

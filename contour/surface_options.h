@@ -25,6 +25,12 @@ struct SurfaceOptions {
   /// finer leaves fold once more (tests/tetmesh_adaptive.cpp), so tets keep the octree stage's
   /// surface.
   bool split_far_leaves = true;
+  /// Uniform, computed fields (implicit functions) only: each vertex at the QEF minimiser of the
+  /// exact normals where that is trustworthy (sharp edges and corners; contour/surface.h). Off:
+  /// at the mass point of its sheet's crossings, as for stored images, which gives the mesh of
+  /// the sampled volume (sample_implicit) bit for bit, at a lower cost. Stored fields always
+  /// take the mass point.
+  bool qef_vertices = true;
 };
 
 }  // namespace octomesh

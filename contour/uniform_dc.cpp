@@ -178,6 +178,10 @@ inline int edge_component(std::uint32_t bits, int edge) { return (bits >> (2 * e
 struct Grid {
   const GridField* field = nullptr;
   const float* dense = nullptr;
+  // A computed field's samples of image z layers slab_z .. slab_z + slab_layers - 1 (x fastest,
+  // whole layers), when the fast path has sampled them (load_samples reads them there).
+  const float* slab = nullptr;
+  std::int64_t slab_z = 0, slab_layers = 0;
   std::int64_t n[3] = {0, 0, 0};       // image samples per axis
   std::int64_t blocks[3] = {0, 0, 0};  // blocks per axis over the extended cells [0, n]
   double iso = 0.0;
@@ -233,10 +237,12 @@ void load_samples(const Grid& g, const std::int64_t origin[3], int lo_local, int
   const int off[3] = {static_cast<int>(rlo[0] + 1 - origin[0]),
                       static_cast<int>(rlo[1] + 1 - origin[1]),
                       static_cast<int>(rlo[2] + 1 - origin[2])};
-  if (g.dense != nullptr) {
+  if (g.dense != nullptr || g.slab != nullptr) {
+    const float* base = g.dense != nullptr ? g.dense : g.slab;
+    const std::int64_t z0 = g.dense != nullptr ? 0 : g.slab_z;
     for (std::int64_t k = 0; k < cnt[2]; ++k)
       for (std::int64_t j = 0; j < cnt[1]; ++j) {
-        const float* src = g.dense + (lo[0] + g.n[0] * (lo[1] + j + g.n[1] * (lo[2] + k)));
+        const float* src = base + (lo[0] + g.n[0] * (lo[1] + j + g.n[1] * (lo[2] + k - z0)));
         float* dst = &s.samples[static_cast<size_t>(
             buf_index(off[0], off[1] + static_cast<int>(j), off[2] + static_cast<int>(k)))];
         std::copy(src, src + cnt[0], dst);
@@ -521,6 +527,8 @@ struct BlockStore {
   }
 };
 
+void cell_vertices(const Grid& g, const std::int64_t origin[3], Scratch& s, BlockData& out);
+
 // Phase 3: Hermite data and one QEF vertex per sheet of every surface cell.
 void block_vertices(const Grid& g, std::int64_t b, Scratch& s, BlockData& out) {
   std::int64_t origin[3];
@@ -530,6 +538,12 @@ void block_vertices(const Grid& g, std::int64_t b, Scratch& s, BlockData& out) {
   } else {
     s.samples = out.samples;
   }
+  cell_vertices(g, origin, s, out);
+}
+
+// The vertices of the block at `origin` from its samples (local 0 .. kB in s.samples) and cell
+// records (out.config, ambiguous, decisions): out.first_vertex, components, points, mass.
+void cell_vertices(const Grid& g, const std::int64_t origin[3], Scratch& s, BlockData& out) {
   ++s.block_stamp;
   out.first_vertex.assign(kCells, -1);
   out.components.assign(kCells, 0);
@@ -950,6 +964,10 @@ struct DenseContext {
   const SignBits& bits;
   std::vector<BlockMask>& masks;
   SurfaceCells& cells;
+  // The samples of image z layers z0 and up (x fastest, whole layers): the stored grid (z0 = 0),
+  // or a computed field's current slab; nullptr: a computed field sampled point by point.
+  const float* samples;
+  std::int64_t z0;
 
   // The surface-cell index of extended cell x. \pre x is a surface cell.
   std::int64_t surface_index(const std::int64_t x[3]) const {
@@ -976,12 +994,14 @@ struct DenseContext {
   // Value of extended sample (x, y, z): NaN outside the image.
   float value(std::int64_t x, std::int64_t y, std::int64_t z) const {
     if (x < 1 || y < 1 || z < 1 || x > g.n[0] || y > g.n[1] || z > g.n[2]) return g.nan;
-    return g.dense[(x - 1) + g.n[0] * ((y - 1) + g.n[1] * (z - 1))];
+    if (samples == nullptr) return g.field->sample(x - 1, y - 1, z - 1);
+    return samples[(x - 1) + g.n[0] * ((y - 1) + g.n[1] * (z - 1 - z0))];
   }
   // The 8 corner values of extended cell (x, y, z), corner b at (b & 1, b >> 1 & 1, b >> 2 & 1).
   void corner_values(std::int64_t x, std::int64_t y, std::int64_t z, float v[8]) const {
-    if (x >= 1 && y >= 1 && z >= 1 && x < g.n[0] && y < g.n[1] && z < g.n[2]) {
-      const float* p = g.dense + (x - 1) + g.n[0] * ((y - 1) + g.n[1] * (z - 1));
+    if (samples != nullptr && x >= 1 && y >= 1 && z >= 1 && x < g.n[0] && y < g.n[1] &&
+        z < g.n[2]) {
+      const float* p = samples + (x - 1) + g.n[0] * ((y - 1) + g.n[1] * (z - 1 - z0));
       const std::int64_t sy = g.n[0], sz = g.n[0] * g.n[1];
       v[0] = p[0];
       v[1] = p[1];
@@ -1258,7 +1278,9 @@ void dense_block_vertices(const DenseContext& ctx, const GridGeometry& geo,
       if (t.components == 1 && cx >= 1 && cy >= 1 && cz >= 1 && cx < g.n[0] && cy < g.n[1] &&
           cz < g.n[2]) {
         // One sheet, all corners in the image (almost every cell).
-        write_single_sheet_vertex(kernel, geo, g.dense + (cx - 1) + g.n[0] * ((cy - 1) + g.n[1] * (cz - 1)),
+        write_single_sheet_vertex(kernel, geo,
+                                  ctx.samples + (cx - 1) +
+                                      g.n[0] * ((cy - 1) + g.n[1] * (cz - 1 - ctx.z0)),
                                   crossing, table.crossing_count[config], base,
                                   pos + (vertex - slab_first), &points[static_cast<size_t>(vertex)]);
         ++vertex;
@@ -1420,11 +1442,11 @@ struct QuadFrame {
 // below): counter-clockwise around +a when its corner 0 is inside (in0), else the other way.
 // Written as quad `out`, or split: along the one diagonal whose two triangles face the quad's
 // outward direction (index space, as facing_diagonals), else left to `pending` (better_diagonal
-// in physical space).
+// in physical space). Quads: dirs (when not null) gets the quad's direction, as block_quads'.
 template <int a, bool in0, bool below0, bool below1, bool below2, bool below3>
 inline void emit_quad(const QuadFrame& f, std::int64_t e0, std::int64_t e1, std::int64_t e2,
                       std::int64_t e3, bool quads, bool mirror, std::int64_t out,
-                      const Vec3* points, PendingQuads& pending, Mesh& mesh) {
+                      const Vec3* points, PendingQuads& pending, Mesh& mesh, std::uint8_t* dirs) {
   auto vertex = [&](std::int64_t entry, int edge) {
     const SlabRing::Cell& c = f.cells[entry];
     return c.first_vertex + edge_component(c.components, edge);
@@ -1439,6 +1461,7 @@ inline void emit_quad(const QuadFrame& f, std::int64_t e0, std::int64_t e1, std:
   if (quads) {
     mesh.quads.cells[static_cast<size_t>(out)] =
         mirror ? std::array<std::int32_t, 4>{ids[3], ids[2], ids[1], ids[0]} : ids;
+    if (dirs != nullptr) dirs[out] = static_cast<std::uint8_t>(2 * a + (in0 ? 0 : 1));
     return;
   }
   const Vec3 *p0 = position(v0, below0), *p1 = position(v1, below1), *p2 = position(v2, below2),
@@ -1465,7 +1488,7 @@ inline void emit_quad(const QuadFrame& f, std::int64_t e0, std::int64_t e1, std:
 // (y - 1, z - 1) at x and x - 1 (an edge on the virtual layer never changes sign, so the
 // neighbours below the grid are never read).
 void dense_block_faces(const DenseContext& ctx, std::int64_t b, SlabRing& ring, bool quads,
-                       bool mirror, Mesh& mesh) {
+                       bool mirror, Mesh& mesh, std::uint8_t* dirs = nullptr) {
   const BlockMask& m = ctx.masks[static_cast<size_t>(b)];
   std::int64_t o[3];
   block_origin(ctx.g, b, o);
@@ -1500,12 +1523,12 @@ void dense_block_faces(const DenseContext& ctx, std::int64_t b, SlabRing& ring, 
             emit_quad<decltype(axis)::value, true, decltype(below0)::value,
                       decltype(below1)::value, decltype(below2)::value,
                       decltype(below3)::value>(frame, c0 + i, c1 + i, c2 + i, c3 + i, quads,
-                                               mirror, out++, points, pending, mesh);
+                                               mirror, out++, points, pending, mesh, dirs);
           } else {
             emit_quad<decltype(axis)::value, false, decltype(below0)::value,
                       decltype(below1)::value, decltype(below2)::value,
                       decltype(below3)::value>(frame, c0 + i, c1 + i, c2 + i, c3 + i, quads,
-                                               mirror, out++, points, pending, mesh);
+                                               mirror, out++, points, pending, mesh, dirs);
           }
         };
         using T = std::true_type;
@@ -1578,16 +1601,118 @@ void throw_if_unusable(std::int64_t total_vertices, std::int64_t unresolved, dou
   }
 }
 
-// The stored-field fast path (see "stored fields: the bit-mask fast path" above).
+// ---- computed fields on the fast path ---------------------------------------------------------
+// A computed field has no stored samples: the fast path samples it twice, both times in parallel
+// and a few layers at a time, never the whole grid: once z layer by z layer into the inside bits
+// (sampled_sign_bits), then slab by slab (the kB + 1 layers a z-slab of blocks reads, into one
+// buffer that the next slab reuses) for the vertices. The records of cells with an ambiguous face
+// read their corner values from the field itself (DenseContext with samples == nullptr).
+
+// Samples of image z layers [z0, z1) of a computed field into buf (whole layers, x fastest), in
+// parallel by bands of rows (the field's sample_block: tables per band for separable shapes).
+void sample_layers(const Grid& g, std::int64_t z0, std::int64_t z1, std::vector<float>& buf) {
+  constexpr std::int64_t kBand = 32;
+  const std::int64_t layer = g.n[0] * g.n[1], bands = (g.n[1] + kBand - 1) / kBand;
+  buf.resize(static_cast<size_t>((z1 - z0) * layer));
+  tbb::parallel_for(tbb::blocked_range<std::int64_t>(0, (z1 - z0) * bands, 1),
+                    [&](const tbb::blocked_range<std::int64_t>& r) {
+                      for (std::int64_t t = r.begin(); t != r.end(); ++t) {
+                        const std::int64_t z = z0 + t / bands, j0 = (t % bands) * kBand;
+                        const std::int64_t jn = std::min(kBand, g.n[1] - j0);
+                        g.field->sample_block(Index3{0, j0, z}, Index3{g.n[0], jn, 1},
+                                              buf.data() + (z - z0) * layer + j0 * g.n[0]);
+                      }
+                    });
+}
+
+// sign_bits for a computed field: each band of rows of each z layer sampled into a scratch row
+// buffer and turned into bits there.
+SignBits sampled_sign_bits(const Grid& g) {
+  constexpr std::int64_t kBand = 32;
+  SignBits sb;
+  sb.words = (kB * g.blocks[0] + 2 + 63) / 64 + 1;
+  sb.rows_y = kB * g.blocks[1] + 1;
+  sb.rows_z = kB * g.blocks[2] + 1;
+  sb.bits.reset(new std::uint64_t[static_cast<size_t>(sb.words * sb.rows_y * sb.rows_z)]());
+  const float t = inside_threshold(g.iso);
+  const std::int64_t bands = (g.n[1] + kBand - 1) / kBand;
+  tbb::enumerable_thread_specific<std::vector<float>> scratch;
+  tbb::parallel_for(tbb::blocked_range<std::int64_t>(0, g.n[2] * bands, 1),
+                    [&](const tbb::blocked_range<std::int64_t>& r) {
+                      std::vector<float>& buf = scratch.local();
+                      buf.resize(static_cast<size_t>(kBand * g.n[0]));
+                      for (std::int64_t task = r.begin(); task != r.end(); ++task) {
+                        const std::int64_t z = task / bands, j0 = (task % bands) * kBand;
+                        const std::int64_t jn = std::min(kBand, g.n[1] - j0);
+                        g.field->sample_block(Index3{0, j0, z}, Index3{g.n[0], jn, 1},
+                                              buf.data());
+                        for (std::int64_t j = 0; j < jn; ++j)
+                          fill_row_bits(buf.data() + j * g.n[0], g.n[0], t,
+                                        sb.bits.get() + (j0 + j + 1 + sb.rows_y * (z + 1)) * sb.words);
+                      }
+                    });
+  return sb;
+}
+
+// The QEF vertices of active block b of a computed field (gs: the grid with the block's slab
+// sampled): the block path's cell_vertices on the fast path's records, so the same vertices;
+// written at the block's first vertex into pos (QEF or mass point, index space) and mass, and
+// the cells' first vertex and edge components into the ring.
+void qef_block_vertices(const DenseContext& ctx, const Grid& gs, std::int64_t b, Scratch& s,
+                        BlockData& d, SlabRing& ring, std::vector<Vec3>& pos,
+                        std::vector<Vec3>& mass) {
+  const BlockMask& m = ctx.masks[static_cast<size_t>(b)];
+  d.config.assign(kCells, 0);
+  d.ambiguous.assign(kCells, 0);
+  d.decisions.assign(kCells, 0);
+  d.points.clear();
+  d.mass.clear();
+  d.surface_cells = d.multi_sheet_cells = d.qef_rejected = 0;
+  std::int64_t idx = m.first_surface;
+  for (int k = 0; k < kB; ++k)
+    for (std::uint64_t bits = m.surface[k]; bits != 0; bits &= bits - 1, ++idx) {
+      const size_t cell = static_cast<size_t>(64 * k + lowest_bit(bits));
+      d.config[cell] = ctx.cells.config[static_cast<size_t>(idx)];
+      d.ambiguous[cell] = ctx.cells.ambiguous[static_cast<size_t>(idx)];
+      d.decisions[cell] = ctx.cells.decisions[static_cast<size_t>(idx)];
+    }
+  std::int64_t o[3];
+  block_origin(gs, b, o);
+  load_samples(gs, o, 0, kB, s);
+  cell_vertices(gs, o, s, d);
+  if (static_cast<std::int64_t>(d.points.size()) != m.vertex_count) {
+    throw MeshingError("surface extraction: internal error: vertex counts of a block disagree");
+  }
+  std::copy(d.points.begin(), d.points.end(), pos.begin() + m.first_vertex);
+  std::copy(d.mass.begin(), d.mass.end(), mass.begin() + m.first_vertex);
+  for (int k = 0; k < kB; ++k) {
+    SlabRing::Cell* layer = ring.cells.get() + ring.row(o[1], o[2] + k) + o[0];
+    for (std::uint64_t bits = m.surface[k]; bits != 0; bits &= bits - 1) {
+      const int bit = lowest_bit(bits);
+      const size_t cell = static_cast<size_t>(64 * k + bit);
+      layer[(bit & 7) + ring.nx * (bit >> 3)] = {
+          static_cast<std::int32_t>(m.first_vertex + d.first_vertex[cell]), d.components[cell]};
+    }
+  }
+}
+
+// The bit-mask fast path (see "stored fields: the bit-mask fast path" above). Stored fields are
+// read in place. Computed fields are sampled by layers and slabs (above); their vertices are the
+// mass points of the crossings (options.qef_vertices off: the very code and the same mesh as
+// for the sampled volume) or, by default, the block path's QEF vertices with its fold rounds
+// (the quads are collected first, at the same offsets, then folds reverted, then split): the
+// block path's mesh, bit for bit.
 Mesh dense_dual_contour(const GridField& field, const SurfaceOptions& options,
                         SurfaceStats* stats) {
   using Clock = std::chrono::steady_clock;
   const auto t0 = Clock::now();
   const GridGeometry& geo = field.geometry();
   const Grid g = make_grid(field, options.iso);
+  const bool computed = g.dense == nullptr;
+  const bool qef = computed && options.qef_vertices;
   const std::int64_t nblocks = g.blocks[0] * g.blocks[1] * g.blocks[2];
   progress_set_total(static_cast<std::uint64_t>(2 * nblocks));
-  const SignBits bits = sign_bits(g);
+  const SignBits bits = computed ? sampled_sign_bits(g) : sign_bits(g);
   std::vector<BlockMask> masks(static_cast<size_t>(nblocks));
   tbb::parallel_for(tbb::blocked_range<std::int64_t>(0, g.blocks[1] * g.blocks[2], 1),
                     [&](const tbb::blocked_range<std::int64_t>& r) {
@@ -1610,18 +1735,20 @@ Mesh dense_dual_contour(const GridField& field, const SurfaceOptions& options,
   cells.config.reset(new std::uint8_t[ns]);
   cells.ambiguous.reset(new std::uint8_t[ns]);
   cells.decisions.reset(new std::uint8_t[ns]);
-  const DenseContext ctx{g, bits, masks, cells};
+  const DenseContext ctx{g, bits, masks, cells, g.dense, 0};
   auto for_active = [&](auto&& body) {
     tbb::parallel_for(tbb::blocked_range<size_t>(0, active.size(), 4),
                       [&](const tbb::blocked_range<size_t>& r) {
                         for (size_t i = r.begin(); i != r.end(); ++i) body(active[i]);
                       });
   };
-  // The face array (zero-filled by its vector, one thread) meanwhile the cells are classified.
+  // The face array (zero-filled by its vector, one thread) meanwhile the cells are classified
+  // (the QEF path sizes it once its quads are known).
   Mesh mesh;
   FaceFixer<const DenseContext>::Result faces;
   tbb::parallel_invoke(
       [&] {
+        if (qef) return;
         if (options.quads) {
           mesh.quads.cells.resize(static_cast<size_t>(nquads));
         } else {
@@ -1665,16 +1792,66 @@ Mesh dense_dual_contour(const GridField& field, const SurfaceOptions& options,
   const std::int64_t per_slab = g.blocks[0] * g.blocks[1];
   std::vector<size_t> rows;          // first active index of every row of the slab, and its end
   std::vector<std::uint8_t> deferred;  // per row: its faces wait for the second pass
+  // A computed field's slab samples; the QEF path's index-space positions, mass points, quads.
+  std::vector<float> slab;
+  std::vector<Vec3> pos, mass;
+  Mesh quad_mesh;
+  std::vector<std::uint8_t> quad_dir;
+  tbb::enumerable_thread_specific<Scratch> scratch;
+  tbb::enumerable_thread_specific<BlockData> block_data;
+  std::atomic<std::int64_t> qef_rejected{0};
+  if (qef) {
+    pos.resize(static_cast<size_t>(total_vertices));
+    mass.resize(static_cast<size_t>(total_vertices));
+    quad_mesh.quads.cells.resize(static_cast<size_t>(nquads));
+    quad_dir.resize(static_cast<size_t>(nquads));
+  }
+  const DenseContext* slab_ctx = &ctx;
   auto faces_of_row = [&](size_t r) {
     const auto f0 = Clock::now();
     for (size_t i = rows[r]; i != rows[r + 1]; ++i)
-      dense_block_faces(ctx, active[i], ring, options.quads, mirror, mesh);
+      dense_block_faces(*slab_ctx, active[i], ring, options.quads, mirror, mesh);
     face_nanoseconds += std::chrono::duration_cast<std::chrono::nanoseconds>(Clock::now() - f0)
                             .count();
   };
   for (size_t begin = 0; begin < active.size();) {
     size_t end = begin;
     while (end < active.size() && active[end] / per_slab == active[begin] / per_slab) ++end;
+    // A computed field: the image layers this slab's cells have corners on.
+    std::unique_ptr<DenseContext> sampled;
+    Grid gs = g;
+    if (computed) {
+      const std::int64_t oz = (active[begin] / per_slab) * kB;
+      const std::int64_t z0 = std::max<std::int64_t>(oz - 1, 0);
+      const std::int64_t z1 = std::min<std::int64_t>(oz + kB, g.n[2]);
+      sample_layers(g, z0, z1, slab);
+      sampled.reset(new DenseContext{g, bits, masks, cells, slab.data(), z0});
+      slab_ctx = sampled.get();
+      gs.slab = slab.data();
+      gs.slab_z = z0;
+      gs.slab_layers = z1 - z0;
+    }
+    if (qef) {
+      tbb::parallel_for(tbb::blocked_range<size_t>(begin, end, 1),
+                        [&](const tbb::blocked_range<size_t>& r) {
+                          BlockData& d = block_data.local();
+                          std::int64_t rejected = 0;
+                          for (size_t i = r.begin(); i != r.end(); ++i) {
+                            qef_block_vertices(*slab_ctx, gs, active[i], scratch.local(), d, ring,
+                                               pos, mass);
+                            rejected += d.qef_rejected;
+                          }
+                          qef_rejected += rejected;
+                        });
+      tbb::parallel_for(tbb::blocked_range<size_t>(begin, end, 1),
+                        [&](const tbb::blocked_range<size_t>& r) {
+                          for (size_t i = r.begin(); i != r.end(); ++i)
+                            dense_block_faces(*slab_ctx, active[i], ring, true, false, quad_mesh,
+                                              quad_dir.data());
+                        });
+      begin = end;
+      continue;
+    }
     rows.clear();
     for (size_t i = begin; i < end; ++i)
       if (i == begin || active[i] / g.blocks[0] != active[i - 1] / g.blocks[0]) rows.push_back(i);
@@ -1686,7 +1863,8 @@ Mesh dense_dual_contour(const GridField& field, const SurfaceOptions& options,
     tbb::parallel_for(tbb::blocked_range<size_t>(0, nrows, grain),
                       [&](const tbb::blocked_range<size_t>& r) {
                         for (size_t i = rows[r.begin()]; i != rows[r.end()]; ++i)
-                          dense_block_vertices(ctx, geo, kernel, active[i], ring, mesh.points);
+                          dense_block_vertices(*slab_ctx, geo, kernel, active[i], ring,
+                                               mesh.points);
                         deferred[r.begin()] = 1;
                         for (size_t row = r.begin() + 1; row != r.end(); ++row) faces_of_row(row);
                       },
@@ -1698,7 +1876,57 @@ Mesh dense_dual_contour(const GridField& field, const SurfaceOptions& options,
                       });
     begin = end;
   }
-  const double seconds_faces = 1e-9 * static_cast<double>(face_nanoseconds.load());
+  slab_ctx = &ctx;
+  std::vector<float>().swap(slab);
+  double seconds_faces = 1e-9 * static_cast<double>(face_nanoseconds.load());
+  if (qef) {
+    // The block path's fold rounds: a quad that no diagonal splits into two triangles facing its
+    // outward direction sends its QEF vertices back to their mass points, while anything
+    // changes (which vertices go back in a round depends on the positions at its start only).
+    st.mass_point_vertices = qef_rejected.load();
+    const auto& quads = quad_mesh.quads.cells;
+    for (int round = 0; round < tol::kDcFoldRounds; ++round) {
+      tbb::enumerable_thread_specific<std::vector<std::int32_t>> revert;
+      tbb::parallel_for(tbb::blocked_range<size_t>(0, quads.size(), 4096),
+                        [&](const tbb::blocked_range<size_t>& r) {
+                          std::vector<std::int32_t>& list = revert.local();
+                          for (size_t i = r.begin(); i != r.end(); ++i) {
+                            if (facing_diagonals(pos, quads[i], quad_dir[i]) != 0) continue;
+                            for (std::int32_t v : quads[i])
+                              if (pos[static_cast<size_t>(v)] != mass[static_cast<size_t>(v)])
+                                list.push_back(v);
+                          }
+                        });
+      std::int64_t changed = 0;
+      for (const auto& list : revert)
+        for (std::int32_t v : list) {
+          if (pos[static_cast<size_t>(v)] == mass[static_cast<size_t>(v)]) continue;
+          pos[static_cast<size_t>(v)] = mass[static_cast<size_t>(v)];
+          ++changed;
+        }
+      st.reverted_vertices += changed;
+      if (changed == 0) break;
+    }
+    std::vector<Vec3>().swap(mass);
+    const auto f0 = Clock::now();
+    tbb::parallel_for(tbb::blocked_range<size_t>(0, pos.size(), 4096),
+                      [&](const tbb::blocked_range<size_t>& r) {
+                        for (size_t v = r.begin(); v != r.end(); ++v)
+                          mesh.points[v] = geo.to_physical(pos[v]);
+                      });
+    if (options.quads) {
+      mesh.quads.cells.resize(static_cast<size_t>(nquads));
+    } else {
+      mesh.tris.cells.resize(static_cast<size_t>(2 * nquads));
+    }
+    tbb::parallel_for(tbb::blocked_range<size_t>(0, quads.size(), 4096),
+                      [&](const tbb::blocked_range<size_t>& r) {
+                        for (size_t i = r.begin(); i != r.end(); ++i)
+                          write_face(pos, mesh, quads[i], quad_dir[i], options.quads, mirror,
+                                     static_cast<std::int64_t>(i));
+                      });
+    seconds_faces = std::chrono::duration<double>(Clock::now() - f0).count();
+  }
   progress_advance(static_cast<std::uint64_t>(nblocks));
   const auto t2 = Clock::now();
   if (stats != nullptr) {
@@ -1720,8 +1948,7 @@ Mesh dense_dual_contour(const GridField& field, const SurfaceOptions& options,
 Mesh uniform_dual_contour(const GridField& field, const SurfaceOptions& options,
                           SurfaceStats* stats) {
   check_input(field.geometry(), options);
-  if (field.dense() != nullptr) return dense_dual_contour(field, options, stats);
-  return uniform_dual_contour_blocks(field, options, stats);
+  return dense_dual_contour(field, options, stats);
 }
 
 Mesh uniform_dual_contour_blocks(const GridField& field, const SurfaceOptions& options,
