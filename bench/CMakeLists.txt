@@ -66,3 +66,11 @@ if(TARGET octomesh_tetmesh AND TARGET octomesh_hexmesh AND TARGET octomesh_volum
                         octomesh_quality octomesh_volume_io octomesh_volumes octomesh_warnings
                         CLI11::CLI11)
 endif()
+
+# sphere_memory: peak memory of an implicit sphere's adaptive surface against its size at
+# 1024^3, 2048^3 and 4096^3 (issue #3's memory target for computed fields).
+if(TARGET octomesh_contour)
+  add_executable(sphere_memory sphere_memory.cpp)
+  target_link_libraries(sphere_memory PRIVATE octomesh_contour octomesh_volumes octomesh_warnings
+                        CLI11::CLI11)
+endif()
