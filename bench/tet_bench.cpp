@@ -4,8 +4,9 @@
 // mask: the region value >= iso of a scalar image (default Colin27's ch2bet, iso 60). CGAL: the
 // gray-image domain of the same samples (trilinear interpolation, inside value > iso). octomesh:
 // tetrahedralize (uniform voxel grid and adaptive octree) then improve_tets with the boundary flow
-// onto the isosurface, as `octomesh tet` runs them. Boundary distance: of the boundary vertices
-// to the isosurface of the trilinear interpolant (voxels; first order |f - iso| / |grad f|).
+// onto the isosurface, with the options of `octomesh tet`. Boundary distance: of the boundary
+// vertices to the isosurface of the trilinear interpolant, in voxels, by isosurface_distance (the
+// measure of `octomesh tet --report`'s boundary_distance), with the count beyond 0.5 voxel.
 //
 // aal: every label region of a label image (default the AAL atlas, 116 labels). CGAL: the
 // labeled-image domain (Labeled_mesh_domain_3::create_labeled_image_mesh_domain, labels
@@ -81,6 +82,7 @@ struct Row {
   std::int64_t tets = 0;
   double min_dihedral = 0, max_dihedral = 0, share_under_10 = 0;
   double mean_distance = 0, max_distance = 0;
+  std::int64_t beyond_half = 0;  // boundary (interface) vertices farther than 0.5 voxel
 };
 
 // Min / max dihedral angle and the share under 10 degrees of tets given by corner positions (mm).
@@ -99,17 +101,27 @@ void measure_tets(const std::vector<std::array<Vec3, 4>>& tets, Row* row) {
   row->share_under_10 = tets.empty() ? 0.0 : static_cast<double>(under) / tets.size();
 }
 
-// Boundary vertices (index coordinates) to the isosurface, first order.
+// Boundary vertices (index coordinates) to the isosurface, in voxels: isosurface_distance of
+// hexmesh/hexahedralize.h, the measure `octomesh tet --report` writes as boundary_distance (the
+// distance to a point found on the trilinear isosurface: an upper bound of the true distance).
+// The first-order estimate |f - iso| / |grad f| used before is no bound: on ch2bet's uniform tets
+// before improvement it gave max 1.86 voxel (109 beyond 0.5) where this gives 0.80 (205 beyond):
+// larger where the interpolant's gradient is small, smaller elsewhere.
 void measure_iso(const std::vector<Vec3>& boundary, const GridField& field, double iso, Row* row) {
+  const SurfaceDistance distance = isosurface_distance(field, iso);
+  const GridGeometry& g = field.geometry();
+  const double voxel = g.spacing.minCoeff();
   double sum = 0, worst = 0;
+  std::int64_t beyond = 0;
   for (const Vec3& p : boundary) {
-    const double d =
-        std::abs(field.value(p) - iso) / std::max(field.gradient(p).norm(), 1e-12);
+    const double d = distance(g.to_physical(p)) / voxel;
     sum += d;
     worst = std::max(worst, d);
+    beyond += d > 0.5;
   }
   row->mean_distance = boundary.empty() ? 0.0 : sum / boundary.size();
   row->max_distance = worst;
+  row->beyond_half = beyond;
 }
 
 // A vertex (index coordinates) of a face between labels a and b (0: background or outside).
@@ -159,13 +171,16 @@ double label_pair_distance(const Volume& labels, const PairVertex& v) {
 
 void measure_labels(const std::vector<PairVertex>& vertices, const Volume& labels, Row* row) {
   double sum = 0, worst = 0;
+  std::int64_t beyond = 0;
   for (const PairVertex& v : vertices) {
     const double d = label_pair_distance(labels, v);
     sum += d;
     worst = std::max(worst, d);
+    beyond += d > 0.5;
   }
   row->mean_distance = vertices.empty() ? 0.0 : sum / vertices.size();
   row->max_distance = worst;
+  row->beyond_half = beyond;
 }
 
 // CGAL's image of the samples (float values, or int32 labels).
@@ -258,8 +273,16 @@ Row run_octomesh(const GridField& field, double iso, bool adaptive, bool improve
   Mesh mesh = tetrahedralize(field, o);
   const double t1 = now();
   if (improve) {
+    // The options of `octomesh tet` inside an isosurface (apps/cmd_tet.cpp): fitting beyond 0.1
+    // voxel, caps and boundary edges within half a voxel, clusters under 0.1 voxel, the
+    // worst-angle ascent under 15 degrees.
     TetImproveOptions io;
     io.project = isosurface_projector(field, iso);
+    const double voxel = field.geometry().spacing.minCoeff();
+    io.fit_distance = 0.1 * voxel;
+    io.surface_tolerance = 0.5 * voxel;
+    io.cluster_length = 0.1 * voxel;
+    io.optimise_below = 15.0;
     *st = improve_tets(mesh, io);
   }
   const double t2 = now();
@@ -367,7 +390,8 @@ int main(int argc, char** argv) {
 #endif
     );
     std::printf("| method | seconds (of which improve) | CPU s | tets | tets/s | tets/CPU s | min "
-                "dihedral | max dihedral | tets < 10 deg | %s, mean / max (voxel) | tets/s vs "
+                "dihedral | max dihedral | tets < 10 deg | %s, mean / max (voxel), beyond 0.5 | "
+                "tets/s vs "
                 "CGAL (wall / CPU) |\n",
                 labels ? "boundary + interfaces to the voxel faces of their label pair"
                        : "boundary to iso");
@@ -382,11 +406,11 @@ int main(int argc, char** argv) {
                               std::to_string(cpu_rate / cgal_cpu_rate).substr(0, 5) + "x"
                         : "-";
       std::printf("| %s | %.2f (%.2f) | %.2f | %lld | %.0f k | %.0f k | %.2f | %.2f | %.3f %% | "
-                  "%.3f / %.3f | %s |\n",
+                  "%.3f / %.3f, %lld | %s |\n",
                   r.method.c_str(), r.seconds, r.seconds_improve, r.cpu,
                   static_cast<long long>(r.tets), rate / 1e3, cpu_rate / 1e3, r.min_dihedral,
                   r.max_dihedral, 100.0 * r.share_under_10, r.mean_distance, r.max_distance,
-                  vs.c_str());
+                  static_cast<long long>(r.beyond_half), vs.c_str());
       std::fflush(stdout);
     };
     if (!skip_cgal) {
