@@ -1,6 +1,7 @@
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
+#include <ctime>
 #include <map>
 #include <vector>
 
@@ -88,7 +89,10 @@ void run_tet_labels(const TetLabelsRun& run, Report& report) {
     PhaseTimer t(report, "improve");
     // Interface vertices are tagged kTagInterface (fixed) and no operation joins two materials;
     // with no projection the boundary vertices stay too: the label surface is kept exactly.
-    const TetImproveStats s = improve_tets(mesh, TetImproveOptions{});
+    // The label options (tetmesh/label_tets.h): the tets under 15 degrees are worked on.
+    const std::clock_t cpu0 = std::clock();
+    const TetImproveStats s = improve_tets(mesh, label_improve_options());
+    const double cpu_seconds = static_cast<double>(std::clock() - cpu0) / CLOCKS_PER_SEC;
     report.json()["improve"] = {{"moves", s.moves},
                                 {"edge_removals", s.edge_removals},
                                 {"face_swaps", s.face_swaps},
@@ -101,7 +105,9 @@ void run_tet_labels(const TetLabelsRun& run, Report& report) {
                                 {"min_mean_ratio_before", s.min_mean_ratio_before},
                                 {"min_mean_ratio_after", s.min_mean_ratio_after},
                                 {"min_dihedral_before", s.min_dihedral_before},
-                                {"min_dihedral_after", s.min_dihedral_after}};
+                                {"min_dihedral_after", s.min_dihedral_after},
+                                // Process CPU time of the improvement (all threads).
+                                {"cpu_seconds", cpu_seconds}};
   }
   {
     PhaseTimer t(report, "quality");

@@ -11,11 +11,11 @@
 // aal: every label region of a label image (default the AAL atlas, 116 labels). CGAL: the
 // labeled-image domain (Labeled_mesh_domain_3::create_labeled_image_mesh_domain, labels
 // interpolated as CGAL does, background 0 outside). octomesh: tetrahedralize_labels then
-// improve_tets with the label surface fixed, as `octomesh tet --labels` runs them. Interface
-// distance: for every vertex of a face between two materials (or a material and the outside)
-// and that face's label pair {a, b}, the distance (voxels) to the nearest place where a voxel of
-// label a touches one of label b (a common face, edge or corner of the two voxel cubes; outside
-// the image = 0), searched within 3 voxels (farther counts as 3).
+// improve_tets with the label surface fixed and label_improve_options(), as `octomesh tet
+// --labels` runs them. Interface distance: for every vertex of a face between two materials (or
+// a material and the outside) and that face's label pair {a, b}, the distance (voxels) to the
+// nearest place where a voxel of label a touches one of label b (a common face, edge or corner
+// of the two voxel cubes; outside the image = 0), searched within 3 voxels (farther counts as 3).
 //
 // Both: CGAL criteria of ../shared/ANCHORS.md (facet angle 30, facet size, facet distance 0.5
 // mm, radius-edge 3, cell size; --cgal-size, default 3 mm), make_mesh_3 then perturb_mesh_3 and
@@ -310,7 +310,7 @@ Row run_octomesh_labels(const Volume& volume, bool improve, TetImproveStats* st)
   const double t0 = now(), c0 = cpu_now();
   Mesh mesh = tetrahedralize_labels(volume, {}, nullptr, &surface);
   const double t1 = now();
-  if (improve) *st = improve_tets(mesh, TetImproveOptions{});
+  if (improve) *st = improve_tets(mesh, label_improve_options());
   const double t2 = now();
   row.cpu = cpu_now() - c0;
   row.seconds = t2 - t0;

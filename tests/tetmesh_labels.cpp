@@ -16,8 +16,10 @@
 #include <cstdint>
 #include <functional>
 #include <iostream>
+#include <limits>
 #include <map>
 #include <random>
+#include <set>
 #include <vector>
 
 #include <tbb/global_control.h>
@@ -332,7 +334,113 @@ TEST(TetmeshLabels, ImprovementKeepsInterfaces) {
   std::cout << "improvement: min dihedral " << s.min_dihedral_before << " -> "
             << s.min_dihedral_after << " deg, " << s.tets_before << " -> " << s.tets_after
             << " tets\n";
+  // The options of `tet --labels` (the tets under 15 degrees only): the same guarantees.
+  Mesh relaxed = tetrahedralize_labels(v);
+  const TetImproveStats r = improve_tets(relaxed, label_improve_options());
+  const Checked after_relaxed = check_label_tets(relaxed, surface);
+  EXPECT_GE(r.min_dihedral_after, r.min_dihedral_before);
+  EXPECT_GE(r.min_dihedral_after, 10.0);
+  for (const auto& [m, vol] : before.volume) EXPECT_NEAR(after_relaxed.volume.at(m), vol, 1e-9 * vol);
+  std::cout << "label options: min dihedral " << r.min_dihedral_before << " -> "
+            << r.min_dihedral_after << " deg, " << r.tets_before << " -> " << r.tets_after
+            << " tets\n";
 }
+
+// Distance from p to the nearest of the triangles of surface point v (at their positions in
+// `surface`).
+double star_distance(const Mesh& surface, std::int32_t v, const Vec3& p) {
+  double best = std::numeric_limits<double>::infinity();
+  for (size_t t = 0; t < surface.tris.size(); ++t) {
+    const auto& c = surface.tris.cells[t];
+    if (c[0] != v && c[1] != v && c[2] != v) continue;
+    // Sample the triangle finely enough for a test bound: the exact nearest point comes from the
+    // projector, this only checks it (barycentric grid of step 1/64, then the plane distance).
+    const Vec3& a = surface.points[static_cast<size_t>(c[0])];
+    const Vec3& b = surface.points[static_cast<size_t>(c[1])];
+    const Vec3& cc = surface.points[static_cast<size_t>(c[2])];
+    const Vec3 n = (b - a).cross(cc - a);
+    if (!(n.norm() > 0.0)) continue;
+    // p's projection into the plane, inside the triangle (barycentric coordinates >= -1e-9)?
+    const Vec3 q = p - n.dot(p - a) / n.squaredNorm() * n;
+    const double area = n.norm();
+    const double u = (b - q).cross(cc - q).dot(n) / (area * area),
+                 w = (cc - q).cross(a - q).dot(n) / (area * area);
+    if (u >= -1e-9 && w >= -1e-9 && u + w <= 1.0 + 1e-9) best = std::min(best, (p - q).norm());
+    // ... or on its edges.
+    for (const auto& [x, y] : {std::pair<Vec3, Vec3>{a, b}, {b, cc}, {cc, a}}) {
+      const double s = std::clamp((p - x).dot(y - x) / (y - x).squaredNorm(), 0.0, 1.0);
+      best = std::min(best, (p - (x + s * (y - x))).norm());
+    }
+  }
+  return best;
+}
+
+// Surface points whose triangles separate more than one pair of sides (junctions).
+std::vector<char> junction_points(const Mesh& surface) {
+  std::vector<std::set<std::pair<std::int32_t, std::int32_t>>> pairs(surface.points.size());
+  for (size_t t = 0; t < surface.tris.size(); ++t) {
+    const std::int32_t a = surface.tris.material[t], b = surface.tris.other_material[t];
+    for (std::int32_t v : surface.tris.cells[t])
+      pairs[static_cast<size_t>(v)].insert(std::minmax(a, b));
+  }
+  std::vector<char> out(surface.points.size());
+  for (size_t v = 0; v < out.size(); ++v) out[v] = pairs[v].size() > 1;
+  return out;
+}
+
+TEST(TetmeshLabels, SheetProjectorMapsOntoTheStarOfItsSheet) {
+  // The split box: the interface between labels 5 and 8 is the plane at i = 13.5 (index), the
+  // rest the box's boundary. A point on the interface sheet only, pushed off the plane by 0.3
+  // voxel, comes back onto it within its star (points whose triangles all lie in the plane);
+  // points on two sheets (where the interface meets the boundary) and the interior points are
+  // refused.
+  const Volume v = label_volume(30, 26, 22, [](int i, int j, int k) {
+    if (i < 3 || i >= 27 || j < 3 || j >= 23 || k < 3 || k >= 19) return 0;
+    return i < 14 ? 5 : 8;
+  });
+  Mesh surface;
+  const Mesh mesh = tetrahedralize_labels(v, {}, nullptr, &surface);
+  const auto project = label_sheet_projector(surface);
+  const std::vector<char> junction = junction_points(surface);
+  const double plane = kOrigin[0] + 13.5;
+  // Points whose triangles all lie in the plane.
+  std::vector<char> flat(surface.points.size(), 1);
+  for (const auto& t : surface.tris.cells) {
+    bool in = true;
+    for (std::int32_t w : t)
+      in = in && std::fabs(surface.points[static_cast<size_t>(w)][0] - plane) < 1e-9;
+    if (!in)
+      for (std::int32_t w : t) flat[static_cast<size_t>(w)] = 0;
+  }
+  std::int64_t on_plane = 0, refused = 0;
+  for (size_t p = 0; p < surface.points.size(); ++p) {
+    const Vec3& x = surface.points[p];
+    const auto id = static_cast<std::int32_t>(p);
+    Vec3 out(0, 0, 0);
+    if (junction[p]) {
+      EXPECT_FALSE(project(id, x, &out)) << "point " << p;
+      ++refused;
+      continue;
+    }
+    // Back onto itself, exactly.
+    ASSERT_TRUE(project(id, x, &out));
+    EXPECT_LT((out - x).norm(), 1e-12);
+    if (!flat[p]) continue;  // a boundary point, or next to where the plane meets the boundary
+    ++on_plane;
+    const Vec3 off = x + Vec3(0.3, 0.2, -0.1);
+    ASSERT_TRUE(project(id, off, &out));
+    EXPECT_NEAR(out[0], plane, 1e-9);
+    EXPECT_LT(star_distance(surface, id, out), 1e-9);
+    // The nearest point of the star: no nearer point on it.
+    EXPECT_LE((out - off).norm(), star_distance(surface, id, off) + 1e-9);
+  }
+  EXPECT_GT(on_plane, 100);
+  EXPECT_GT(refused, 0);
+  Vec3 out;
+  EXPECT_FALSE(project(static_cast<std::int32_t>(surface.points.size()), mesh.points.back(), &out));
+  EXPECT_FALSE(project(-1, mesh.points.front(), &out));
+}
+
 
 std::vector<std::int32_t> labels_present_in(const Volume& v) {
   std::vector<std::int32_t> l;

@@ -864,4 +864,99 @@ Mesh tetrahedralize_labels(const Volume& volume, const LabelTetOptions& options,
   return mesh;
 }
 
+
+namespace {
+
+// The point of triangle (a, b, c) nearest to p: by the Voronoi regions of its corners and edges
+// (barycentric tests), else the projection into its plane.
+Vec3 nearest_on_triangle(const Vec3& p, const Vec3& a, const Vec3& b, const Vec3& c) {
+  const Vec3 ab = b - a, ac = c - a, ap = p - a;
+  const double d1 = ab.dot(ap), d2 = ac.dot(ap);
+  if (d1 <= 0.0 && d2 <= 0.0) return a;
+  const Vec3 bp = p - b;
+  const double d3 = ab.dot(bp), d4 = ac.dot(bp);
+  if (d3 >= 0.0 && d4 <= d3) return b;
+  const double vc = d1 * d4 - d3 * d2;
+  if (vc <= 0.0 && d1 >= 0.0 && d3 <= 0.0) return a + (d1 / (d1 - d3)) * ab;
+  const Vec3 cp = p - c;
+  const double d5 = ab.dot(cp), d6 = ac.dot(cp);
+  if (d6 >= 0.0 && d5 <= d6) return c;
+  const double vb = d5 * d2 - d1 * d6;
+  if (vb <= 0.0 && d2 >= 0.0 && d6 <= 0.0) return a + (d2 / (d2 - d6)) * ac;
+  const double va = d3 * d6 - d5 * d4;
+  if (va <= 0.0 && d4 - d3 >= 0.0 && d5 - d6 >= 0.0)
+    return b + ((d4 - d3) / ((d4 - d3) + (d5 - d6))) * (c - b);
+  const double sum = va + vb + vc;
+  if (!(sum > 0.0)) return a;  // degenerate triangle
+  return a + (vb / sum) * ab + (vc / sum) * ac;
+}
+
+}  // namespace
+
+TetImproveOptions label_improve_options() {
+  TetImproveOptions o;
+  o.target_dihedral = 15.0;
+  o.target_mean_ratio = 0.2;
+  o.optimise_below = 15.0;
+  return o;
+}
+
+std::function<bool(std::int32_t, const Vec3&, Vec3*)> label_sheet_projector(const Mesh& surface) {
+  struct Data {
+    std::vector<Vec3> points;
+    std::vector<std::array<std::int32_t, 3>> tris;
+    std::vector<std::int64_t> first;     // CSR: the triangles of point v are at first[v] ..
+    std::vector<std::int32_t> star;      //   first[v + 1] - 1 of `star`
+    std::vector<char> one_sheet;         // all of v's triangles separate the same two sides
+  };
+  auto d = std::make_shared<Data>();
+  const size_t n = surface.points.size(), nt = surface.tris.size();
+  d->points = surface.points;
+  d->tris = surface.tris.cells;
+  const bool tagged = surface.tris.material.size() == nt && surface.tris.other_material.size() == nt;
+  // The two sides of a triangle, ordered; unset (no triangle yet) and mixed are marked apart.
+  constexpr std::int64_t kUnset = std::numeric_limits<std::int64_t>::min();
+  constexpr std::int64_t kMixed = kUnset + 1;
+  std::vector<std::int64_t> sides(n, kUnset);
+  std::vector<std::int64_t> count(n + 1, 0);
+  for (size_t t = 0; t < nt; ++t) {
+    std::int64_t a = tagged ? surface.tris.material[t] : 0;
+    std::int64_t b = tagged ? surface.tris.other_material[t] : 0;
+    if (a > b) std::swap(a, b);
+    const std::int64_t key = (a + (std::int64_t{1} << 31)) << 32 | (b + (std::int64_t{1} << 31));
+    for (std::int32_t v : surface.tris.cells[t]) {
+      auto& s = sides[static_cast<size_t>(v)];
+      s = s == kUnset || s == key ? key : kMixed;
+      ++count[static_cast<size_t>(v) + 1];
+    }
+  }
+  for (size_t v = 0; v < n; ++v) count[v + 1] += count[v];
+  d->first = count;
+  d->star.resize(static_cast<size_t>(count[n]));
+  for (size_t t = 0; t < nt; ++t)
+    for (std::int32_t v : surface.tris.cells[t])
+      d->star[static_cast<size_t>(count[static_cast<size_t>(v)]++)] = static_cast<std::int32_t>(t);
+  d->one_sheet.resize(n);
+  for (size_t v = 0; v < n; ++v) d->one_sheet[v] = sides[v] != kUnset && sides[v] != kMixed;
+  return [d](std::int32_t v, const Vec3& p, Vec3* out) -> bool {
+    if (v < 0 || static_cast<size_t>(v) >= d->one_sheet.size() ||
+        !d->one_sheet[static_cast<size_t>(v)])
+      return false;
+    double best = std::numeric_limits<double>::infinity();
+    for (std::int64_t k = d->first[static_cast<size_t>(v)]; k < d->first[static_cast<size_t>(v) + 1];
+         ++k) {
+      const auto& t = d->tris[static_cast<size_t>(d->star[static_cast<size_t>(k)])];
+      const Vec3 q = nearest_on_triangle(p, d->points[static_cast<size_t>(t[0])],
+                                         d->points[static_cast<size_t>(t[1])],
+                                         d->points[static_cast<size_t>(t[2])]);
+      const double dist = (q - p).squaredNorm();
+      if (dist < best) {
+        best = dist;
+        *out = q;
+      }
+    }
+    return best < std::numeric_limits<double>::infinity();
+  };
+}
+
 }  // namespace octomesh

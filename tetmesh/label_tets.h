@@ -34,9 +34,11 @@
 #pragma once
 
 #include <cstdint>
+#include <functional>
 #include <vector>
 
 #include "mesh/mesh.h"
+#include "quality/tet_improve.h"
 #include "volumes/volume.h"
 
 namespace octomesh {
@@ -76,5 +78,25 @@ struct LabelTetStats {
 /// `stats` may be null.
 Mesh tetrahedralize_labels(const Volume& volume, const LabelTetOptions& options = {},
                            LabelTetStats* stats = nullptr, Mesh* surface = nullptr);
+
+/// The improvement options of `octomesh tet --labels` and of tet_bench's label rows: only the
+/// tets under 15 degrees (or a mean ratio under 0.2) are worked on, the worst-angle ascent under
+/// 15 degrees. The label tets start at 10.05 degrees on the AAL atlas with most tets between 20
+/// and 45; improve_tets' default targets (30 degrees, 0.4) put a large share of them in its
+/// sub-mesh each round: on AAL labels 1 and 3 (783,318 tets; user CPU over the run without
+/// improvement, under load) the default took 20 s for a minimum of 14.96 degrees, these 1.3 s
+/// for 13.81 (a 20 degree target: 2.5 s, 14.44).
+TetImproveOptions label_improve_options();
+
+/// Per-vertex projector for improve_tets' `project_vertex` (quality/tet_improve.h) over a mesh
+/// made by tetrahedralize_labels, from the label surface it returned (`surface`, whose points are
+/// the mesh's first points, same ids). A surface point whose triangles all separate the same two
+/// sides (two labels, or a label and the background) is mapped to the nearest point of its own
+/// triangles at their positions before improvement (its star on that sheet): it slides within the
+/// piecewise-linear interface (or boundary) of the label contour, so the labels' volumes change
+/// only where the new triangles cut across a bend of that star. False for the other points
+/// (junctions of three sides, interior points) and for ids past the surface. The data is copied:
+/// `surface` need not outlive the projector, which may be called from several threads.
+std::function<bool(std::int32_t, const Vec3&, Vec3*)> label_sheet_projector(const Mesh& surface);
 
 }  // namespace octomesh
