@@ -16,6 +16,7 @@
 
 #include "contour/adaptive_dc.h"
 #include "contour/surface.h"
+#include "contour/surface_collapse.h"
 #include "contour/surface_error.h"
 #include "quality/self_intersection.h"
 #include "quality/validate.h"
@@ -40,10 +41,11 @@ void report(const char* name, const Mesh& m, const GridField& truth, double iso,
               static_cast<long long>(c.components), c.closed_manifold() && c.oriented() ? 1 : 0,
               si.pairs, e.median, e.max, secs);
   if (st != nullptr)
-    std::printf("  leaves %lld repair %d/%lld distance %d/%lld reverted %lld",
+    std::printf("  leaves %lld repair %d/%lld distance %d/%lld intersection %d/%lld reverted %lld",
                 static_cast<long long>(st->leaves), st->repair_rounds,
                 static_cast<long long>(st->repaired_leaves), st->distance_rounds,
-                static_cast<long long>(st->distance_leaves),
+                static_cast<long long>(st->distance_leaves), st->intersection_rounds,
+                static_cast<long long>(st->intersection_leaves),
                 static_cast<long long>(st->reverted_vertices));
   std::printf("\n");
   if (st != nullptr) {
@@ -69,6 +71,27 @@ void report(const char* name, const Mesh& m, const GridField& truth, double iso,
       if (st->surface_leaves_per_level[l] > 0)
         std::printf(" L%zu %lld", l, static_cast<long long>(st->surface_leaves_per_level[l]));
     std::printf("\n");
+  }
+  if (const char* near = std::getenv("SWEEP_NEAR")) {
+    // SWEEP_NEAR=x,y,z: the faces with a corner within 2 voxels of that point (index coordinates).
+    Vec3 at;
+    if (std::sscanf(near, "%lf,%lf,%lf", &at[0], &at[1], &at[2]) == 3) {
+      for (size_t f = 0; f < m.tris.size(); ++f) {
+        const auto& t = m.tris.cells[f];
+        bool close = false;
+        for (int k = 0; k < 3; ++k)
+          close = close || (truth.geometry().to_index(m.points[t[k]]) - at).norm() < 2.0;
+        if (!close) continue;
+        const Vec3 g = truth.geometry().to_index((m.points[t[0]] + m.points[t[1]] + m.points[t[2]]) / 3.0);
+        std::printf("   face %zu centroid (%.3f %.3f %.3f: %.3f)", f, g.x(), g.y(), g.z(),
+                    distance_to_isosurface(truth, iso, g));
+        for (int k = 0; k < 3; ++k) {
+          const Vec3 q = truth.geometry().to_index(m.points[t[k]]);
+          std::printf(" (%.2f %.2f %.2f)", q.x(), q.y(), q.z());
+        }
+        std::printf("\n");
+      }
+    }
   }
   if (std::getenv("SWEEP_WORST") != nullptr) {
     double worst = 0;
@@ -134,6 +157,68 @@ void report(const char* name, const Mesh& m, const GridField& truth, double iso,
   std::fflush(stdout);
 }
 
+// The nearest point of the other sign than p on the lattice of step 1/64 voxel aligned with the
+// grid (so grid planes, edges and vertices are sampled exactly) within `radius` of p: a
+// reference for the distance to {f >= iso}'s boundary good to about 0.014 voxel.
+double dense_distance(const GridField& f, double iso, const Vec3& p, double radius) {
+  const bool in = f.value(p) >= iso;
+  const int n = 64;
+  double best = 1e9;
+  const Vec3 lo = (p - Vec3::Constant(radius)) * n, hi = (p + Vec3::Constant(radius)) * n;
+  for (long k = static_cast<long>(std::floor(lo.z())); k <= static_cast<long>(std::ceil(hi.z())); ++k)
+    for (long j = static_cast<long>(std::floor(lo.y())); j <= static_cast<long>(std::ceil(hi.y())); ++j)
+      for (long i = static_cast<long>(std::floor(lo.x())); i <= static_cast<long>(std::ceil(hi.x())); ++i) {
+        const Vec3 q(double(i) / n, double(j) / n, double(k) / n);
+        const double d = (q - p).norm();
+        if (d >= best) continue;
+        bool on = true;
+        for (int a = 0; a < 3; ++a)
+          on = on && q[a] >= 0.0 && q[a] <= double(f.geometry().dims[static_cast<size_t>(a)] - 1);
+        const bool qin = on && f.value(q) >= iso;
+        if (qin != in) best = d;
+      }
+  return best;
+}
+
+// SWEEP_PAIRS=1 (collapse 0): each intersecting face pair with its corners' index coordinates
+// and the level and origin of the leaf each corner belongs to.
+void list_pairs(const Mesh& m, const AdaptiveSurfaceMap& map, const GridField& field) {
+  const Octree& tree = *map.tree;
+  std::vector<std::int64_t> leaf_of(m.points.size(), -1);
+  std::vector<int> sheets(m.points.size(), 0);
+  for (std::size_t i = 0; i < tree.leaf_count(); ++i) {
+    const std::int32_t s = map.leaf_slot[i];
+    if (s < 0) continue;
+    const auto n = map.surfaces[static_cast<std::size_t>(s)].vertices.size();
+    for (std::size_t k = 0; k < n; ++k) {
+      leaf_of[static_cast<std::size_t>(map.first_vertex[static_cast<std::size_t>(s)]) + k] =
+          static_cast<std::int64_t>(i);
+      sheets[static_cast<std::size_t>(map.first_vertex[static_cast<std::size_t>(s)]) + k] =
+          static_cast<int>(n);
+    }
+  }
+  const SelfIntersection si = find_self_intersections(m, 64);
+  for (const auto& [f, g] : si.examples) {
+    std::printf("  pair %d %d\n", f, g);
+    for (const int h : {f, g}) {
+      const auto& t = m.tris.cells[static_cast<std::size_t>(h)];
+      std::printf("   face %d:", h);
+      for (const std::int32_t v : t) {
+        const Vec3 p = field.geometry().to_index(m.points[static_cast<std::size_t>(v)]);
+        const std::int64_t l = leaf_of[static_cast<std::size_t>(v)];
+        const Index3 o = l >= 0 ? tree.leaf_origin(static_cast<std::size_t>(l)) : Index3{0, 0, 0};
+        std::printf(" v%d (%.3f %.3f %.3f) L%d@%lld,%lld,%lld/%d", v, p.x(), p.y(), p.z(),
+                    l >= 0 ? tree.leaf_level(static_cast<std::size_t>(l)) : -1,
+                    static_cast<long long>(o[0] - kOctreeOffset),
+                    static_cast<long long>(o[1] - kOctreeOffset),
+                    static_cast<long long>(o[2] - kOctreeOffset), sheets[static_cast<std::size_t>(v)]);
+      }
+      std::printf("\n");
+    }
+  }
+  std::fflush(stdout);
+}
+
 }  // namespace
 }  // namespace octomesh
 
@@ -156,6 +241,9 @@ int main(int argc, char** argv) {
   app.add_option("--collapse-tol", collapse_tol);
   app.add_flag("--implicit", implicit, "mesh the implicit function itself (not its samples)");
   app.add_flag("--no-uniform", no_uniform);
+  std::vector<double> probe;
+  app.add_option("--probe", probe, "x,y,z (index coordinates): print the distances there and exit")
+      ->delimiter(',');
   CLI11_PARSE(app, argc, argv);
   try {
     Volume vol;
@@ -175,6 +263,13 @@ int main(int argc, char** argv) {
       field = std::make_unique<VolumeField>(vol);
     }
     const GridField& t = truth ? *truth : *field;
+    if (probe.size() == 3) {
+      const Vec3 p(probe[0], probe[1], probe[2]);
+      std::printf("value %.4f surface_error %.4f collapse bound %.4f dense %.4f\n", t.value(p),
+                  distance_to_isosurface(t, iso, p), isosurface_distance_bound(t, iso, p, 2.0),
+                  dense_distance(t, iso, p, 1.0));
+      return 0;
+    }
     std::size_t uniform_tris = 0;
     if (!no_uniform) {
       const auto t0 = Clock::now();
@@ -196,10 +291,14 @@ int main(int argc, char** argv) {
       o.octree.error = kind == "qef" ? OctreeOptions::Error::kQefResidual
                                      : OctreeOptions::Error::kFeatureSensitive;
       AdaptiveStats st;
+      AdaptiveSurfaceMap map;
+      const bool pairs = std::getenv("SWEEP_PAIRS") != nullptr && collapse_tol == 0.0;
       const auto t0 = Clock::now();
-      const Mesh m = adaptive_dual_contour(*field, o, &st);
+      const Mesh m = pairs ? adaptive_dual_contour(*field, o, &st, &map)
+                           : adaptive_dual_contour(*field, o, &st);
       const double s = std::chrono::duration<double>(Clock::now() - t0).count();
       report(("tol " + item).c_str(), m, t, iso, s, uniform_tris, &st);
+      if (pairs) list_pairs(m, map, *field);
     }
   } catch (const std::exception& e) {
     std::cerr << "adaptive_sweep: " << e.what() << "\n";

@@ -15,6 +15,7 @@
 
 #include "common/errors.h"
 #include "common/tolerances.h"
+#include "quality/self_intersection.h"
 
 namespace octomesh {
 
@@ -380,15 +381,17 @@ Mesh adaptive_dual_contour(const GridField& field, const SurfaceOptions& options
     t0 = Clock::now();
     const std::vector<std::int32_t> bad = bad_vertices(faces, vertex_count);
     local.seconds_check += seconds_since(t0);
+    auto coarse = [&](std::int32_t v) {
+      return tree.leaf_level(static_cast<size_t>(owner[static_cast<size_t>(v)])) <
+             tree.voxel_level();
+    };
+    std::vector<std::size_t> split;
+    bool by_intersection = false;
     if (bad.empty() && round < kMaxRepairRounds && options.split_far_leaves &&
         options.octree.distance_tol > 0.0) {
       // Coarse leaves whose vertex or one of whose faces' centroids is beyond distance_tol.
       t0 = Clock::now();
       const double tol = options.octree.distance_tol;
-      auto coarse = [&](std::int32_t v) {
-        return tree.leaf_level(static_cast<size_t>(owner[static_cast<size_t>(v)])) <
-               tree.voxel_level();
-      };
       std::vector<char> far_vertex(vertex_count, 0), far_face(faces.size(), 0);
       tbb::parallel_for(size_t{0}, vertex_count, [&](size_t v) {
         if (coarse(static_cast<std::int32_t>(v)) &&
@@ -408,7 +411,6 @@ Mesh adaptive_dual_contour(const GridField& field, const SurfaceOptions& options
             !(isosurface_distance_bound(field, options.iso, c / n, tol) <= tol))
           far_face[f] = 1;
       });
-      std::vector<std::size_t> split;
       for (size_t v = 0; v < vertex_count; ++v)
         if (far_vertex[v]) split.push_back(static_cast<size_t>(owner[v]));
       for (size_t f = 0; f < faces.size(); ++f) {
@@ -418,17 +420,58 @@ Mesh adaptive_dual_contour(const GridField& field, const SurfaceOptions& options
           if (coarse(v)) split.push_back(static_cast<size_t>(owner[static_cast<size_t>(v)]));
         }
       }
+      local.seconds_check += seconds_since(t0);
+      if (!split.empty()) ++local.distance_rounds;
+    }
+    if (bad.empty() && split.empty() && round < kMaxRepairRounds) {
+      // Once the distance rule is met: coarse leaves owning a corner of two faces that intersect
+      // (exact test) are split, since finer leaves follow the surface more closely; pairs among
+      // voxel leaves stay.
+      t0 = Clock::now();
+      Mesh tri_mesh;
+      tri_mesh.points = points;
+      std::vector<std::int32_t> face_of;  // triangle -> face
+      for (size_t f = 0; f < faces.size(); ++f) {
+        const std::int32_t* c = faces.corner.data() + faces.start[f];
+        if (faces.start[f + 1] - faces.start[f] == 3) {
+          tri_mesh.tris.add({c[0], c[1], c[2]});
+          face_of.push_back(static_cast<std::int32_t>(f));
+        } else {
+          // Quads (options.quads): both splits, so either way of triangulating them is tested.
+          for (const std::array<std::int32_t, 3>& t :
+               {std::array<std::int32_t, 3>{c[0], c[1], c[2]}, {c[0], c[2], c[3]},
+                {c[0], c[1], c[3]}, {c[1], c[2], c[3]}}) {
+            tri_mesh.tris.add(t);
+            face_of.push_back(static_cast<std::int32_t>(f));
+          }
+        }
+      }
+      const SelfIntersection si = find_self_intersections(tri_mesh, std::size_t{1} << 20);
+      for (const auto& [a, b] : si.examples) {
+        const std::int32_t fa = face_of[static_cast<size_t>(a)];
+        const std::int32_t fb = face_of[static_cast<size_t>(b)];
+        if (fa == fb) continue;  // the two splits of one quad
+        for (const std::int32_t f : {fa, fb}) {
+          const size_t g = static_cast<size_t>(f);
+          for (int k = faces.start[g]; k < faces.start[g + 1]; ++k) {
+            const std::int32_t v = faces.corner[static_cast<size_t>(k)];
+            if (coarse(v)) split.push_back(static_cast<size_t>(owner[static_cast<size_t>(v)]));
+          }
+        }
+      }
+      local.seconds_check += seconds_since(t0);
+      if (!split.empty()) ++local.intersection_rounds;
+      by_intersection = true;
+    }
+    if (!split.empty()) {
       std::sort(split.begin(), split.end());
       split.erase(std::unique(split.begin(), split.end()), split.end());
-      local.seconds_check += seconds_since(t0);
-      if (!split.empty()) {
-        ++local.distance_rounds;
-        local.distance_leaves += static_cast<std::int64_t>(split.size());
-        t0 = Clock::now();
-        tree.refine(split);
-        local.seconds_repair += seconds_since(t0);
-        continue;
-      }
+      (by_intersection ? local.intersection_leaves : local.distance_leaves) +=
+          static_cast<std::int64_t>(split.size());
+      t0 = Clock::now();
+      tree.refine(split);
+      local.seconds_repair += seconds_since(t0);
+      continue;
     }
     if (bad.empty() || round >= kMaxRepairRounds) {
       if (!bad.empty()) {
@@ -455,7 +498,6 @@ Mesh adaptive_dual_contour(const GridField& field, const SurfaceOptions& options
     }
 
     // Split the leaf of each bad vertex; at the voxel level, the coarser leaves around it.
-    std::vector<std::size_t> split;
     std::unordered_set<std::int32_t> bad_set(bad.begin(), bad.end());
     for (std::int32_t v : bad) {
       const size_t l = static_cast<size_t>(owner[static_cast<size_t>(v)]);

@@ -28,6 +28,8 @@ struct AdaptiveStats {
   std::int64_t flipped_faces = 0;      // voxel faces decided against the asymptotic decider
   int distance_rounds = 0;             // rounds that split leaves of faces beyond distance_tol
   std::int64_t distance_leaves = 0;    // leaves split by those rounds
+  int intersection_rounds = 0;         // rounds that split coarse leaves of intersecting faces
+  std::int64_t intersection_leaves = 0;  // leaves split by those rounds
   std::array<std::int64_t, kOctreeMaxLevel + 1> surface_leaves_per_level{};
   OctreeStats octree;  // of the final octree
   // Seconds (wall clock), summed over the repair rounds.
@@ -57,6 +59,9 @@ struct AdaptiveStats {
 /// lies further than distance_tol from the isosurface (isosurface_distance_bound) is split and
 /// the surface rebuilt, so every such sample of the result within distance_tol comes from voxel
 /// leaves only.
+/// Then a leaf coarser than the voxel level that owns a corner of two faces that intersect (the
+/// exact test of quality/self_intersection.h; quads by both of their splits) is split and the
+/// surface rebuilt, so intersecting pairs remain only among faces of voxel leaves.
 /// With options.collapse_tol > 0 (and triangles), the manifold surface is then simplified by
 /// collapse_edges (contour/surface_collapse.h) at that tolerance: vertices no longer map to
 /// leaves one to one, but topology, orientation and closedness are kept.

@@ -211,8 +211,9 @@ class Collapser {
   }
 
   // Vertices beyond the tolerance are moved onto the isosurface (or part of the way, within the
-  // tolerance) and faces whose centroid lies beyond it are split at an edge (its middle moved onto
-  // the isosurface), where the same shape and intersection tests allow; a few passes.
+  // tolerance) where no face's centroid gets further than the tolerance and than before, and
+  // faces whose centroid lies beyond it are split at an edge (its middle moved onto the
+  // isosurface), where the same shape and intersection tests allow; a few passes.
   void refit() {
     const double tol = options_.tolerance;
     for (std::size_t u = 0; u < x_.size(); ++u) {
@@ -227,6 +228,7 @@ class Collapser {
       for (const double t : {1.0, 0.75, 0.5, 0.3}) {
         const Vec3 y = from + t * (x - from);
         if (t < 1.0 && !(line_distance(g_, y, tol) <= tol)) break;
+        if (!centroids_no_further(static_cast<std::int32_t>(u), y)) continue;
         if (move_vertex(static_cast<std::int32_t>(u), y)) {
           ++stats_.refitted_vertices;
           break;
@@ -247,6 +249,36 @@ class Collapser {
       stats_.split_faces += split;
       if (split == 0) break;
     }
+  }
+
+  // The smaller of the two upper bounds of the distance to the isosurface (the lines of
+  // line_distance up to kRefitReach tolerances, and surface_error's search).
+  double distance(const Vec3& p) const {
+    const double d = line_distance(g_, p, kRefitReach * options_.tolerance);
+    return d <= options_.tolerance ? d : std::min(d, distance_to_isosurface(field_, iso_, p));
+  }
+
+  // True when moving vertex u to y leaves each of its faces' centroids within the tolerance or
+  // nearer the isosurface than the furthest of u and those centroids was before: a refit never
+  // makes the worst of the samples it changes worse.
+  bool centroids_no_further(std::int32_t u, const Vec3& y) const {
+    const double tol = options_.tolerance;
+    double worst_before = distance(x_[static_cast<size_t>(u)]);
+    std::vector<Vec3> after;
+    for (const std::int32_t k : faces_of_[static_cast<size_t>(u)]) {
+      Vec3 b = Vec3::Zero(), a = Vec3::Zero();
+      for (const std::int32_t w : tris_[static_cast<size_t>(k)]) {
+        b += x_[static_cast<size_t>(w)];
+        a += w == u ? y : x_[static_cast<size_t>(w)];
+      }
+      worst_before = std::max(worst_before, distance(b / 3.0));
+      after.push_back(a / 3.0);
+    }
+    for (const Vec3& c : after) {
+      const double d = distance(c);
+      if (!(d <= tol) && !(d < worst_before)) return false;
+    }
+    return true;
   }
 
   // Vertices of faces that intersect another face are moved (onto the isosurface near the mean
@@ -448,9 +480,9 @@ class Collapser {
   }
 
   // Splits edge k (from corner k to k + 1) of face f and the face across it at the edge's middle
-  // moved onto the isosurface, when the four faces pass the turn and intersection tests, f's two
-  // halves have their centroids within the tolerance or closer than f_distance (f's, measured
-  // up to kRefitReach tolerances), and the other face's halves stay within it if it was.
+  // moved onto the isosurface, when the four faces pass the turn and intersection tests and each
+  // face's two halves have their centroids within the tolerance or closer than 0.9 times their
+  // parent's distance (f_distance for f; distances measured up to kRefitReach tolerances).
   bool split_edge(std::int32_t f, int k, double f_distance) {
     const Tri t = tris_[static_cast<size_t>(f)];
     const double longest = (x_[static_cast<size_t>(t[static_cast<size_t>((k + 1) % 3)])] -
@@ -471,8 +503,9 @@ class Collapser {
     const Vec3 pa = x_[static_cast<size_t>(a)], pb = x_[static_cast<size_t>(b)],
                pc = x_[static_cast<size_t>(c)], pd = x_[static_cast<size_t>(d)];
     const double tol = options_.tolerance;
-    // The face across the edge may not leave the tolerance by the split.
-    const bool g_within = line_distance(g_, (pa + pb + pd) / 3.0, tol) <= tol;
+    // The face across the edge: its halves as for f, against its own distance (so a face within
+    // the tolerance stays within it, and one beyond it gets no further).
+    const double g_distance = line_distance(g_, (pa + pb + pd) / 3.0, kRefitReach * tol);
     Vec3 m = project(g_, 0.5 * (pa + pb), 0.5 * longest);
     if (!(line_distance(g_, m, tol) <= tol) &&
         !(nearest_isosurface_point(field_, iso_, 0.5 * (pa + pb), &m) &&
@@ -497,8 +530,7 @@ class Collapser {
       if (!(n.norm() > 0.0) || n.dot(parent) < kMaxTurnCos * n.norm() * parent.norm()) return false;
       const double dc =
           line_distance(g_, (nf.c[0] + nf.c[1] + nf.c[2]) / 3.0, kRefitReach * tol);
-      if (i >= 2 ? g_within && !(dc <= tol) : !(dc <= tol) && !(dc < 0.9 * f_distance))
-        return false;
+      if (!(dc <= tol) && !(dc < 0.9 * (i >= 2 ? g_distance : f_distance))) return false;
       new_faces_.push_back(nf);
     }
     x_.push_back(m);  // the candidate, for the exact test

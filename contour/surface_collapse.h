@@ -52,6 +52,10 @@ double isosurface_distance_bound(const GridField& field, double iso, const Vec3&
 ///    below a radius-ratio-like quality of 0.1 unless it was already worse), and
 ///  - creates no face that intersects another face, new or nearby (the exact test of
 ///    quality/self_intersection.h: triangles_intersect).
+/// Before the collapses, vertices beyond the tolerance are moved onto the isosurface where no
+/// face centroid of theirs ends beyond the tolerance and beyond the worst of the vertex and those
+/// centroids before, and faces beyond it are split at an edge where each half is within the
+/// tolerance or nearer than 0.9 times its parent face.
 /// Faces that intersect another face in the surface given (exact test) first have their vertices
 /// moved towards the mean of their neighbours where the moved faces intersect nothing and stay
 /// within the tolerance, then the edges of those still intersecting are collapsed first, so that

@@ -78,13 +78,16 @@ class Signed {
 
 // The distance along unit direction u from p to the first sign change (p's side: `in`), if it is
 // below `limit`; otherwise `limit`. The line is marched in steps, the last one ending at `end`
-// (a point known to be across, such as a grid vertex of the other sign), then bisected.
+// (a point known to be across, such as a grid vertex of the other sign: `end_point`, when given,
+// is that point, evaluated as it is rather than as p + end u, since the other side may be a
+// set as thin as the point itself), then bisected.
 double first_crossing(const Signed& g, const Vec3& p, const Vec3& u, bool in, double limit,
-                      double end = kInf) {
+                      double end = kInf, const Vec3* end_point = nullptr) {
   double lo = 0.0;
   while (lo < limit) {
     const double t = std::min(lo + kSurfaceErrorStep, end);
-    if ((g(p + t * u) >= 0.0) != in) {
+    const Vec3 at = t >= end && end_point != nullptr ? *end_point : p + t * u;
+    if ((g(at) >= 0.0) != in) {
       double hi = t;
       for (int k = 0; k < kBisections; ++k) {
         const double mid = 0.5 * (lo + hi);
@@ -195,8 +198,8 @@ double search_isosurface(const GridField& field, double iso, const Vec3& p, bool
   double best = kSurfaceErrorSearchRadius;
   // Every crossing that was the nearest when found (so the last is the nearest of all).
   std::vector<Vec3> found;
-  auto search = [&](const Vec3& u, double end = kInf) {
-    const double d = first_crossing(g, p, u, in, best, end);
+  auto search = [&](const Vec3& u, double end = kInf, const Vec3* end_point = nullptr) {
+    const double d = first_crossing(g, p, u, in, best, end, end_point);
     if (d < best) {
       best = d;
       found.push_back(p + d * u);
@@ -219,14 +222,49 @@ double search_isosurface(const GridField& field, double iso, const Vec3& p, bool
     const std::int64_t b[3] = {static_cast<std::int64_t>(std::floor(p[0])),
                                static_cast<std::int64_t>(std::floor(p[1])),
                                static_cast<std::int64_t>(std::floor(p[2]))};
+    auto on_grid = [&](std::int64_t i, std::int64_t j, std::int64_t k) {
+      return i >= 0 && j >= 0 && k >= 0 && i < dims[0] && j < dims[1] && k < dims[2];
+    };
+    auto toward = [&](const Vec3& q) {
+      const double len = (q - p).norm();
+      if (len < best && len > 0.0) search((q - p) / len, len, &q);
+    };
     for (std::int64_t k = b[2] - 1; k <= b[2] + 2; ++k)
       for (std::int64_t j = b[1] - 1; j <= b[1] + 2; ++j)
         for (std::int64_t i = b[0] - 1; i <= b[0] + 2; ++i) {
-          if (i < 0 || j < 0 || k < 0 || i >= dims[0] || j >= dims[1] || k >= dims[2]) continue;
+          if (!on_grid(i, j, k)) continue;
           const Vec3 q(static_cast<double>(i), static_cast<double>(j), static_cast<double>(k));
-          const double len = (q - p).norm();
-          if (!(len < best) || (g(q) >= 0.0) == in) continue;
-          search((q - p) / len, len);
+          if ((g(q) >= 0.0) != in) toward(q);
+          // The edges from this vertex (within the block): the field is linear along a grid
+          // edge, so the part of it on the other side is an interval whose nearest point to p
+          // is known; where that side is a segment of zero thickness (samples equal to iso amid
+          // lower ones), no line through p meets it and it is only found this way.
+          for (int a = 0; a < 3; ++a) {
+            std::int64_t e[3] = {i, j, k};
+            ++e[a];
+            if (e[a] > b[a] + 2 || !on_grid(e[0], e[1], e[2])) continue;
+            const Vec3 r(static_cast<double>(e[0]), static_cast<double>(e[1]),
+                         static_cast<double>(e[2]));
+            const double vq = g(q), vr = g(r);
+            const bool oq = (vq >= 0.0) != in, orr = (vr >= 0.0) != in;
+            if (!oq && !orr) continue;
+            // The other side's interval [t0, t1] of the edge q + t (r - q), t in [0, 1].
+            double t0 = 0.0, t1 = 1.0;
+            if (oq != orr) {
+              const double t = vq / (vq - vr);
+              (oq ? t1 : t0) = std::clamp(t, 0.0, 1.0);
+            }
+            double t = std::clamp(p[a] - q[a], t0, t1);
+            // Rounded to 2^-20 towards the interval's inner end and checked: the interpolant's
+            // rounding decides the side, not the formula.
+            const double inner = oq && orr ? t : oq ? 0.0 : 1.0;
+            t = inner <= t ? std::floor(t * 1048576.0) / 1048576.0
+                           : std::ceil(t * 1048576.0) / 1048576.0;
+            Vec3 x = q;
+            x[a] += t;
+            if ((g(x) >= 0.0) == in) continue;  // the vertex itself was tried above
+            if (t > 0.0 && t < 1.0) toward(x);
+          }
         }
   }
   if (best >= kSurfaceErrorSearchRadius) return kInf;

@@ -7,7 +7,11 @@
 // first, then, when that finds nothing within kSurfaceErrorSearchRadius or finds a crossing
 // further than 2 kSurfaceErrorStep, the 26 lattice directions (axes, face and cube diagonals),
 // each line marched in steps of kSurfaceErrorStep in both directions and its first sign change
-// bisected. From the nearest crossing found, a foot-point iteration (step to p's projection on
+// bisected, and the segments to the points of the other side on the grid vertices and edges of
+// the 4 x 4 x 4 vertices around p (the nearest such point of each edge, where the field is
+// linear): those find an other side of zero thickness, such as samples equal to iso amid lower
+// ones, whose surface is a set of grid edges that no line through p meets (ch2bet at 60: 0.579 by
+// the lines where the distance is 0.409). From the nearest crossing found, a foot-point iteration (step to p's projection on
 // the tangent plane, Newton steps back onto the surface, kept only while it gets closer) moves to
 // where p - q is normal to the surface, so the lines' blind spots between them do not inflate the
 // result (ch2better: 0.810 by the lines alone where a dense search finds 0.70). Every point used

@@ -113,10 +113,12 @@ TEST(ContourAdaptiveCollapse, Ch2betBrainKeepsTopologyWithoutSelfIntersections) 
   EXPECT_LT(m.tris.size(), 51000u);
   const SurfaceErrorStats e = surface_error(m, field, 60.0);
   EXPECT_LT(e.median, 0.062);  // 0.0605
-  // 0.579 when this was written (0.737 before the octree split its coarse leaves beyond
-  // distance_tol): vertices of two-sheet voxels that no move within the tolerance could fix
-  // without crossing a face (the goal is 0.5).
-  EXPECT_LT(e.max, 0.58);
+  // The goal: 0.4818 when this was written, a face centroid of the collapse. 0.579 before
+  // surface_error looked at the grid edges of zero-thickness inside sets (a sheet of samples
+  // 59-61 between zeros at x = 93: true distance 0.409) and before the refit kept its faces'
+  // centroids from getting worse (a face at 0.529); 0.737 before the octree split its coarse
+  // leaves beyond distance_tol. tests/contour_adaptive_sheets.cpp has blocks around those voxels.
+  EXPECT_LE(e.max, 0.5);
   std::printf("ch2bet: %zu triangles, error median %.4f max %.4f, %lld collapses, %lld splits\n",
               m.tris.size(), e.median, e.max, static_cast<long long>(st.collapse.collapses),
               static_cast<long long>(st.collapse.split_faces));
