@@ -197,8 +197,8 @@ void run_hex(HexCli& cli) {
   }
   HexStats hs;
   Mesh mesh;
-  const SurfaceProjector project = isosurface_projector(*input.field, cli.hex.iso);
-  const SurfaceDistance distance = isosurface_distance(*input.field, cli.hex.iso);
+  const SurfaceProjector project = hex_isosurface_projector(*input.field, cli.hex.iso);
+  const SurfaceDistance distance = hex_isosurface_distance(*input.field, cli.hex.iso);
   HexImproveOptions improve = hex_fit_options(input.geometry());
   improve.smoothing_iterations = cli.improve.smoothing_iterations;
   apply_optimise_flag(improve, cli.improve.optimisation_rounds);

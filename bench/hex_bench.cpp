@@ -3,6 +3,7 @@
 // improvement's phases timed apart (wall and this process's CPU seconds) and the figures of
 // tracker issue #5: hexes, min / mean 9-point scaled Jacobian, hexes with two or more boundary
 // faces, boundary distance to the trilinear isosurface (max, count beyond 0.5 voxel), peak memory.
+// The projector and distance are the hex pipeline's (hex_isosurface_projector / _distance).
 //
 //   hex_bench [IMAGE] --iso 60 [--block I J K N] [--level L]
 //
@@ -67,8 +68,8 @@ int main(int argc, char** argv) {
     HexImproveStats is;
     const auto t1 = std::chrono::steady_clock::now();
     const double c1 = cpu_seconds();
-    improve_hexes(m, hex_fit_options(field.geometry()), isosurface_projector(field, iso), &is,
-                  isosurface_distance(field, iso));
+    improve_hexes(m, hex_fit_options(field.geometry()), hex_isosurface_projector(field, iso), &is,
+                  hex_isosurface_distance(field, iso));
     const double improve_wall =
         std::chrono::duration<double>(std::chrono::steady_clock::now() - t1).count();
     const double improve_cpu = cpu_seconds() - c1;
@@ -113,9 +114,10 @@ int main(int argc, char** argv) {
       for (const auto& q : surf.quads.cells)
         for (auto id : q) on[static_cast<size_t>(id)] = 1;
       {
-        const SurfaceDistance dist = isosurface_distance(field, iso);
-        const SurfaceProjector proj = isosurface_projector(field, iso);
-        std::int64_t bins[5] = {0, 0, 0, 0, 0}, unprojected = 0;
+        const SurfaceDistance dist = hex_isosurface_distance(field, iso);
+        const SurfaceProjector proj = hex_isosurface_projector(field, iso);
+        const SurfaceDistance old_dist = isosurface_distance(field, iso);
+        std::int64_t bins[5] = {0, 0, 0, 0, 0}, unprojected = 0, old_far = 0;
         const double voxel = field.geometry().spacing.minCoeff();
         for (size_t p = 0; p < m.points.size(); ++p) {
           if (!on[p]) continue;
@@ -123,12 +125,15 @@ int main(int argc, char** argv) {
           const int b = !std::isfinite(d) ? 4 : d <= 0.5 ? 0 : d <= 1 ? 1 : d <= 2 ? 2 : 3;
           ++bins[b];
           if (b > 0 && proj(m.points[p]) == m.points[p]) ++unprojected;
+          if (!(old_dist(m.points[p]) <= 0.5 * voxel)) ++old_far;
         }
-        std::printf("boundary distance (isosurface_distance, voxels): <=0.5 %lld, (0.5,1] %lld, "
-                    "(1,2] %lld, >2 %lld, inf %lld; beyond 0.5 with no projection %lld\n",
+        std::printf("boundary distance (hex_isosurface_distance, voxels): <=0.5 %lld, (0.5,1] %lld, "
+                    "(1,2] %lld, >2 %lld, inf %lld; beyond 0.5 with no projection %lld; "
+                    "beyond 0.5 by isosurface_distance %lld\n",
                     static_cast<long long>(bins[0]), static_cast<long long>(bins[1]),
                     static_cast<long long>(bins[2]), static_cast<long long>(bins[3]),
-                    static_cast<long long>(bins[4]), static_cast<long long>(unprojected));
+                    static_cast<long long>(bins[4]), static_cast<long long>(unprojected),
+                    static_cast<long long>(old_far));
       }
       for (size_t r = 0; r < k; ++r) {
         const auto& hc = m.hexes.cells[sj[r].second];

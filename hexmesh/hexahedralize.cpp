@@ -511,48 +511,50 @@ bool newton_landing(const GridField& f, double iso, const Vec3& start, Vec3* out
   return false;
 }
 
-// The smallest metric(candidate) over the surface points found near p (index coordinates): the
-// Newton landing and the crossings on the voxel edges of the 4 x 4 x 4 samples around p.
-// With `enough` > 0, the edge crossings are not searched when the Newton landing is within
-// `enough` (the result is then an upper bound that may be a little above the nearest one).
+// The nearest point (by metric) among the crossings of the isosurface on the sample edges of
+// the box of (2 r)^3 samples around p (index coordinates; from floor(p) - (r - 1) to
+// floor(p) + r): each crossing is on the isosurface (secant steps on field.value along the
+// edge, kept in the bracket; exact in one step for trilinear data). False when no edge of the
+// box crosses.
 template <class Metric>
-double nearest_surface(const GridField& f, double iso, const Vec3& p, Metric&& metric,
-                       double enough = 0.0) {
-  double best = std::numeric_limits<double>::infinity();
-  Vec3 q;
-  if (newton_landing(f, iso, p, &q)) best = metric(q);
-  if (best <= enough) return best;
+bool nearest_edge_crossing(const GridField& f, double iso, const Vec3& p, int r, Metric&& metric,
+                           Vec3* out, double* best) {
   const Index3& dims = f.geometry().dims;
   Index3 lo;
   for (int a = 0; a < 3; ++a) {
-    if (!std::isfinite(p[a])) return best;
-    lo[a] = static_cast<std::int64_t>(std::floor(p[a])) - 1;
+    if (!std::isfinite(p[a])) return false;
+    lo[a] = static_cast<std::int64_t>(std::floor(p[a])) - (r - 1);
   }
-  float s[4][4][4];
-  bool in[4][4][4];
-  for (int c = 0; c < 4; ++c)
-    for (int b = 0; b < 4; ++b)
-      for (int a = 0; a < 4; ++a) {
+  const int n = 2 * r;
+  std::vector<float> s(static_cast<size_t>(n * n * n));
+  std::vector<char> in(s.size());
+  auto at = [n](int a, int b, int c) { return static_cast<size_t>(a + n * (b + n * c)); };
+  for (int c = 0; c < n; ++c)
+    for (int b = 0; b < n; ++b)
+      for (int a = 0; a < n; ++a) {
         const std::int64_t i = lo[0] + a, j = lo[1] + b, k = lo[2] + c;
-        in[a][b][c] = i >= 0 && j >= 0 && k >= 0 && i < dims[0] && j < dims[1] && k < dims[2];
-        s[a][b][c] = in[a][b][c] ? f.sample(i, j, k) : 0.0f;
+        const bool inside =
+            i >= 0 && j >= 0 && k >= 0 && i < dims[0] && j < dims[1] && k < dims[2];
+        in[at(a, b, c)] = inside;
+        s[at(a, b, c)] = inside ? f.sample(i, j, k) : 0.0f;
       }
+  bool found = false;
+  *best = std::numeric_limits<double>::infinity();
   for (int axis = 0; axis < 3; ++axis) {
-    for (int c = 0; c < 4; ++c)
-      for (int b = 0; b < 4; ++b)
-        for (int a = 0; a < 4; ++a) {
+    for (int c = 0; c < n; ++c)
+      for (int b = 0; b < n; ++b)
+        for (int a = 0; a < n; ++a) {
           int e[3] = {a, b, c};
-          if (e[axis] == 3) continue;
+          if (e[axis] == n - 1) continue;
           int g[3] = {a, b, c};
           ++g[axis];
-          if (!in[a][b][c] || !in[g[0]][g[1]][g[2]]) continue;
-          const double v0 = s[a][b][c] - iso, v1 = s[g[0]][g[1]][g[2]] - iso;
+          if (!in[at(a, b, c)] || !in[at(g[0], g[1], g[2])]) continue;
+          const double v0 = s[at(a, b, c)] - iso, v1 = s[at(g[0], g[1], g[2])] - iso;
           if ((v0 >= 0) == (v1 >= 0) || !std::isfinite(v0) || !std::isfinite(v1)) continue;
           const Vec3 x0(static_cast<double>(lo[0] + a), static_cast<double>(lo[1] + b),
                         static_cast<double>(lo[2] + c));
           Vec3 dir = Vec3::Zero();
           dir[axis] = 1.0;
-          // Secant steps kept in the bracket [t0, t1] (exact in one step for trilinear data).
           double t0 = 0.0, t1 = 1.0, f0 = v0, f1 = v1, t = v0 / (v0 - v1);
           for (int it = 0; it < 8; ++it) {
             const double ft = f.value(x0 + t * dir) - iso;
@@ -566,10 +568,93 @@ double nearest_surface(const GridField& f, double iso, const Vec3& p, Metric&& m
             }
             t = t0 + f0 / (f0 - f1) * (t1 - t0);
           }
-          best = std::min(best, metric(Vec3(x0 + t * dir)));
+          const Vec3 q = x0 + t * dir;
+          const double m = metric(q);
+          if (m < *best) {
+            *best = m;
+            *out = q;
+            found = true;
+          }
         }
   }
+  return found;
+}
+
+// Foot-point refinement: from the surface point q (index coordinates), steps in q's tangent
+// plane toward p, each taken back to the surface by the Newton walk, kept while metric falls.
+// Every point returned is on the isosurface (q itself or a converged landing).
+template <class Metric>
+Vec3 refine_foot(const GridField& f, double iso, const Vec3& p, Vec3 q, Metric&& metric,
+                 double* value) {
+  double best = metric(q);
+  for (int it = 0; it < 6 && best > 0; ++it) {
+    const Vec3 grad = f.gradient(q);
+    const double gn = grad.norm();
+    if (!(gn > 0) || !std::isfinite(gn)) break;
+    const Vec3 nrm = grad / gn;
+    const Vec3 d = p - q;
+    const Vec3 t = d - nrm * nrm.dot(d);
+    if (t.norm() < 1e-6) break;
+    Vec3 r;
+    if (!newton_landing(f, iso, q + t, &r)) break;
+    const double m = metric(r);
+    if (!(m < best - 1e-9)) break;
+    best = m;
+    q = r;
+  }
+  *value = best;
+  return q;
+}
+
+// The smallest metric(candidate) over the surface points found near p (index coordinates): the
+// Newton landing and the crossings on the voxel edges of the 4 x 4 x 4 samples around p.
+// With `enough` > 0, the edge crossings are not searched when the Newton landing is within
+// `enough` (the result is then an upper bound that may be a little above the nearest one).
+template <class Metric>
+double nearest_surface(const GridField& f, double iso, const Vec3& p, Metric&& metric,
+                       double enough = 0.0) {
+  double best = std::numeric_limits<double>::infinity();
+  Vec3 q;
+  if (newton_landing(f, iso, p, &q)) best = metric(q);
+  if (best <= enough) return best;
+  Vec3 c;
+  double m;
+  if (nearest_edge_crossing(f, iso, p, 2, metric, &c, &m)) best = std::min(best, m);
   return best;
+}
+
+// The searching variant (hex pipeline): the Newton landing; unless it is within `enough`, the
+// edge crossings of boxes of 4^3, 8^3, 16^3 samples, growing while the best point is further than
+// the radius the box is known to cover; then refine_foot from the best. `unit`: metric units per
+// voxel at least (1 in index space, the smallest spacing in mm). The point found is returned in
+// *foot (index coordinates; p itself and +infinity when none).
+template <class Metric>
+double nearest_surface_searching(const GridField& f, double iso, const Vec3& p, Metric&& metric,
+                                 double enough, double unit, Vec3* foot) {
+  double best = std::numeric_limits<double>::infinity();
+  *foot = p;
+  Vec3 q;
+  if (newton_landing(f, iso, p, &q)) {
+    best = metric(q);
+    *foot = q;
+  }
+  if (best <= enough) return best;
+  // Each box holds every sample edge within r - 1 voxels of p: a box's nearest crossing is the
+  // nearest of all when it is within that radius (or no nearer than the best so far).
+  for (int r : {2, 4, 8}) {
+    Vec3 c;
+    double m;
+    const bool found = nearest_edge_crossing(f, iso, p, r, metric, &c, &m);
+    if (found && m < best) {
+      best = m;
+      *foot = c;
+    }
+    if (best <= unit * (r - 1)) break;
+  }
+  if (!std::isfinite(best)) return best;
+  double refined = best;
+  *foot = refine_foot(f, iso, p, *foot, metric, &refined);
+  return std::min(best, refined);
 }
 
 }  // namespace
@@ -584,6 +669,30 @@ SurfaceDistance isosurface_distance(const GridField& field, double iso) {
   };
 }
 
+SurfaceProjector hex_isosurface_projector(const GridField& field, double iso) {
+  const GridField* f = &field;
+  return [f, iso](const Vec3& x) -> Vec3 {
+    const GridGeometry& g = f->geometry();
+    const Vec3 p = g.to_index(x);
+    Vec3 foot;
+    const double d = nearest_surface_searching(
+        *f, iso, p, [&](const Vec3& q) { return (g.to_physical(q) - x).norm(); },
+        0.5 * g.spacing.minCoeff(), g.spacing.minCoeff(), &foot);
+    return std::isfinite(d) ? g.to_physical(foot) : x;
+  };
+}
+
+SurfaceDistance hex_isosurface_distance(const GridField& field, double iso) {
+  const GridField* f = &field;
+  return [f, iso](const Vec3& x) -> double {
+    const GridGeometry& g = f->geometry();
+    Vec3 foot;
+    return nearest_surface_searching(
+        *f, iso, g.to_index(x), [&](const Vec3& q) { return (g.to_physical(q) - x).norm(); },
+        0.25 * g.spacing.minCoeff(), g.spacing.minCoeff(), &foot);
+  };
+}
+
 BoundaryDistance boundary_distance(const Mesh& mesh, const GridField& field, double iso) {
   BoundaryDistance out;
   const Mesh b = boundary_surface(mesh);
@@ -594,7 +703,9 @@ BoundaryDistance boundary_distance(const Mesh& mesh, const GridField& field, dou
   for (size_t v = 0; v < mesh.points.size(); ++v) {
     if (!on[v]) continue;
     const Vec3 p = field.geometry().to_index(mesh.points[v]);
-    const double d = nearest_surface(field, iso, p, [&](const Vec3& q) { return (q - p).norm(); });
+    Vec3 foot;
+    const double d = nearest_surface_searching(
+        field, iso, p, [&](const Vec3& q) { return (q - p).norm(); }, 0.0, 1.0, &foot);
     ++out.vertices;
     out.max_voxels = std::max(out.max_voxels, d);
     sum += d;

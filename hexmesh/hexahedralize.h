@@ -151,8 +151,27 @@ SurfaceProjector isosurface_projector(const GridField& field, double iso);
 /// outlive the function.
 SurfaceDistance isosurface_distance(const GridField& field, double iso);
 
-/// How far the boundary vertices of a hex mesh are from the isosurface, by isosurface_distance()
-/// measured in index space (voxels).
+/// The projector of the hex pipeline (improve_hexes after hexahedralize_pillowed; the tet
+/// pipeline keeps isosurface_projector): the Newton walk of isosurface_projector when it lands
+/// within half a voxel; otherwise the nearest of that landing and the crossings on the voxel
+/// edges (secant steps on field.value) in boxes of 4^3, 8^3, 16^3 samples around the point,
+/// grown while the best is further than the box is known to cover (1, 3, 7 voxels), so the
+/// nearest edge crossing within 7 voxels is found; then foot-point steps (in the tangent plane
+/// toward the point, each taken back to the surface by Newton, kept while the distance falls).
+/// Every point returned is on the isosurface, except the argument itself, returned when no
+/// crossing is within 7 voxels (and the Newton walk fails).
+SurfaceProjector hex_isosurface_projector(const GridField& field, double iso);
+
+/// The distance (mm) of the hex pipeline: the distance to the Newton landing when it is within a
+/// quarter voxel, else the distance to the surface point found as in hex_isosurface_projector
+/// (an upper bound of the distance to the isosurface, at most isosurface_distance's);
+/// +infinity when no crossing is within 7 voxels.
+SurfaceDistance hex_isosurface_distance(const GridField& field, double iso);
+
+/// How far the boundary vertices of a hex mesh are from the isosurface (index space, voxels): the
+/// distance to the nearest surface point found as in hex_isosurface_distance, always with the
+/// edge search and the foot-point steps (an upper bound of the true distance to the trilinear
+/// isosurface; +infinity when no crossing is within 7 voxels).
 struct BoundaryDistance {
   std::int64_t vertices = 0;          // boundary vertices (of faces used by one hex)
   double max_voxels = 0, mean_voxels = 0;

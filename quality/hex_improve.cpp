@@ -260,10 +260,100 @@ class HexImprover {
       sweep(stats, &near);
       for (size_t v = 0; v < pts_.size(); ++v)
         if (far[v] && active_[v]) compass(v, stats);
+      for (size_t v = 0; v < pts_.size(); ++v)
+        if (far[v] && active_[v]) carry(v, std::max(opt_.accept_floor, kCarryFloor), stats);
       ++stats.fit_sweeps;
     }
     stats.seconds_fit = seconds_since(t1);
     stats.cpu_seconds_fit = process_cpu_seconds() - c1;
+  }
+
+  // The joint moves of carry() in the fitting sweeps may lower hexes to this (or to
+  // accept_floor when higher). Measured on the brain block of tests/hexmesh_improve.cpp (with an
+  // earlier projector): at the sweeps' accept_floor (0.3) its final minimum fell to 0.314, with
+  // this it was 0.343.
+  static constexpr double kCarryFloor = 0.45;
+
+  // A boundary vertex further from the surface than the tolerance whose own move would fold its
+  // hexes (the pillow copy below it is in the way): it moves to its projection, or far enough
+  // along the way to end within the tolerance, together with the interior vertices within two
+  // edge rings (the copy below it, then the copies of its neighbours and the vertex below the
+  // copy), each ring by a fraction of the same displacement (a few choices are tried). The joint
+  // move is kept when the smallest 9-point scaled Jacobian of the hexes around the moved
+  // vertices stays valid and at or above min(its value before, floor).
+  bool carry(size_t v, double floor, HexImproveStats& stats) {
+    if (!boundary_[v] || !project_ || !active_[v]) return false;
+    const Vec3 x = pts_[v];
+    const double dist = surface_distance(x);
+    if (!(dist > opt_.surface_tolerance)) return false;
+    const Vec3 target = project_(x);
+    if (!target.allFinite()) return false;
+    const Vec3 delta = target - x;
+    const double len = delta.norm();
+    if (!(len > 0) || !(surface_distance(target) <= opt_.surface_tolerance)) return false;
+    std::vector<size_t> ring1, ring2;
+    neighbours_.for_each(v, [&](std::int32_t u) {
+      const size_t w = static_cast<size_t>(u);
+      if (!boundary_[w] && active_[w]) ring1.push_back(w);
+    });
+    for (size_t a : ring1) {
+      neighbours_.for_each(a, [&](std::int32_t u) {
+        const size_t w = static_cast<size_t>(u);
+        if (w == v || boundary_[w] || !active_[w]) return;
+        if (std::find(ring1.begin(), ring1.end(), w) != ring1.end()) return;
+        if (std::find(ring2.begin(), ring2.end(), w) != ring2.end()) return;
+        ring2.push_back(w);
+      });
+    }
+    std::vector<std::int32_t> hexes;
+    auto add_hexes = [&](size_t u) {
+      hex_of_vertex_.for_each(u, [&](std::int32_t hi) { hexes.push_back(hi); });
+    };
+    add_hexes(v);
+    for (size_t u : ring1) add_hexes(u);
+    for (size_t u : ring2) add_hexes(u);
+    std::sort(hexes.begin(), hexes.end());
+    hexes.erase(std::unique(hexes.begin(), hexes.end()), hexes.end());
+    auto set_min = [&](double stop_below) {
+      double m = 1.0;
+      for (std::int32_t hi : hexes) {
+        m = std::min(m, hex_scaled_jacobian9(corners(mesh_.hexes.cells[static_cast<size_t>(hi)])));
+        if (m < stop_below) break;
+      }
+      return m;
+    };
+    const double old_min = set_min(-2.0);
+    if (old_min <= tol::kHexValidScaledJacobian) return false;
+    const double need = std::max(std::min(old_min, floor), tol::kHexValidScaledJacobian);
+    std::vector<Vec3> old1(ring1.size()), old2(ring2.size());
+    for (size_t k = 0; k < ring1.size(); ++k) old1[k] = pts_[ring1[k]];
+    for (size_t k = 0; k < ring2.size(); ++k) old2[k] = pts_[ring2[k]];
+    auto restore = [&] {
+      pts_[v] = x;
+      for (size_t k = 0; k < ring1.size(); ++k) pts_[ring1[k]] = old1[k];
+      for (size_t k = 0; k < ring2.size(); ++k) pts_[ring2[k]] = old2[k];
+    };
+    star_vertex_ = kNoVertex;  // the star cache does not hold for joint moves
+    const double partial = std::max(0.0, 1.0 - 0.75 * opt_.surface_tolerance / len);
+    // Fractions of the displacement for ring 1 and ring 2.
+    static constexpr double kWeights[5][2] = {{1, 0.5}, {1, 0}, {0.5, 0}, {1, 1}, {0.5, 0.25}};
+    for (double scale : {1.0, partial}) {
+      const Vec3 xv = scale == 1.0 ? target : Vec3(x + scale * delta);
+      if (scale != 1.0 && !(surface_distance(xv) <= opt_.surface_tolerance)) continue;
+      for (const auto& w : kWeights) {
+        pts_[v] = xv;
+        for (size_t k = 0; k < ring1.size(); ++k) pts_[ring1[k]] = old1[k] + w[0] * scale * delta;
+        for (size_t k = 0; k < ring2.size(); ++k) pts_[ring2[k]] = old2[k] + w[1] * scale * delta;
+        const double m = set_min(need);
+        if (m >= need && m > tol::kHexValidScaledJacobian) {
+          ++stats.moves_accepted;
+          return true;
+        }
+        restore();
+      }
+    }
+    ++stats.moves_rejected;
+    return false;
   }
 
   // Boundary vertices further from the surface than the tolerance.

@@ -7,7 +7,10 @@
 // gradient ascent and compass search of the smallest scaled Jacobian at their vertices; and the
 // boundary vertices still too far from the surface step toward it (along the normal either way
 // and in the tangent plane, where the projector's Newton walk fails) without lowering a hex
-// below raise_below.
+// below raise_below. In the fitting sweeps, a boundary vertex still too far whose own move would
+// fold its hexes moves to its projection jointly with the interior vertices within two edge
+// rings (the pillow copy below it, then the ring below that), each ring by a fraction of its
+// displacement, when that keeps the hexes around them at or above min(before, 0.45).
 //
 // Every move is checked before it is committed: the 9-point scaled Jacobian (8 corners and the
 // centre, Verdict's definition) of every hex around the vertex must stay above

@@ -86,8 +86,8 @@ Pipeline run(const GridField& field, const HexOptions& options) {
   p.pillow_check = check_volume(p.pillowed);
   p.improved = p.pillowed;
   improve_hexes(p.improved, hex_fit_options(field.geometry()),
-                isosurface_projector(field, options.iso), &p.improve,
-                isosurface_distance(field, options.iso));
+                hex_isosurface_projector(field, options.iso), &p.improve,
+                hex_isosurface_distance(field, options.iso));
   p.final_check = check_volume(p.improved);
   return p;
 }
@@ -287,8 +287,8 @@ TEST(HexmeshHexahedralize, BrainBlockPillowedAndSmoothed) {
   EXPECT_EQ(quality(m, pc).two_plus, 0);
   EXPECT_EQ(static_cast<std::int64_t>(m.hexes.size()), hs.hexes + pc.boundary_faces);
   HexImproveStats is;
-  improve_hexes(m, hex_fit_options(field.geometry()), isosurface_projector(field, 60.0), &is,
-                isosurface_distance(field, 60.0));
+  improve_hexes(m, hex_fit_options(field.geometry()), hex_isosurface_projector(field, 60.0), &is,
+                hex_isosurface_distance(field, 60.0));
   const VolumeCheck fc = check_volume(m);
   const Quality q = quality(m, fc);
   const BoundaryDistance bd = boundary_distance(m, field, 60.0);
@@ -303,10 +303,12 @@ TEST(HexmeshHexahedralize, BrainBlockPillowedAndSmoothed) {
   EXPECT_GE(q.min_sj, is.min_scaled_jacobian_before - 1e-12);
   EXPECT_EQ(bd.vertices, fc.boundary.vertices);
   // Measured (2026-12-14, session 3): 60,362 hexes from boxes, min 0.389, mean 0.950, 145 of
-  // 10,134 boundary vertices beyond 0.5 voxel (target 0: not met).
-  EXPECT_GE(q.min_sj, 0.3);
+  // 10,134 boundary vertices beyond 0.5 voxel (target 0: not met). Session 5 (2026-12-15, the
+  // searching projector, joint moves with the pillow copies, and boundary_distance's search and
+  // foot-point steps): min 0.411, mean 0.950, 89 of 10,134 beyond 0.5 (still not 0).
+  EXPECT_GE(q.min_sj, 0.4);
   EXPECT_GE(q.mean_sj, 0.855);
-  EXPECT_LE(bd.beyond_half_voxel, 145);
+  EXPECT_LE(bd.beyond_half_voxel, 89);
   EXPECT_NEAR(fc.total_volume, raw_check.total_volume, 0.03 * raw_check.total_volume);
 }
 
@@ -341,8 +343,8 @@ TEST(HexmeshHexahedralize, BrainBlockAdaptive) {
   EXPECT_TRUE(pc.valid());
   EXPECT_EQ(quality(m, pc).two_plus, 0);
   HexImproveStats is;
-  improve_hexes(m, hex_fit_options(field.geometry()), isosurface_projector(field, 60.0), &is,
-                isosurface_distance(field, 60.0));
+  improve_hexes(m, hex_fit_options(field.geometry()), hex_isosurface_projector(field, 60.0), &is,
+                hex_isosurface_distance(field, 60.0));
   const VolumeCheck fc = check_volume(m);
   const Quality q = quality(m, fc);
   const BoundaryDistance bd = boundary_distance(m, field, 60.0);

@@ -129,7 +129,9 @@ TEST(HexmeshImprove, BrainBlockMinimumScaledJacobian) {
   // whole brain (`hex_bench --worst 5`: SJ 0.248 at voxel (71, 100, 44); this block alone is
   // `hex_bench --block 55 84 28 32`). Measured (2026-12-15, session 4): 35,768 hexes, min SJ
   // 0.327 (session 3's improvement: 0.250; session 2's: 0.273), mean 0.904; 211 of 8,572
-  // boundary vertices beyond 0.5 voxel (session 3: 254; target 0, not met).
+  // boundary vertices beyond 0.5 voxel (session 3: 254; target 0, not met). Session 5 (the
+  // searching projector, joint moves with the pillow copies, boundary_distance's search and
+  // foot-point steps): min 0.360, mean 0.903, 169 beyond 0.5 (still not 0).
   const Volume v = brain_block({55, 84, 28}, 32);
   const VolumeField field(v);
   HexOptions o;
@@ -137,8 +139,8 @@ TEST(HexmeshImprove, BrainBlockMinimumScaledJacobian) {
   o.level = -1;
   Mesh m = hexahedralize_pillowed(field, o, PillowOptions{});
   HexImproveStats is;
-  improve_hexes(m, hex_fit_options(field.geometry()), isosurface_projector(field, 60.0), &is,
-                isosurface_distance(field, 60.0));
+  improve_hexes(m, hex_fit_options(field.geometry()), hex_isosurface_projector(field, 60.0), &is,
+                hex_isosurface_distance(field, 60.0));
   const VolumeCheck vc = check_volume(m);
   std::int64_t two_plus = 0;
   for (size_t k = 2; k < vc.hexes_by_boundary_faces.size(); ++k)
@@ -151,11 +153,11 @@ TEST(HexmeshImprove, BrainBlockMinimumScaledJacobian) {
   EXPECT_EQ(two_plus, 0);
   EXPECT_EQ(m.hexes.size(), 35768u);
   EXPECT_NEAR(is.min_scaled_jacobian_after, min_sj(m), 1e-15);
-  EXPECT_GE(is.min_scaled_jacobian_after, 0.32);
+  EXPECT_GE(is.min_scaled_jacobian_after, 0.35);
   EXPECT_GE(is.mean_scaled_jacobian_after, 0.9);
   const BoundaryDistance bd = boundary_distance(m, field, 60.0);
   EXPECT_EQ(bd.vertices, vc.boundary.vertices);
-  EXPECT_LE(bd.beyond_half_voxel, 211);
+  EXPECT_LE(bd.beyond_half_voxel, 169);
 }
 
 }  // namespace
