@@ -868,6 +868,88 @@ class Work {
     }
   }
 
+  // The faces of v's one surface sheet, for a vertex whose star has several materials
+  // (move_interfaces): its boundary faces (outward) and the faces between two materials
+  // (outward from the lower material id). False when they do not all separate the same two
+  // sides (outside counts as one), or there is none: v is on no sheet or on a junction.
+  bool interface_faces(std::int32_t v, std::vector<std::array<std::int32_t, 3>>* out) const {
+    out->clear();
+    struct Entry {
+      std::int64_t key;
+      std::array<std::int32_t, 3> face;
+      std::int32_t material;
+    };
+    std::vector<Entry> e;
+    for (std::int32_t t : vt[static_cast<size_t>(v)]) {
+      const Tet& tt = T[static_cast<size_t>(t)];
+      for (const auto& f : kTetFaces) {
+        const std::array<std::int32_t, 3> fc = {tt[static_cast<size_t>(f[0])],
+                                                tt[static_cast<size_t>(f[1])],
+                                                tt[static_cast<size_t>(f[2])]};
+        const int at = fc[0] == v ? 0 : fc[1] == v ? 1 : fc[2] == v ? 2 : -1;
+        if (at < 0) continue;
+        const auto [lo, hi] = std::minmax(fc[static_cast<size_t>((at + 1) % 3)],
+                                          fc[static_cast<size_t>((at + 2) % 3)]);
+        e.push_back({(static_cast<std::int64_t>(lo) << 32) | static_cast<std::uint32_t>(hi), fc,
+                     mat[static_cast<size_t>(t)]});
+      }
+    }
+    std::sort(e.begin(), e.end(), [](const Entry& a, const Entry& b) {
+      return a.key < b.key || (a.key == b.key && a.material < b.material);
+    });
+    bool have_sides = false;
+    std::pair<std::int64_t, std::int64_t> sides{0, 0};
+    for (size_t i = 0; i < e.size();) {
+      size_t j = i;
+      while (j < e.size() && e[j].key == e[i].key) ++j;
+      std::pair<std::int64_t, std::int64_t> s;
+      if (j - i == 1) {
+        s = {e[i].material, std::numeric_limits<std::int64_t>::max()};  // the outside
+      } else if (j - i == 2 && e[i].material != e[i + 1].material) {
+        s = {e[i].material, e[i + 1].material};
+      } else {
+        if (j - i > 2) return false;
+        i = j;
+        continue;
+      }
+      if (have_sides && s != sides) return false;
+      have_sides = true;
+      sides = s;
+      out->push_back(e[i].face);
+      i = j;
+    }
+    return !out->empty();
+  }
+
+  bool can_project() const { return static_cast<bool>(opt_.project) || static_cast<bool>(opt_.project_vertex); }
+
+  // x mapped onto the surface of v: by the per-vertex projector when given, else by `project`
+  // (failed when it returns x itself: the projection did not reach the surface).
+  bool project_point(std::int32_t v, const Vec3& x, Vec3* out) const {
+    if (opt_.project_vertex) return opt_.project_vertex(gid[static_cast<size_t>(v)], x, out);
+    *out = opt_.project(x);
+    return !(*out == x);
+  }
+
+  // Whether v may move and along what: false when it may not; *on_surface when it moves along
+  // a surface sheet. For a vertex on an interface (move_interfaces) the sheet's faces are put in
+  // *faces; for one on the boundary only they are left to surface_faces().
+  bool movable(std::int32_t v, bool* on_surface, std::vector<std::array<std::int32_t, 3>>* faces) const {
+    const auto vs = static_cast<size_t>(v);
+    faces->clear();
+    if (!one_material(vt[vs])) {
+      if (!opt_.move_interfaces || !interface_faces(v, faces)) return false;
+      *on_surface = true;
+    } else {
+      *on_surface = boundary[vs];
+    }
+    return !*on_surface || can_project();
+  }
+  // The faces of the sheet of a movable vertex on a surface (outward normals, consistent).
+  void surface_faces(std::int32_t v, std::vector<std::array<std::int32_t, 3>>* faces) const {
+    if (faces->empty()) boundary_faces(v, faces);
+  }
+
   Vec3 normal(const std::array<std::int32_t, 3>& f) const {
     const Vec3& a = P[static_cast<size_t>(f[0])];
     return (P[static_cast<size_t>(f[1])] - a).cross(P[static_cast<size_t>(f[2])] - a);
@@ -883,15 +965,14 @@ class Work {
   bool smooth(std::int32_t v) {
     const auto vs = static_cast<size_t>(v);
     if (!active[vs] || fixed[vs] || removed[vs] || vt[vs].empty()) return false;
-    if (!one_material(vt[vs])) return false;
-    const bool on_boundary = boundary[vs];
-    if (on_boundary && !opt_.project) return false;
+    bool on_boundary = false;
+    std::vector<std::array<std::int32_t, 3>> faces;
+    if (!movable(v, &on_boundary, &faces)) return false;
     Quality old{kInf, kInf};
     for (std::int32_t t : vt[vs]) worst_of(q[static_cast<size_t>(t)], &old);
     if (!bad(old)) return false;
     const Vec3 start = P[vs];
     Vec3 target = Vec3::Zero();
-    std::vector<std::array<std::int32_t, 3>> faces;
     std::vector<Vec3> normals;
     if (!on_boundary) {
       double weight = 0.0;
@@ -906,7 +987,7 @@ class Work {
       if (!(weight > 0.0)) return false;
       target /= weight;
     } else {
-      boundary_faces(v, &faces);
+      surface_faces(v, &faces);
       if (faces.empty()) return false;
       Vec3 centre = Vec3::Zero(), nsum = Vec3::Zero();
       double area = 0.0;
@@ -934,8 +1015,7 @@ class Work {
       Vec3 p = start + step * (target - start);
       if (on_boundary) {
         const Vec3 flat = p;
-        p = opt_.project(flat);
-        if (p == flat) continue;  // the projection did not reach the surface
+        if (!project_point(v, flat, &p)) continue;  // the projection did not reach the surface
       }
       if (!p.allFinite() || p == start) continue;
       P[vs] = p;
@@ -993,9 +1073,9 @@ class Work {
   bool optimise(std::int32_t v) {
     const auto vs = static_cast<size_t>(v);
     if (!active[vs] || fixed[vs] || removed[vs] || vt[vs].empty()) return false;
-    if (!one_material(vt[vs])) return false;
-    const bool on_boundary = boundary[vs];
-    if (on_boundary && !opt_.project) return false;
+    bool on_boundary = false;
+    std::vector<std::array<std::int32_t, 3>> faces;
+    if (!movable(v, &on_boundary, &faces)) return false;
     Quality cur{kInf, kInf};
     for (std::int32_t t : vt[vs]) worst_of(q[static_cast<size_t>(t)], &cur);
     if (!(cur.dihedral < opt_.optimise_below)) return false;
@@ -1005,10 +1085,9 @@ class Work {
       for (std::int32_t w : T[static_cast<size_t>(t)])
         if (w != v) scale = std::min(scale, (P[static_cast<size_t>(w)] - start).norm());
     if (!(scale > 0.0) || !std::isfinite(scale)) return false;
-    std::vector<std::array<std::int32_t, 3>> faces;
     std::vector<Vec3> normals;
     if (on_boundary) {
-      boundary_faces(v, &faces);
+      surface_faces(v, &faces);
       if (faces.empty()) return false;
       for (const auto& f : faces) normals.push_back(original_normal(f));
     }
@@ -1084,8 +1163,7 @@ class Work {
         Vec3 x = p + s * dir;
         if (on_boundary) {
           const Vec3 flat = x;
-          x = opt_.project(flat);
-          if (x == flat) continue;
+          if (!project_point(v, flat, &x)) continue;
         }
         if (!x.allFinite() || x == p) continue;
         double w = kInf;
@@ -1122,22 +1200,22 @@ class Work {
   // never drops. No inverted tet (exact), normals kept.
   bool fit(std::int32_t v) {
     const auto vs = static_cast<size_t>(v);
-    if (!active[vs] || !boundary[vs] || !far[vs] || fixed[vs] || removed[vs] || vt[vs].empty() ||
-        !opt_.project)
+    if (!active[vs] || !far[vs] || fixed[vs] || removed[vs] || vt[vs].empty() || !can_project())
       return false;
-    if (!one_material(vt[vs])) return false;
+    bool on_surface = false;
+    std::vector<std::array<std::int32_t, 3>> faces;
+    if (!movable(v, &on_surface, &faces) || !on_surface) return false;
     const Vec3 start = P[vs];
-    const Vec3 p = opt_.project(start);
-    if (p == start || !p.allFinite()) return false;
+    Vec3 p;
+    if (!project_point(v, start, &p) || p == start || !p.allFinite()) return false;
     Quality old{kInf, kInf};
     for (std::int32_t t : vt[vs]) worst_of(q[static_cast<size_t>(t)], &old);
     const Quality floor{std::min(old.dihedral, std::max(opt_.fit_min_dihedral,
                                                         stats_.min_dihedral_before)),
                         std::min(old.mean_ratio, std::max(opt_.fit_min_mean_ratio,
                                                           stats_.min_mean_ratio_before))};
-    std::vector<std::array<std::int32_t, 3>> faces;
+    surface_faces(v, &faces);
     std::vector<Vec3> normals;
-    boundary_faces(v, &faces);
     for (const auto& f : faces) normals.push_back(original_normal(f));
     P[vs] = p;
     std::vector<Quality> trial;
@@ -1174,9 +1252,11 @@ class Work {
     int nb = 0;
     for (int f = 0; f < 4; ++f) {
       const auto& fc = kTetFaces[static_cast<size_t>(f)];
-      open_face[static_cast<size_t>(f)] =
-          face_tets(tt[static_cast<size_t>(fc[0])], tt[static_cast<size_t>(fc[1])],
-                    tt[static_cast<size_t>(fc[2])], t) < 0;
+      const std::int32_t o = face_tets(tt[static_cast<size_t>(fc[0])], tt[static_cast<size_t>(fc[1])],
+                                       tt[static_cast<size_t>(fc[2])], t);
+      // A face shared with another material stays an interface.
+      if (o >= 0 && mat[static_cast<size_t>(o)] != mat[static_cast<size_t>(t)]) return false;
+      open_face[static_cast<size_t>(f)] = o < 0;
       nb += open_face[static_cast<size_t>(f)];
     }
     if (nb != 2) return false;
@@ -1412,21 +1492,30 @@ TetImproveStats improve_tets(Mesh& mesh, const TetImproveOptions& options) {
   const size_t n = mesh.points.size();
   std::vector<char> fixed(n, 0), removed(n, 0);
   for (size_t v = 0; v < mesh.point_tags.size() && v < n; ++v)
-    if (mesh.point_tags[v] & (kTagFeature | kTagInterface)) fixed[v] = 1;
+    if (mesh.point_tags[v] & (kTagFeature | (options.move_interfaces ? 0u : kTagInterface)))
+      fixed[v] = 1;
   const bool has_material = !mesh.tets.material.empty();
   // Boundary triangles are named by global ids (removed vertices keep their slot until the end):
   // their original normals bound the turn of every boundary move.
-  const std::vector<Vec3> original = options.project ? mesh.points : std::vector<Vec3>{};
+  const std::vector<Vec3> original =
+      options.project || options.project_vertex ? mesh.points : std::vector<Vec3>{};
   std::vector<char> in_a(n, 0);
   std::vector<std::int32_t> local(n, -1);
   // Boundary vertices (tagged kTagBoundary) farther than fit_distance from their projection.
   std::vector<char> far(n, 0);
   std::int64_t far_count = 0;
-  if (options.fit_distance > 0.0 && options.project) {
+  if (options.fit_distance > 0.0 && (options.project || options.project_vertex)) {
+    const std::uint32_t surface_tags =
+        kTagBoundary | (options.move_interfaces ? kTagInterface : 0u);
     tbb::parallel_for(size_t{0}, std::min(n, mesh.point_tags.size()), [&](size_t v) {
-      if (!(mesh.point_tags[v] & kTagBoundary) || fixed[v]) return;
+      if (!(mesh.point_tags[v] & surface_tags) || fixed[v]) return;
       const Vec3& x = mesh.points[v];
-      const Vec3 p = options.project(x);
+      Vec3 p;
+      if (options.project_vertex) {
+        if (!options.project_vertex(static_cast<std::int32_t>(v), x, &p)) return;
+      } else {
+        p = options.project(x);
+      }
       far[v] = p.allFinite() && (p - x).norm() > options.fit_distance;
     });
     far_count = std::count(far.begin(), far.end(), 1);

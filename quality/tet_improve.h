@@ -56,9 +56,10 @@
 // minimum dihedral angle nor the minimum mean ratio of the new tets is smaller than that of the
 // tets they replace, one of them being strictly larger. So neither the mesh's minimum dihedral angle nor its minimum
 // mean ratio ever drops, no tet is inverted, the boundary triangles stay unless cap removal is on
-// (boundary vertices only move along the surface), and the mesh stays conforming. Vertices tagged kTagFeature or
-// kTagInterface never move, and no topological change touches tets of two materials, so
-// material interfaces are kept. Contracted vertices are removed from mesh.points (ids are
+// (boundary vertices only move along the surface), and the mesh stays conforming. Vertices tagged kTagFeature never
+// move, nor kTagInterface unless `move_interfaces` (then only along their interface, through
+// the projector), and no topological change touches tets of two materials, so material
+// interfaces are kept. Contracted vertices are removed from mesh.points (ids are
 // compacted, order kept; boundary vertices only by boundary edge contraction).
 // NOT YET DONE: boundary 2-3 / 4-4 swaps and face flips, removal of tets with three boundary
 // faces, point insertion (bench/tet_improve_bench classifies the tets left under 10 degrees:
@@ -109,6 +110,20 @@ struct TetImproveOptions {
   /// Maps a point near the boundary back onto the modelled surface (physical, mm); with
   /// fit_distance > 0 it is called from several threads. Empty: boundary vertices never move.
   std::function<Vec3(const Vec3&)> project;
+  /// Per-vertex projector: maps a candidate position `p` of mesh point `v` (its id in the input
+  /// mesh) onto that vertex's constraint surface (its boundary or material interface) into *out;
+  /// false when it cannot. When set it replaces `project` for the vertex moves (smoothing,
+  /// optimisation, fitting: then called from several threads); cap removal and cluster
+  /// collapse still need `project`.
+  std::function<bool(std::int32_t v, const Vec3& p, Vec3* out)> project_vertex;
+  /// kTagInterface vertices move (false: they are fixed). A vertex whose star has two materials
+  /// then moves along its interface as a boundary vertex does along the boundary (tangential
+  /// Laplace-Beltrami step over its interface triangles, optimisation in their plane, fitting,
+  /// each mapped back by the projector; normal-turn and fold checks over those triangles),
+  /// when all its boundary and interface triangles separate the same two sides; a vertex on
+  /// several sheets (three materials, or an interface meeting the boundary) stays. Topological
+  /// operations still never touch tets of two materials.
+  bool move_interfaces = false;
 };
 
 struct TetImproveStats {

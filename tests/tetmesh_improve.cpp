@@ -232,6 +232,49 @@ TEST(TetImprove, WithTheSurfaceOperationsNeverLowersTheMinimumNorInverts) {
   EXPECT_GT(clusters, 0);
 }
 
+// The per-vertex projector generalises `project`: the same projection through it gives the same
+// mesh bit for bit, with every surface operation on (the default path is the one `octomesh tet`
+// takes).
+TEST(TetImprove, PerVertexProjectorWrappingProjectGivesTheSameMesh) {
+  int compared = 0;
+  for (unsigned seed = 101; seed <= 104; ++seed) {
+    Volume volume = random_blobs(seed, 22);
+    for (float& x : volume.values) x = std::round(x * 20.0f);
+    const VolumeField field(volume);
+    TetOptions o;
+    o.iso = 10.0;
+    Mesh mesh;
+    try {
+      mesh = tetrahedralize(field, o);
+    } catch (const MeshingError&) {
+      continue;
+    }
+    ++compared;
+    Mesh other = mesh;
+    TetImproveOptions io;
+    io.project = onto_isosurface(field, o.iso);
+    io.fit_distance = 0.1;
+    io.surface_tolerance = 0.5;
+    io.cluster_length = 0.1;
+    io.optimise_below = 15.0;
+    const TetImproveStats s = improve_tets(mesh, io);
+    TetImproveOptions pv = io;
+    const auto project = io.project;
+    pv.project_vertex = [project](std::int32_t, const Vec3& x, Vec3* out) {
+      *out = project(x);
+      return !(*out == x);
+    };
+    const TetImproveStats sp = improve_tets(other, pv);
+    EXPECT_EQ(mesh.points, other.points) << "seed " << seed;
+    EXPECT_EQ(mesh.tets.cells, other.tets.cells) << "seed " << seed;
+    EXPECT_EQ(mesh.point_tags, other.point_tags) << "seed " << seed;
+    EXPECT_EQ(s.boundary_moves, sp.boundary_moves) << "seed " << seed;
+    EXPECT_EQ(s.fits, sp.fits) << "seed " << seed;
+    EXPECT_GT(s.boundary_moves + s.fits, 0) << "seed " << seed;
+  }
+  EXPECT_GE(compared, 2);
+}
+
 TEST(TetImprove, RaisesTheWorstQualityOfTheSphere) {
   const auto sphere = make_sphere(Vec3::Zero(), 20.0);
   const ImplicitField field(sphere, grid_for(*sphere, 48));
