@@ -17,10 +17,14 @@
 #include "quality/predicates.h"
 #include "quality/tet_improve.h"
 #include "quality/validate.h"
+#include "tests/tet_measures.h"
 #include "test_meshes.h"
 
 namespace octomesh {
 namespace {
+
+using tet_measures::min_dihedral;
+using tet_measures::non_positive;
 
 constexpr int kN = 4;           // a 4^3 Kuhn grid of unit cubes
 constexpr double kPlane = 2.0;  // material 0 below, 1 above
@@ -57,26 +61,6 @@ Mesh two_label_box(unsigned seed, double jitter, double in_plane, double off_pla
     }
   }
   return m;
-}
-
-double min_dihedral(const Mesh& m) {
-  double d = 180.0;
-  for (const auto& t : m.tets.cells) {
-    const TetMetrics q = tet_metrics({m.points[static_cast<size_t>(t[0])],
-                                      m.points[static_cast<size_t>(t[1])],
-                                      m.points[static_cast<size_t>(t[2])],
-                                      m.points[static_cast<size_t>(t[3])]});
-    d = std::min(d, q.volume > 0 ? q.min_dihedral : -1.0);
-  }
-  return d;
-}
-
-int non_positive(const Mesh& m) {
-  int n = 0;
-  for (const auto& t : m.tets.cells)
-    n += orient3d(m.points[static_cast<size_t>(t[0])], m.points[static_cast<size_t>(t[1])],
-                  m.points[static_cast<size_t>(t[2])], m.points[static_cast<size_t>(t[3])]) <= 0;
-  return n;
 }
 
 double material_volume(const Mesh& m, std::int32_t material) {

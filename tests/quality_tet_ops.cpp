@@ -13,9 +13,13 @@
 #include "quality/predicates.h"
 #include "quality/tet_improve.h"
 #include "quality/validate.h"
+#include "tests/tet_measures.h"
 
 namespace octomesh {
 namespace {
+
+using tet_measures::min_dihedral;
+using tet_measures::total_volume;
 
 // Only the named operator, working on every tet (no tet reaches 70.5 degrees but the regular one).
 TetImproveOptions only(bool swaps, bool contraction, bool smoothing) {
@@ -28,26 +32,6 @@ TetImproveOptions only(bool swaps, bool contraction, bool smoothing) {
   o.smoothing = smoothing;
   o.optimisation = false;
   return o;
-}
-
-double min_dihedral(const Mesh& m) {
-  double d = 180.0;
-  for (const auto& t : m.tets.cells) {
-    const TetMetrics q = tet_metrics({m.points[static_cast<size_t>(t[0])],
-                                      m.points[static_cast<size_t>(t[1])],
-                                      m.points[static_cast<size_t>(t[2])],
-                                      m.points[static_cast<size_t>(t[3])]});
-    d = std::min(d, q.volume > 0 ? q.min_dihedral : -1.0);
-  }
-  return d;
-}
-
-double total_volume(const Mesh& m) {
-  double v = 0.0;
-  for (const auto& t : m.tets.cells)
-    v += tet_volume(m.points[static_cast<size_t>(t[0])], m.points[static_cast<size_t>(t[1])],
-                    m.points[static_cast<size_t>(t[2])], m.points[static_cast<size_t>(t[3])]);
-  return v;
 }
 
 void expect_positive(const Mesh& m) {

@@ -13,9 +13,13 @@
 #include "quality/predicates.h"
 #include "quality/tet_improve.h"
 #include "quality/validate.h"
+#include "tests/tet_measures.h"
 
 namespace octomesh {
 namespace {
+
+using tet_measures::min_dihedral;
+using tet_measures::non_positive;
 
 // Only the operator under test: every tet is worked on (target 70.5 degrees).
 TetImproveOptions none() {
@@ -28,26 +32,6 @@ TetImproveOptions none() {
   o.smoothing = false;
   o.optimisation = false;
   return o;
-}
-
-double min_dihedral(const Mesh& m) {
-  double d = 180.0;
-  for (const auto& t : m.tets.cells) {
-    const TetMetrics q = tet_metrics({m.points[static_cast<size_t>(t[0])],
-                                      m.points[static_cast<size_t>(t[1])],
-                                      m.points[static_cast<size_t>(t[2])],
-                                      m.points[static_cast<size_t>(t[3])]});
-    d = std::min(d, q.volume > 0 ? q.min_dihedral : -1.0);
-  }
-  return d;
-}
-
-int non_positive(const Mesh& m) {
-  int n = 0;
-  for (const auto& t : m.tets.cells)
-    n += orient3d(m.points[static_cast<size_t>(t[0])], m.points[static_cast<size_t>(t[1])],
-                  m.points[static_cast<size_t>(t[2])], m.points[static_cast<size_t>(t[3])]) <= 0;
-  return n;
 }
 
 // Adds the tet (a, b, c, d), or (b, a, c, d) when that one is the positive order.
