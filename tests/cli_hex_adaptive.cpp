@@ -71,9 +71,7 @@ TEST(CliHexAdaptive, BadRefinementsAreOneLineErrors) {
   const std::string base = "-q hex --implicit sphere:r=8 --resolution 24 --adaptive -o " + dir + "/h.vtu";
   for (const char* bad : {" --refinements 6", " --refinements -1"}) {
     const RunResult r = run_octomesh(base + bad, dir);
-    EXPECT_EQ(r.code, 2) << r.err;
-    EXPECT_TRUE(contains(r.err, "--refinements")) << r.err;
-    EXPECT_EQ(std::count(r.err.begin(), r.err.end(), '\n'), 1) << r.err;
+    expect_one_line_error(r, "--refinements");
   }
   EXPECT_FALSE(exists(dir + "/h.vtu"));
 }

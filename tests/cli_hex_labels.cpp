@@ -72,9 +72,7 @@ TEST(CliHexLabels, LabelsWithIsoOrAdaptiveAreRefused) {
   for (const char* bad : {" --iso 1", " --adaptive", " --exterior"}) {
     const RunResult r =
         run_octomesh("-q hex " + dir + "/l.nrrd --labels -o " + dir + "/h.vtu" + bad, dir);
-    EXPECT_EQ(r.code, 2) << r.err;
-    EXPECT_TRUE(contains(r.err, "--labels")) << r.err;
-    EXPECT_EQ(std::count(r.err.begin(), r.err.end(), '\n'), 1) << r.err;
+    expect_one_line_error(r, "--labels");
   }
   EXPECT_FALSE(exists(dir + "/h.vtu"));
 }

@@ -83,9 +83,7 @@ TEST(CliTetLabels, OneLabelOnlyIsAnInputError) {
       for (int i = 1; i < 5; ++i) v[static_cast<size_t>(i + 6 * (j + 6 * k))] = 4;
   write_nrrd<std::uint8_t>(dir + "/one.nrrd", "uint8", {6, 6, 6}, v);
   const RunResult r = run_octomesh("tet " + dir + "/one.nrrd --labels -o " + dir + "/t.vtu", dir);
-  EXPECT_EQ(r.code, 2) << r.err;
-  EXPECT_EQ(std::count(r.err.begin(), r.err.end(), '\n'), 1) << r.err;
-  EXPECT_TRUE(contains(r.err, "one label only")) << r.err;
+  expect_one_line_error(r, "one label only");
   EXPECT_FALSE(exists(dir + "/t.vtu"));
   // Only background: an error too.
   std::vector<std::uint8_t> zero(216, 0);
