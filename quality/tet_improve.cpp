@@ -839,13 +839,10 @@ class Work {
     return now;
   }
 
-  // The boundary faces of v, outward (counter-clockwise seen from outside).
-  void boundary_faces(std::int32_t v, std::vector<std::array<std::int32_t, 3>>* out) const {
-    out->clear();
-    // The faces of the star that contain v, keyed by their other two vertices: a key seen once
-    // is a boundary face.
-    std::vector<FaceEntry>& e = scratch_faces_;
-    e.clear();
+  // fn(key, face, t) for each face of each tet t of v's star that contains v, in the tet's
+  // orientation; key identifies the face by its two other vertices (lower id in the high word).
+  template <typename Fn>
+  void for_each_star_face(std::int32_t v, Fn&& fn) const {
     for (std::int32_t t : vt[static_cast<size_t>(v)]) {
       const Tet& tt = T[static_cast<size_t>(t)];
       for (const auto& f : kTetFaces) {
@@ -856,9 +853,20 @@ class Work {
         if (at < 0) continue;
         const auto [lo, hi] = std::minmax(fc[static_cast<size_t>((at + 1) % 3)],
                                           fc[static_cast<size_t>((at + 2) % 3)]);
-        e.push_back({(static_cast<std::int64_t>(lo) << 32) | static_cast<std::uint32_t>(hi), fc});
+        fn((static_cast<std::int64_t>(lo) << 32) | static_cast<std::uint32_t>(hi), fc, t);
       }
     }
+  }
+
+  // The boundary faces of v, outward (counter-clockwise seen from outside).
+  void boundary_faces(std::int32_t v, std::vector<std::array<std::int32_t, 3>>* out) const {
+    out->clear();
+    // The faces of the star that contain v, keyed by their other two vertices: a key seen once
+    // is a boundary face.
+    std::vector<FaceEntry>& e = scratch_faces_;
+    e.clear();
+    for_each_star_face(v, [&](std::int64_t key, const std::array<std::int32_t, 3>& fc,
+                              std::int32_t) { e.push_back({key, fc}); });
     std::sort(e.begin(), e.end(), [](const FaceEntry& a, const FaceEntry& b) { return a.key < b.key; });
     for (size_t i = 0; i < e.size();) {
       size_t j = i;
@@ -880,20 +888,10 @@ class Work {
       std::int32_t material;
     };
     std::vector<Entry> e;
-    for (std::int32_t t : vt[static_cast<size_t>(v)]) {
-      const Tet& tt = T[static_cast<size_t>(t)];
-      for (const auto& f : kTetFaces) {
-        const std::array<std::int32_t, 3> fc = {tt[static_cast<size_t>(f[0])],
-                                                tt[static_cast<size_t>(f[1])],
-                                                tt[static_cast<size_t>(f[2])]};
-        const int at = fc[0] == v ? 0 : fc[1] == v ? 1 : fc[2] == v ? 2 : -1;
-        if (at < 0) continue;
-        const auto [lo, hi] = std::minmax(fc[static_cast<size_t>((at + 1) % 3)],
-                                          fc[static_cast<size_t>((at + 2) % 3)]);
-        e.push_back({(static_cast<std::int64_t>(lo) << 32) | static_cast<std::uint32_t>(hi), fc,
-                     mat[static_cast<size_t>(t)]});
-      }
-    }
+    for_each_star_face(v, [&](std::int64_t key, const std::array<std::int32_t, 3>& fc,
+                              std::int32_t t) {
+      e.push_back({key, fc, mat[static_cast<size_t>(t)]});
+    });
     std::sort(e.begin(), e.end(), [](const Entry& a, const Entry& b) {
       return a.key < b.key || (a.key == b.key && a.material < b.material);
     });
