@@ -101,6 +101,8 @@ int main(int argc, char** argv) {
   app.add_option("--block", block, "I J K N: the N^3 block from (I, J, K), padded")->expected(4);
   app.add_option("--below", below, "classify the tets under this dihedral angle (default 10)");
   app.add_option("--list", list, "print this many of the worst tets (default 20)");
+  bool fill_voids = false;
+  app.add_flag("--fill-voids", fill_voids, "let the cluster collapse fill voids in (default: kept)");
   CLI11_PARSE(app, argc, argv);
   try {
     Volume v = read_volume(path);
@@ -121,6 +123,7 @@ int main(int argc, char** argv) {
     io.surface_tolerance = 0.5 * voxel;
     io.cluster_length = 0.1 * voxel;
     io.optimise_below = 15.0;
+    io.fill_voids = fill_voids;
     const auto t1 = std::chrono::steady_clock::now();
     const double c1 = cpu_seconds();
     const TetImproveStats s = improve_tets(m, io);
@@ -254,11 +257,129 @@ int main(int argc, char** argv) {
     }
     std::printf("boundary vertices %lld: max %.3f voxel, %lld beyond 0.5\n",
                 static_cast<long long>(nb), far, static_cast<long long>(beyond));
+    // Why the vertices beyond half a voxel were not fitted: where the projector takes them (or
+    // that it fails), and what their star would become there: the minimum dihedral angle
+    // (-1: a tet inverts) against the fitting's floor, the largest turn of a boundary triangle.
+    {
+      std::vector<std::int32_t> far_ids;
+      std::vector<char> is_far(m.points.size(), 0);
+      for (size_t x = 0; x < m.points.size(); ++x)
+        if (on_boundary(static_cast<std::int32_t>(x)) && dist(m.points[x]) / voxel > 0.5) {
+          far_ids.push_back(static_cast<std::int32_t>(x));
+          is_far[x] = 1;
+        }
+      std::map<std::int32_t, std::vector<size_t>> star;
+      for (size_t t = 0; t < m.tets.size(); ++t)
+        for (std::int32_t x : m.tets.cells[t])
+          if (is_far[static_cast<size_t>(x)]) star[x].push_back(t);
+      const double floor = std::max(io.fit_min_dihedral, s.min_dihedral_before);
+      std::map<std::string, std::int64_t> reasons;
+      int shown = 0;
+      for (std::int32_t x : far_ids) {
+        const Vec3 at = m.points[static_cast<size_t>(x)];
+        const Vec3 p = io.project(at);
+        double before = 180.0, after = 180.0, turn = 0.0;
+        for (size_t t : star[x]) {
+          std::array<Vec3, 4> c = corners(m.tets.cells[t]);
+          before = std::min(before, tet_min_dihedral_checked(c[0], c[1], c[2], c[3]));
+          int k = 0;
+          while (m.tets.cells[t][static_cast<size_t>(k)] != x) ++k;
+          c[static_cast<size_t>(k)] = p;
+          const double d = tet_min_dihedral_checked(c[0], c[1], c[2], c[3]);
+          after = std::min(after, d > -1.0 ? d : -1.0);
+        }
+        // The turn of x's boundary triangles (faces of the star with one tet).
+        std::map<Face, std::pair<int, std::array<int, 2>>> faces;  // sorted face -> (uses, (tet, skip))
+        for (size_t t : star[x])
+          for (int f = 0; f < 4; ++f) {
+            const Face sf = sorted_face(m.tets.cells[t], f);
+            if (std::find(sf.begin(), sf.end(), x) == sf.end()) continue;
+            auto& e = faces[sf];
+            ++e.first;
+            e.second = {static_cast<int>(t), f};
+          }
+        for (const auto& [sf, e] : faces) {
+          if (e.first != 1) continue;
+          const auto& tt = m.tets.cells[static_cast<size_t>(e.second[0])];
+          const int skip = e.second[1];
+          std::array<Vec3, 3> q0, q1;
+          int k = 0;
+          for (int i = 0; i < 4; ++i)
+            if (i != skip) {
+              q0[static_cast<size_t>(k)] = m.points[static_cast<size_t>(tt[static_cast<size_t>(i)])];
+              q1[static_cast<size_t>(k)] = tt[static_cast<size_t>(i)] == x ? p : q0[static_cast<size_t>(k)];
+              ++k;
+            }
+          const Vec3 n0 = (q0[1] - q0[0]).cross(q0[2] - q0[0]), n1 = (q1[1] - q1[0]).cross(q1[2] - q1[0]);
+          turn = std::max(turn, std::atan2(n0.cross(n1).norm(), n0.dot(n1)) * 180.0 / kPi);
+        }
+        const double moved = (p - at).norm() / voxel;
+        const std::string why = p == at                    ? "projection fails"
+                                : after < 0.0              ? "a tet would invert"
+                                : after < std::min(before, floor) ? "under the quality floor"
+                                : turn > io.max_normal_turn ? "a boundary triangle turns too far"
+                                                            : "fit possible now";
+        ++reasons[why];
+        if (shown++ < list)
+          std::printf("  far vertex (%.2f %.2f %.2f): %.3f voxel, projection moves %.3f, star min "
+                      "%.2f -> %.2f deg (floor %.2f), turn %.1f deg: %s\n",
+                      g.to_index(at)[0], g.to_index(at)[1], g.to_index(at)[2],
+                      dist(at) / voxel, moved, before, after, floor, turn, why.c_str());
+      }
+      print("far boundary vertices", reasons);
+    }
+    // The boundary's components (through shared vertices); the small ones (diameter under half a
+    // voxel) listed with their centre (index) and the sample values of the voxel there.
+    {
+      const Mesh surface = boundary_surface(m);
+      std::vector<std::int32_t> root(m.points.size());
+      for (size_t x = 0; x < root.size(); ++x) root[x] = static_cast<std::int32_t>(x);
+      const auto find = [&](std::int32_t x) {
+        while (root[static_cast<size_t>(x)] != x)
+          x = root[static_cast<size_t>(x)] = root[static_cast<size_t>(root[static_cast<size_t>(x)])];
+        return x;
+      };
+      for (const auto& f : surface.tris.cells)
+        for (int k = 1; k < 3; ++k) root[static_cast<size_t>(find(f[static_cast<size_t>(k)]))] = find(f[0]);
+      std::map<std::int32_t, std::pair<Vec3, Vec3>> box;  // root -> index-space bounding box
+      for (const auto& f : surface.tris.cells)
+        for (std::int32_t x : f) {
+          const Vec3 p = g.to_index(m.points[static_cast<size_t>(x)]);
+          auto [it, added] = box.insert({find(x), {p, p}});
+          if (!added) {
+            it->second.first = it->second.first.cwiseMin(p);
+            it->second.second = it->second.second.cwiseMax(p);
+          }
+        }
+      std::int64_t small = 0;
+      for (const auto& [r, b] : box) {
+        if ((b.second - b.first).norm() >= 0.5) continue;
+        if (small++ < list) {
+          const Vec3 c = 0.5 * (b.first + b.second);
+          std::printf("  small component at (%.2f %.2f %.2f), diameter %.3f voxel, samples of its voxel:",
+                      c[0], c[1], c[2], (b.second - b.first).norm());
+          const Index3 lo{static_cast<std::int64_t>(std::floor(c[0])),
+                          static_cast<std::int64_t>(std::floor(c[1])),
+                          static_cast<std::int64_t>(std::floor(c[2]))};
+          for (int k = 0; k < 2; ++k)
+            for (int j = 0; j < 2; ++j)
+              for (int i = 0; i < 2; ++i)
+                std::printf(" %g", field.value(Vec3(static_cast<double>(lo[0] + i),
+                                                    static_cast<double>(lo[1] + j),
+                                                    static_cast<double>(lo[2] + k))));
+          std::printf("\n");
+        }
+      }
+      std::printf("boundary components %zu (%lld under half a voxel)\n", box.size(),
+                  static_cast<long long>(small));
+    }
     std::printf("improve: min dihedral %.4f -> %.4f, fits %lld refused %lld, caps %lld, boundary "
-                "contractions %lld, clusters %lld, rounds %d\n",
+                "contractions %lld, clusters %lld (voids filled %lld, refused %lld), rounds %d\n",
                 s.min_dihedral_before, s.min_dihedral_after, static_cast<long long>(s.fits),
                 static_cast<long long>(s.fits_refused), static_cast<long long>(s.caps_removed),
-                static_cast<long long>(s.boundary_contractions), static_cast<long long>(s.clusters), s.rounds);
+                static_cast<long long>(s.boundary_contractions), static_cast<long long>(s.clusters),
+                static_cast<long long>(s.voids_filled), static_cast<long long>(s.void_refusals),
+                s.rounds);
     rusage usage{};
     getrusage(RUSAGE_SELF, &usage);
     std::printf("seconds wall: mesh %.2f; improve wall/cpu %.2f/%.2f; peak memory %.0f MB\n",

@@ -611,6 +611,10 @@ class Work {
         }
       }
       if (!ok || nt.empty() || !link_is_ball(r, nt, any_boundary)) continue;
+      if (any_boundary && link_closed_ && !opt_.fill_voids) {
+        ++stats_.void_refusals;  // the boundary would lose a component
+        continue;
+      }
       if (any_boundary) {
         // The new boundary faces (r, a, b): each replaces the old boundary face (m, a, b) of a
         // member; no turn beyond max_normal_turn from its normal before improvement.

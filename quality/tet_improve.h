@@ -18,8 +18,9 @@
 //     boundary one, nearest the surface first, when the cluster has boundary vertices): the
 //     minimum dihedral angle must rise, the mean ratio may drop by a factor 4 but not below the
 //     mesh's minimum before improvement, the link of the kept vertex must be a disk with one
-//     boundary cycle or a sphere (a void no larger than the cluster fills in and its vertices
-//     lose kTagBoundary), boundary triangles turn by at most max_normal_turn;
+//     boundary cycle or a sphere (only with `fill_voids`: a void no larger than the cluster
+//     fills in and its vertices lose kTagBoundary), boundary triangles turn by at most
+//     max_normal_turn;
 //     then contraction of its short edges (under 0.6 times its longest) into one end: an interior
 //     vertex is merged into a neighbour (which keeps its position), when the link condition
 //     holds (Lk(u) n Lk(v) = Lk(uv), vertices and edges); boundary vertices are removed only by
@@ -107,6 +108,11 @@ struct TetImproveOptions {
   /// Clusters of vertices joined by edges no longer than this (mm) are collapsed into one of
   /// them (boundary members only with surface_tolerance > 0, the cluster within it). 0: off.
   double cluster_length = 0.0;
+  /// A cluster collapse may fill in a void (a closed boundary component no larger than the
+  /// cluster: its vertices become interior, the boundary loses that component). false: such a
+  /// collapse is refused, so no operation changes the boundary's topology (components and Euler
+  /// characteristic).
+  bool fill_voids = false;
   /// Maps a point near the boundary back onto the modelled surface (physical, mm); with
   /// fit_distance > 0 it is called from several threads. Empty: boundary vertices never move.
   std::function<Vec3(const Vec3&)> project;
@@ -140,6 +146,7 @@ struct TetImproveStats {
   std::int64_t caps_removed = 0;    // boundary tets with two boundary faces removed
   std::int64_t clusters = 0;        // clusters of almost coincident vertices collapsed
   std::int64_t voids_filled = 0;    // of those, closed boundary components (voids) filled in
+  std::int64_t void_refusals = 0;   // collapses refused because they would fill a void in
   std::int64_t tets_before = 0, tets_after = 0;
   std::int64_t bad_before = 0, bad_after = 0;  // tets under a target
   int rounds = 0;                              // rounds run

@@ -89,6 +89,19 @@ std::vector<std::array<std::int32_t, 3>> sorted_boundary(const Mesh& m) {
   return f;
 }
 
+// The surface operations `octomesh tet` turns on inside an isosurface (apps/cmd_tet.cpp), for a
+// unit-spacing grid: fitting beyond 0.1, caps and boundary edges within 0.5, clusters under 0.1,
+// the worst-angle ascent under 15 degrees.
+TetImproveOptions surface_operations(const GridField& field, double iso) {
+  TetImproveOptions io;
+  io.project = onto_isosurface(field, iso);
+  io.fit_distance = 0.1;
+  io.surface_tolerance = 0.5;
+  io.cluster_length = 0.1;
+  io.optimise_below = 15.0;
+  return io;
+}
+
 // The property test: on random volumes (uniform and adaptive), with the boundary flow on, the
 // minimum dihedral angle and mean ratio never drop, no tet is inverted, the mesh stays
 // conforming with the same boundary triangles (same vertex ids), boundary vertices that moved lie
@@ -184,7 +197,7 @@ TEST(TetImprove, NeverLowersTheMinimumQualityNorInvertsAndKeepsTheBoundaryOnTheS
 // isovalue, so that samples exactly at iso give clusters of almost coincident vertices.
 TEST(TetImprove, WithTheSurfaceOperationsNeverLowersTheMinimumNorInverts) {
   int meshed = 0;
-  std::int64_t clusters = 0;
+  std::int64_t clusters = 0, voids = 0, refusals = 0;
   for (unsigned seed = 1; seed <= 16; ++seed) {
     Volume volume = random_blobs(100 + seed, 22);
     for (float& x : volume.values) x = std::round(x * 20.0f);
@@ -200,13 +213,7 @@ TEST(TetImprove, WithTheSurfaceOperationsNeverLowersTheMinimumNorInverts) {
     ++meshed;
     const VolumeCheck before = check_volume(mesh);
     const Mesh original = mesh;
-    TetImproveOptions io;
-    io.project = onto_isosurface(field, o.iso);
-    io.fit_distance = 0.1;
-    io.surface_tolerance = 0.5;
-    io.cluster_length = 0.1;
-    io.optimise_below = 15.0;
-    const TetImproveStats s = improve_tets(mesh, io);
+    const TetImproveStats s = improve_tets(mesh, surface_operations(field, o.iso));
     const VolumeCheck after = check_volume(mesh);
     EXPECT_GE(s.min_mean_ratio_after, s.min_mean_ratio_before) << "seed " << seed;
     EXPECT_GE(s.min_dihedral_after, s.min_dihedral_before) << "seed " << seed;
@@ -214,6 +221,12 @@ TEST(TetImprove, WithTheSurfaceOperationsNeverLowersTheMinimumNorInverts) {
     EXPECT_EQ(after.inverted, 0) << "seed " << seed;
     EXPECT_TRUE(after.conforming()) << "seed " << seed;
     EXPECT_EQ(after.boundary.closed_manifold(), before.boundary.closed_manifold()) << seed;
+    // The boundary's topology is kept (fill_voids is off): same components, same Euler
+    // characteristic.
+    EXPECT_EQ(s.voids_filled, 0) << "seed " << seed;
+    EXPECT_EQ(after.boundary.components, before.boundary.components) << "seed " << seed;
+    EXPECT_EQ(after.boundary.euler_characteristic, before.boundary.euler_characteristic)
+        << "seed " << seed;
     EXPECT_NEAR(after.total_volume, before.total_volume, 0.03 * before.total_volume);
     EXPECT_EQ(static_cast<std::int64_t>(original.points.size() - mesh.points.size()),
               s.contractions);
@@ -227,7 +240,27 @@ TEST(TetImprove, WithTheSurfaceOperationsNeverLowersTheMinimumNorInverts) {
       mismatched += (on[v] != 0) != ((mesh.point_tags[v] & kTagBoundary) != 0);
     EXPECT_EQ(mismatched, 0) << "seed " << seed;
     clusters += s.clusters;
+    // With fill_voids each void filled in is one boundary component (a sphere) less.
+    Mesh filled = original;
+    TetImproveOptions fv = surface_operations(field, o.iso);
+    fv.fill_voids = true;
+    const TetImproveStats sv = improve_tets(filled, fv);
+    const VolumeCheck after_filled = check_volume(filled);
+    EXPECT_EQ(sv.void_refusals, 0) << "seed " << seed;
+    EXPECT_EQ(after_filled.inverted, 0) << "seed " << seed;
+    EXPECT_GE(sv.min_dihedral_after, sv.min_dihedral_before) << "seed " << seed;
+    EXPECT_EQ(after_filled.boundary.components, before.boundary.components - sv.voids_filled)
+        << "seed " << seed;
+    EXPECT_EQ(after_filled.boundary.euler_characteristic,
+              before.boundary.euler_characteristic - 2 * sv.voids_filled)
+        << "seed " << seed;
+    voids += sv.voids_filled;
+    refusals += s.void_refusals;
   }
+  std::printf("quantised blobs: %lld clusters, %lld voids filled with fill_voids, %lld collapses "
+              "refused without\n",
+              static_cast<long long>(clusters), static_cast<long long>(voids),
+              static_cast<long long>(refusals));
   EXPECT_GE(meshed, 10);
   EXPECT_GT(clusters, 0);
 }
@@ -251,12 +284,7 @@ TEST(TetImprove, PerVertexProjectorWrappingProjectGivesTheSameMesh) {
     }
     ++compared;
     Mesh other = mesh;
-    TetImproveOptions io;
-    io.project = onto_isosurface(field, o.iso);
-    io.fit_distance = 0.1;
-    io.surface_tolerance = 0.5;
-    io.cluster_length = 0.1;
-    io.optimise_below = 15.0;
+    const TetImproveOptions io = surface_operations(field, o.iso);
     const TetImproveStats s = improve_tets(mesh, io);
     TetImproveOptions pv = io;
     const auto project = io.project;

@@ -16,25 +16,10 @@
 #include "tetmesh/tetrahedralize.h"
 #include "volumes/grid_field.h"
 #include "volumes/read_volume.h"
+#include "volumes/volume.h"
 
 namespace octomesh {
 namespace {
-
-// The box [lo, lo + n) of a volume, placed where it was.
-Volume crop_block(const Volume& v, const Index3& lo, const Index3& n) {
-  Volume out;
-  out.geometry = v.geometry;
-  out.geometry.dims = n;
-  out.geometry.origin = v.geometry.to_physical(
-      Vec3(static_cast<double>(lo[0]), static_cast<double>(lo[1]), static_cast<double>(lo[2])));
-  out.values.resize(static_cast<size_t>(n[0] * n[1] * n[2]));
-  size_t at = 0;
-  for (std::int64_t k = 0; k < n[2]; ++k)
-    for (std::int64_t j = 0; j < n[1]; ++j)
-      for (std::int64_t i = 0; i < n[0]; ++i)
-        out.values[at++] = v.at(lo[0] + i, lo[1] + j, lo[2] + k);
-  return out;
-}
 
 // Newton steps along the gradient onto value = iso (index coordinates inside), or the point
 // itself when the walk does not converge within 2 voxels.
@@ -93,12 +78,13 @@ Shape measure(const Mesh& m, const GridField& field, double iso) {
 TEST(TetImproveBrain, BlockOfColin27ReachesTenDegreesWithTheSurfaceOperations) {
   const Volume full = read_volume(std::string(OCTOMESH_MRICRON_DIR) + "/ch2bet.nii.gz");
   // A 40^3 block of the left hemisphere's cortex.
-  const Volume brain = crop_block(full, {20, 80, 70}, {40, 40, 40});
+  const Volume brain = block_average(full, {20, 80, 70}, {40, 40, 40}, 1);
   const VolumeField field(brain);
   TetOptions o;
   o.iso = 60.0;
   Mesh mesh = tetrahedralize(field, o);
   const Shape before = measure(mesh, field, o.iso);
+  const VolumeCheck check_before = check_volume(mesh);
   // As `octomesh tet` does inside an isosurface.
   TetImproveOptions io;
   io.project = onto_isosurface(field, o.iso);
@@ -135,21 +121,25 @@ TEST(TetImproveBrain, BlockOfColin27ReachesTenDegreesWithTheSurfaceOperations) {
   EXPECT_EQ(c.inverted, 0);
   EXPECT_TRUE(c.valid());
   EXPECT_TRUE(c.boundary.closed_manifold());
+  // The boundary's topology is kept: no void filled in.
+  EXPECT_EQ(s.voids_filled, 0);
+  EXPECT_EQ(c.boundary.components, check_before.boundary.components);
+  EXPECT_EQ(c.boundary.euler_characteristic, check_before.boundary.euler_characteristic);
 }
-
 
 TEST(TetImproveBrain, ClusterCollapseRemovesTheNeedlesOfAlmostCoincidentVertices) {
   const Volume full = read_volume(std::string(OCTOMESH_MRICRON_DIR) + "/ch2bet.nii.gz");
   // A 32^3 block with clusters of dual-contouring vertices pressed against samples of value 60.
-  const Volume brain = crop_block(full, {118, 126, 42}, {32, 32, 32});
+  const Volume brain = block_average(full, {118, 126, 42}, {32, 32, 32}, 1);
   const VolumeField field(brain);
   TetOptions o;
   o.iso = 60.0;
   const Mesh mesh = tetrahedralize(field, o);
   const double voxel = field.geometry().spacing.minCoeff();
-  const auto improved = [&](double cluster_length, TetImproveStats* s) {
+  const auto improved = [&](double cluster_length, bool fill_voids, TetImproveStats* s) {
     Mesh m = mesh;
     TetImproveOptions io;
+    io.fill_voids = fill_voids;
     io.project = onto_isosurface(field, o.iso);
     io.fit_distance = 0.1 * voxel;
     io.surface_tolerance = 0.5 * voxel;
@@ -158,10 +148,17 @@ TEST(TetImproveBrain, ClusterCollapseRemovesTheNeedlesOfAlmostCoincidentVertices
     *s = improve_tets(m, io);
     return m;
   };
-  TetImproveStats plain_stats, cluster_stats;
-  const Mesh plain = improved(0.0, &plain_stats);
-  const Mesh clustered = improved(0.1 * voxel, &cluster_stats);
-  const Shape a = measure(plain, field, o.iso), b = measure(clustered, field, o.iso);
+  TetImproveStats plain_stats, cluster_stats, filled_stats;
+  const Mesh plain = improved(0.0, false, &plain_stats);
+  const Mesh clustered = improved(0.1 * voxel, false, &cluster_stats);
+  const Mesh filled = improved(0.1 * voxel, true, &filled_stats);
+  const Shape a = measure(plain, field, o.iso), b = measure(clustered, field, o.iso),
+              bf = measure(filled, field, o.iso);
+  std::printf("cluster block, voids filled: min dihedral %.4f, %lld clusters (%lld voids filled); "
+              "kept: %lld collapses refused\n",
+              bf.min_dihedral, static_cast<long long>(filled_stats.clusters),
+              static_cast<long long>(filled_stats.voids_filled),
+              static_cast<long long>(cluster_stats.void_refusals));
   std::printf("cluster block: under 10 deg %lld -> %lld, min dihedral %.4f -> %.4f, %lld clusters "
               "(%lld voids filled), boundary beyond 0.5 %lld -> %lld\n",
               static_cast<long long>(a.under_10), static_cast<long long>(b.under_10),
@@ -170,11 +167,14 @@ TEST(TetImproveBrain, ClusterCollapseRemovesTheNeedlesOfAlmostCoincidentVertices
               static_cast<long long>(a.beyond_half), static_cast<long long>(b.beyond_half));
   EXPECT_EQ(plain_stats.clusters, 0);
   EXPECT_GT(cluster_stats.clusters, 50);
-  // Measured: 26 -> 0 tets under 10 degrees, floor 0.07 -> 13.97 degrees.
+  // Measured: 26 -> 0 tets under 10 degrees, floor 0.07 -> 10.36 degrees with the voids kept
+  // (the two voids' needles are the floor), 13.97 with them filled in.
   EXPECT_GT(a.under_10, 20);
   EXPECT_LT(a.min_dihedral, 0.1);
   EXPECT_EQ(b.under_10, 0);
-  EXPECT_GE(b.min_dihedral, 13.0);
+  EXPECT_GE(b.min_dihedral, 10.0);
+  EXPECT_EQ(bf.under_10, 0);
+  EXPECT_GE(bf.min_dihedral, 13.0);
   EXPECT_GE(cluster_stats.min_dihedral_after, cluster_stats.min_dihedral_before);
   EXPECT_GE(cluster_stats.min_mean_ratio_after, cluster_stats.min_mean_ratio_before);
   const VolumeCheck c = check_volume(clustered);
@@ -197,6 +197,22 @@ TEST(TetImproveBrain, ClusterCollapseRemovesTheNeedlesOfAlmostCoincidentVertices
   };
   EXPECT_EQ(mismatched(plain), 0);
   EXPECT_EQ(mismatched(clustered), 0);
+  EXPECT_EQ(mismatched(filled), 0);
+  // fill_voids off (the default): collapses that would fill a void in are refused and the
+  // boundary keeps its components and Euler characteristic; on: each void filled is a sphere
+  // less.
+  const VolumeCheck c0 = check_volume(mesh), cf = check_volume(filled);
+  EXPECT_EQ(cluster_stats.voids_filled, 0);
+  EXPECT_GT(cluster_stats.void_refusals, 0);
+  EXPECT_EQ(c.boundary.components, c0.boundary.components);
+  EXPECT_EQ(c.boundary.euler_characteristic, c0.boundary.euler_characteristic);
+  EXPECT_GT(filled_stats.voids_filled, 0);
+  EXPECT_EQ(cf.inverted, 0);
+  EXPECT_TRUE(cf.valid());
+  EXPECT_EQ(cf.boundary.components, c0.boundary.components - filled_stats.voids_filled);
+  EXPECT_EQ(cf.boundary.euler_characteristic,
+            c0.boundary.euler_characteristic - 2 * filled_stats.voids_filled);
+  EXPECT_GE(bf.min_dihedral, b.min_dihedral - 1e-9);
 }
 
 }  // namespace
