@@ -22,6 +22,7 @@
 #include "hexmesh/hexahedralize.h"
 #include "quality/report.h"
 #include "quality/tet_improve.h"
+#include "tetmesh/tet_improve_options.h"
 #include "tetmesh/tetrahedralize.h"
 
 namespace octomesh {
@@ -36,6 +37,7 @@ struct TetCli {
   bool exterior = false;
   std::vector<double> interval;
   bool no_improve = false;
+  bool fixed_interfaces = false;
   std::optional<double> max_size;
   std::string output;
   std::string report;
@@ -74,23 +76,6 @@ void check_max_size(TetCli& cli) {
   cli.tet.max_size = mm;
 }
 
-// The projector onto the region's boundary surface: the isosurface, or for an interval volume
-// the one of its two isosurfaces whose value is nearer the point's (the same gradient, so the
-// nearer one to first order). Boundary vertices on the image box (an interval reaching it) are
-// far from both and come back unchanged when the Newton walk does not converge (see
-// isosurface_projector).
-SurfaceProjector region_projector(const GridField& field, const TetOptions& tet) {
-  if (tet.region != TetRegion::kInterval) return isosurface_projector(field, tet.iso);
-  const SurfaceProjector lo = isosurface_projector(field, tet.interval_lo);
-  const SurfaceProjector hi = isosurface_projector(field, tet.interval_hi);
-  const GridField* f = &field;
-  const double mid = 0.5 * (tet.interval_lo + tet.interval_hi);
-  return [f, lo, hi, mid](const Vec3& x) -> Vec3 {
-    const double v = f->value(f->geometry().to_index(x));
-    return v < mid ? lo(x) : hi(x);
-  };
-}
-
 void run_tet(TetCli& cli) {
   Report report("tet");
   check_output_path(cli.output);
@@ -100,9 +85,12 @@ void run_tet(TetCli& cli) {
     if (cli.iso || cli.exterior || !cli.interval.empty() || cli.tet.adaptive)
       throw InputError("tet --labels takes neither --iso, --exterior, --interval nor --adaptive");
     if (cli.max_size) throw InputError("tet --labels does not take --max-size (not available yet)");
-    run_tet_labels({cli.input, !cli.no_improve, cli.output, cli.report, cli.frame}, report);
+    run_tet_labels(
+        {cli.input, !cli.no_improve, !cli.fixed_interfaces, cli.output, cli.report, cli.frame},
+        report);
     return;
   }
+  if (cli.fixed_interfaces) throw InputError("--fixed-interfaces is for tet --labels only");
   check_region_options(cli);
   check_max_size(cli);
   LoadedInput input = [&] {
@@ -160,22 +148,9 @@ void run_tet(TetCli& cli) {
                                      {"non_positive_tets", stats.non_positive_tets}};
   if (!cli.no_improve) {
     PhaseTimer t(report, "improve");
-    TetImproveOptions improve;
-    // Boundary vertices move along the isosurface (Newton steps on the interpolant); for an
-    // interval volume along the nearer of its two isosurfaces.
-    improve.project = region_projector(*input.field, cli.tet);
-    // Inside an isosurface (whose boundary is all on it): dual-contouring vertices farther than
-    // 0.1 voxel are fitted onto the isosurface; caps on the surface are removed and boundary
-    // edges contracted when it moves by at most half a voxel.
-    if (cli.tet.region == TetRegion::kInside) {
-      const double voxel = input.geometry().spacing.minCoeff();
-      improve.fit_distance = 0.1 * voxel;
-      improve.surface_tolerance = 0.5 * voxel;
-      improve.cluster_length = 0.1 * voxel;
-    }
-    // The worst-angle ascent on the slivers under 15 degrees only: half its cost on ch2bet.
-    improve.optimise_below = 15.0;
-    const TetImproveStats s = improve_tets(mesh, improve);
+    // Boundary vertices along the isosurface, fitting, caps and clusters inside one
+    // (tetmesh/tet_improve_options.h, shared with bench/tet_bench).
+    const TetImproveStats s = improve_tets(mesh, tet_improve_options(*input.field, cli.tet));
     report.json()["improve"] = {{"moves", s.moves},
                                 {"boundary_moves", s.boundary_moves},
                                 {"edge_removals", s.edge_removals},
@@ -264,6 +239,9 @@ Command add_tet_command(CLI::App& app) {
   cmd->add_option("--max-size", cli->max_size,
                   "MM: no cell larger than MM mm (adaptive: the octree's coarsest level allowed)");
   cmd->add_flag("--no-improve", cli->no_improve, "skip the quality improvement");
+  cmd->add_flag("--fixed-interfaces", cli->fixed_interfaces,
+                "--labels: improvement keeps the label surface's vertices where they are (default: "
+                "they slide along it)");
   add_octree_options(cmd, cli->octree);
   add_output_frame_option(cmd, cli->frame);
   cmd->add_option("--report", cli->report, "write a JSON report");

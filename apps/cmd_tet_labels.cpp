@@ -61,16 +61,18 @@ void run_tet_labels(const TetLabelsRun& run, Report& report) {
   LabelTetOptions options;
   options.labels = selected_labels(input, run.input);
   report.json()["input"] = input.description;
-  Mesh mesh;
+  Mesh mesh, surface;
   LabelTetStats stats;
   {
     PhaseTimer t(report, "tetrahedralize");
-    mesh = tetrahedralize_labels(input.volume, options, &stats);
+    mesh = tetrahedralize_labels(input.volume, options, &stats,
+                                 run.improve && run.move_interfaces ? &surface : nullptr);
   }
   std::vector<std::int32_t> labels = mesh.tets.material;
   std::sort(labels.begin(), labels.end());
   labels.erase(std::unique(labels.begin(), labels.end()), labels.end());
-  report.json()["parameters"] = {{"labels", labels}, {"improve", run.improve}};
+  report.json()["parameters"] = {
+      {"labels", labels}, {"improve", run.improve}, {"move_interfaces", run.move_interfaces}};
   report.json()["tetrahedralize"] = {{"tets", stats.tets},
                                      {"points", stats.points},
                                      {"surface_points", stats.surface_points},
@@ -87,13 +89,18 @@ void run_tet_labels(const TetLabelsRun& run, Report& report) {
                                      {"seconds_tets", stats.seconds_tets}};
   if (run.improve) {
     PhaseTimer t(report, "improve");
-    // Interface vertices are tagged kTagInterface (fixed) and no operation joins two materials;
-    // with no projection the boundary vertices stay too: the label surface is kept exactly.
-    // The label options (tetmesh/label_tets.h): the tets under 15 degrees are worked on.
+    // The label options (tetmesh/label_tets.h): the tets under 15 degrees are worked on; the
+    // interface and boundary vertices slide within their sheet of the label surface (junctions
+    // stay; all of them stay with --fixed-interfaces) and no operation joins two materials, so
+    // the surface keeps its triangles.
     const std::clock_t cpu0 = std::clock();
-    const TetImproveStats s = improve_tets(mesh, label_improve_options());
+    const TetImproveOptions improve =
+        run.move_interfaces ? label_improve_options(surface) : label_improve_options();
+    surface = Mesh();  // the projector holds its own copy
+    const TetImproveStats s = improve_tets(mesh, improve);
     const double cpu_seconds = static_cast<double>(std::clock() - cpu0) / CLOCKS_PER_SEC;
     report.json()["improve"] = {{"moves", s.moves},
+                                {"boundary_moves", s.boundary_moves},
                                 {"edge_removals", s.edge_removals},
                                 {"face_swaps", s.face_swaps},
                                 {"contractions", s.contractions},

@@ -1,6 +1,8 @@
 // octomesh tet --labels: multi-material tets of a label image (tetmesh/label_tets.h), then quality
-// improvement with the interfaces and the boundary kept (their vertices fixed, no operation
-// across materials: quality/tet_improve.h) unless --no-improve.
+// improvement (label_improve_options(surface): interface and boundary vertices slide within their
+// sheet of the label surface, junctions fixed, no operation across materials: the interface and
+// boundary triangles are kept, quality/tet_improve.h) unless --no-improve; with
+// --fixed-interfaces the label surface's vertices stay (label_improve_options()).
 #pragma once
 
 #include <string>
@@ -15,6 +17,10 @@ class Report;
 struct TetLabelsRun {
   InputOptions input;  // input.labels is set
   bool improve = true;
+  /// Improvement moves the interface and boundary vertices along the label surface
+  /// (label_improve_options(surface)); false (--fixed-interfaces): they stay where the label
+  /// surface has them (label_improve_options()), so the labels' volumes stay exactly.
+  bool move_interfaces = true;
   std::string output;
   std::string report_path;
   OutputFrame frame = OutputFrame::kLps;

@@ -11,11 +11,13 @@
 // aal: every label region of a label image (default the AAL atlas, 116 labels). CGAL: the
 // labeled-image domain (Labeled_mesh_domain_3::create_labeled_image_mesh_domain, labels
 // interpolated as CGAL does, background 0 outside). octomesh: tetrahedralize_labels then
-// improve_tets with the label surface fixed and label_improve_options(), as `octomesh tet
-// --labels` runs them. Interface distance: for every vertex of a face between two materials (or
-// a material and the outside) and that face's label pair {a, b}, the distance (voxels) to the
-// nearest place where a voxel of label a touches one of label b (a common face, edge or corner
-// of the two voxel cubes; outside the image = 0), searched within 3 voxels (farther counts as 3).
+// improve_tets with label_improve_options(surface) (interface and boundary vertices sliding
+// within their sheet of the label surface), as `octomesh tet --labels` runs them;
+// --fixed-interfaces: with label_improve_options() (the label surface's vertices fixed).
+// Interface distance: for every vertex of a face between two materials (or a material and the
+// outside) and that face's label pair {a, b}, the distance (voxels) to the nearest place where a
+// voxel of label a touches one of label b (a common face, edge or corner of the two voxel cubes;
+// outside the image = 0), searched within 3 voxels (farther counts as 3).
 //
 // Both: CGAL criteria of ../shared/ANCHORS.md (facet angle 30, facet size, facet distance 0.5
 // mm, radius-edge 3, cell size; --cgal-size, default 3 mm), make_mesh_3 then perturb_mesh_3 and
@@ -50,6 +52,7 @@
 #include "quality/tet_improve.h"
 #include "quality/validate.h"
 #include "tetmesh/label_tets.h"
+#include "tetmesh/tet_improve_options.h"
 #include "tetmesh/tetrahedralize.h"
 #include "volumes/grid_field.h"
 #include "volumes/read_volume.h"
@@ -273,17 +276,8 @@ Row run_octomesh(const GridField& field, double iso, bool adaptive, bool improve
   Mesh mesh = tetrahedralize(field, o);
   const double t1 = now();
   if (improve) {
-    // The options of `octomesh tet` inside an isosurface (apps/cmd_tet.cpp): fitting beyond 0.1
-    // voxel, caps and boundary edges within half a voxel, clusters under 0.1 voxel, the
-    // worst-angle ascent under 15 degrees.
-    TetImproveOptions io;
-    io.project = isosurface_projector(field, iso);
-    const double voxel = field.geometry().spacing.minCoeff();
-    io.fit_distance = 0.1 * voxel;
-    io.surface_tolerance = 0.5 * voxel;
-    io.cluster_length = 0.1 * voxel;
-    io.optimise_below = 15.0;
-    *st = improve_tets(mesh, io);
+    // The options of `octomesh tet` inside an isosurface (tetmesh/tet_improve_options.h).
+    *st = improve_tets(mesh, tet_improve_options(field, o));
   }
   const double t2 = now();
   row.cpu = cpu_now() - c0;
@@ -300,17 +294,19 @@ Row run_octomesh(const GridField& field, double iso, bool adaptive, bool improve
   return row;
 }
 
-// octomesh tet --labels: the label tets, then (improve) improve_tets with the label surface fixed
-// as run_tet_labels does. The label surface's points keep their ids unless contracted (they are
-// not: interface vertices are fixed and boundary contraction is off), which point_map checks.
-Row run_octomesh_labels(const Volume& volume, bool improve, TetImproveStats* st) {
+// octomesh tet --labels: the label tets, then (improve) improve_tets as run_tet_labels does
+// (fixed: with the label surface's vertices fixed). The label surface's points keep their ids
+// unless contracted (they are not: only interior edges are contracted), which point_map checks.
+Row run_octomesh_labels(const Volume& volume, bool improve, bool fixed, TetImproveStats* st) {
   Row row;
-  row.method = std::string("octomesh tet --labels") + (improve ? " + improve" : "");
+  row.method = std::string("octomesh tet --labels") +
+               (improve ? (fixed ? " + improve, interfaces fixed" : " + improve") : "");
   Mesh surface;
   const double t0 = now(), c0 = cpu_now();
   Mesh mesh = tetrahedralize_labels(volume, {}, nullptr, &surface);
   const double t1 = now();
-  if (improve) *st = improve_tets(mesh, label_improve_options());
+  if (improve)
+    *st = improve_tets(mesh, fixed ? label_improve_options() : label_improve_options(surface));
   const double t2 = now();
   row.cpu = cpu_now() - c0;
   row.seconds = t2 - t0;
@@ -355,7 +351,7 @@ int main(int argc, char** argv) {
   std::string kind = "mask", input;
   double iso = 60.0;
   CgalSettings cs;
-  bool skip_cgal = false, skip_adaptive = false, skip_improve = false;
+  bool skip_cgal = false, skip_adaptive = false, skip_improve = false, fixed_interfaces = false;
   app.add_option("--input", kind,
                  "mask: the region value >= iso of a scalar image; aal: every label region of a "
                  "label image (default mask)")
@@ -369,6 +365,8 @@ int main(int argc, char** argv) {
   app.add_flag("--no-cgal", skip_cgal, "octomesh rows only");
   app.add_flag("--no-adaptive", skip_adaptive, "mask: no adaptive octomesh rows");
   app.add_flag("--no-improve", skip_improve, "no octomesh rows with improvement");
+  app.add_flag("--fixed-interfaces", fixed_interfaces,
+               "aal: improve with the label surface's vertices fixed (label_improve_options())");
   CLI11_PARSE(app, argc, argv);
   const bool labels = kind == "aal";
   if (input.empty())
@@ -443,7 +441,7 @@ int main(int argc, char** argv) {
       for (bool improve : {false, true}) {
         if (improve && skip_improve) continue;
         TetImproveStats st;
-        print(run_octomesh_labels(volume, improve, &st));
+        print(run_octomesh_labels(volume, improve, fixed_interfaces, &st));
         if (improve) print_improve("labels", st);
       }
       return 0;

@@ -1,6 +1,8 @@
 // tet --labels end to end: multi-material tets with a material id per tet in every volume format,
-// the report's per-label volumes (exact for a box of voxels), improvement that keeps them, and
-// the bad inputs: a label image with one label only, --labels with --iso.
+// the report's per-label volumes (exact for a box of voxels), improvement with fixed interfaces
+// that keeps them, the default improvement that slides the interfaces (volumes within 0.5 %), and
+// the bad inputs: a label image with one label only, --labels with --iso, --fixed-interfaces
+// without --labels.
 #include <gtest/gtest.h>
 
 #include <algorithm>
@@ -24,8 +26,9 @@ std::map<int, size_t> material_counts(const Mesh& m) {
 TEST(CliTetLabels, MaterialsReportAndFormats) {
   const std::string dir = scratch("tet_labels");
   write_two_halves(dir + "/l.nrrd");
-  const RunResult r = run_octomesh(
-      "tet " + dir + "/l.nrrd --labels -o " + dir + "/t.vtu --report " + dir + "/r.json", dir);
+  const RunResult r = run_octomesh("tet " + dir + "/l.nrrd --labels --fixed-interfaces -o " + dir +
+                                       "/t.vtu --report " + dir + "/r.json",
+                                   dir);
   ASSERT_EQ(r.code, 0) << r.err;
   const Mesh m = read_mesh(dir + "/t.vtu");
   ASSERT_FALSE(m.tets.empty());
@@ -52,11 +55,51 @@ TEST(CliTetLabels, MaterialsReportAndFormats) {
   // The same mesh, with its materials, in the other volume formats.
   for (const char* ext : {".msh", ".mesh", ".inp", ".exo"}) {
     SCOPED_TRACE(ext);
-    const RunResult w = run_octomesh("tet " + dir + "/l.nrrd --labels --quiet -o " + dir + "/t" + ext, dir);
+    const RunResult w = run_octomesh(
+        "tet " + dir + "/l.nrrd --labels --fixed-interfaces --quiet -o " + dir + "/t" + ext, dir);
     ASSERT_EQ(w.code, 0) << w.err;
     const Mesh x = read_mesh(dir + "/t" + ext);
     EXPECT_EQ(x.tets.size(), m.tets.size());
     EXPECT_EQ(material_counts(x), counts);
+  }
+}
+
+TEST(CliTetLabels, DefaultImprovementSlidesTheInterfaces) {
+  // By default the interface and boundary vertices move along the label surface: some do, the
+  // mesh stays valid, each label's volume stays within 0.5 % of the fixed-interface run's (which
+  // is the tets' volume before improvement, the box's exact one for label 9), and the minimum
+  // dihedral angle is no lower than with fixed interfaces unless both runs end with no tet under
+  // the options' target (15 degrees, tetmesh/label_tets.h): improvement stops there, and here
+  // both do (15.11 and 15.24 degrees).
+  const std::string dir = scratch("tet_labels_moving");
+  write_two_halves(dir + "/l.nrrd");
+  const auto run = [&](const std::string& extra, const std::string& name) {
+    const RunResult r =
+        run_octomesh("tet " + dir + "/l.nrrd --labels --quiet " + extra + " -o " + dir + "/" +
+                         name + ".vtu --report " + dir + "/" + name + ".json",
+                     dir);
+    EXPECT_EQ(r.code, 0) << r.err;
+    return nlohmann::json::parse(slurp(dir + "/" + name + ".json"));
+  };
+  const auto moving = run("", "moving");
+  const auto fixed = run("--fixed-interfaces", "fixed");
+  EXPECT_TRUE(moving["parameters"]["move_interfaces"].get<bool>());
+  EXPECT_FALSE(fixed["parameters"]["move_interfaces"].get<bool>());
+  EXPECT_TRUE(moving["quality"]["valid"].get<bool>()) << moving["quality"]["problems"].dump();
+  EXPECT_EQ(moving["quality"]["volume"]["inverted"].get<long long>(), 0);
+  EXPECT_GT(moving["improve"]["boundary_moves"].get<long long>(), 0);
+  EXPECT_EQ(fixed["improve"]["boundary_moves"].get<long long>(), 0);
+  EXPECT_LE(moving["improve"]["bad_after"].get<long long>(),
+            fixed["improve"]["bad_after"].get<long long>());
+  EXPECT_GE(moving["improve"]["min_dihedral_after"].get<double>(),
+            std::min(fixed["improve"]["min_dihedral_after"].get<double>(), 15.0));
+  ASSERT_EQ(moving["labels"].size(), 3u);
+  ASSERT_EQ(fixed["labels"].size(), 3u);
+  for (size_t i = 0; i < 3; ++i) {
+    EXPECT_EQ(moving["labels"][i]["label"], fixed["labels"][i]["label"]);
+    const double v = moving["labels"][i]["volume_mm3"].get<double>();
+    const double before = fixed["labels"][i]["volume_mm3"].get<double>();
+    EXPECT_NEAR(v, before, 0.005 * before) << "label " << moving["labels"][i]["label"];
   }
 }
 
@@ -104,6 +147,10 @@ TEST(CliTetLabels, LabelsWithIsoIsAnInputError) {
       run_octomesh("tet " + dir + "/l.nrrd --labels=2,7 -o " + dir + "/t.vtu", dir);
   EXPECT_EQ(m.code, 2) << m.err;
   EXPECT_TRUE(contains(m.err, "its labels are 2 6 9")) << m.err;
+  const RunResult f =
+      run_octomesh("tet " + dir + "/l.nrrd --iso 3 --fixed-interfaces -o " + dir + "/t.vtu", dir);
+  expect_one_line_error(f, "--fixed-interfaces is for tet --labels only");
+  EXPECT_FALSE(exists(dir + "/t.vtu"));
 }
 
 }  // namespace

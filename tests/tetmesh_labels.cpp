@@ -308,15 +308,22 @@ TEST(TetmeshLabels, SelectedLabelsAndErrors) {
   EXPECT_THROW(tetrahedralize_labels(v, o), InputError);
 }
 
+// 32^3 samples: a ball of label 3 (radius 6, squeezed along k) inside a ball (radius 12) split
+// into labels 1 (i < 16) and 2: two interface sheets (1-2 a plane disk, 3-1/3-2 a sphere) and
+// junction curves where three sides meet.
+Volume split_ball() {
+  const double c = 15.5;
+  return label_volume(32, 32, 32, [&](int i, int j, int k) {
+    const double r = std::sqrt((i - c) * (i - c) + (j - c) * (j - c) + 0.5 * (k - c) * (k - c));
+    return r < 6.0 ? 3 : (r < 12.0 ? (i < 16 ? 1 : 2) : 0);
+  });
+}
+
 TEST(TetmeshLabels, ImprovementKeepsInterfaces) {
   // Interface and boundary vertices are fixed and no operation crosses materials: after
   // improve_tets the interfaces and the boundary are the same triangles, the volumes per
   // material the same, and the minimum dihedral angle no smaller.
-  const double c = 15.5;
-  const Volume v = label_volume(32, 32, 32, [&](int i, int j, int k) {
-    const double r = std::sqrt((i - c) * (i - c) + (j - c) * (j - c) + 0.5 * (k - c) * (k - c));
-    return r < 6.0 ? 3 : (r < 12.0 ? (i < 16 ? 1 : 2) : 0);
-  });
+  const Volume v = split_ball();
   Mesh surface;
   Mesh mesh = tetrahedralize_labels(v, {}, nullptr, &surface);
   const Checked before = check_label_tets(mesh, surface);
@@ -441,6 +448,70 @@ TEST(TetmeshLabels, SheetProjectorMapsOntoTheStarOfItsSheet) {
   EXPECT_FALSE(project(-1, mesh.points.front(), &out));
 }
 
+// Runs improve_tets on copies of `base` (made by tetrahedralize_labels with `surface`) with the
+// label surface's vertices fixed and with them moving (label_improve_options(surface)), and
+// checks the moving run: the same interface and boundary triangles (ids, labels, orientation),
+// conforming, no inverted tet; the surface points keep their ids; junctions unmoved, every moved
+// surface point on its own star of the label surface; each label's volume within
+// `volume_change` of the fixed run's (= before: fixed interfaces keep it) and within `voxel_tol`
+// of its voxel volume; the minimum dihedral angle no lower than the fixed run's. Returns the
+// moved interface and boundary points.
+struct MovedSurface {
+  std::int64_t interface_points = 0, boundary_points = 0;
+  double min_fixed = 0, min_moving = 0, worst_change = 0;
+};
+MovedSurface check_moving_interfaces(const Mesh& base, const Mesh& surface, const Volume& v,
+                                     double volume_change, double voxel_tol) {
+  MovedSurface out;
+  Mesh fixed = base, moving = base;
+  const TetImproveStats sf = improve_tets(fixed, label_improve_options());
+  const TetImproveStats sm = improve_tets(moving, label_improve_options(surface));
+  const Checked before = check_label_tets(fixed, surface);
+  const Checked after = check_label_tets(moving, surface);
+  EXPECT_EQ(sm.inverted_after, 0);
+  EXPECT_EQ(after.interface_faces, before.interface_faces);
+  const size_t ns = surface.points.size();
+  for (size_t p = 0; p < ns && !sm.point_map.empty(); ++p)
+    EXPECT_EQ(sm.point_map[p], static_cast<std::int32_t>(p));
+  const std::vector<char> junction = junction_points(surface);
+  for (size_t p = 0; p < ns; ++p) {
+    const Vec3& x = moving.points[p];
+    if (x == surface.points[p]) continue;
+    EXPECT_FALSE(junction[p]) << "junction point " << p << " moved";
+    EXPECT_LT(star_distance(surface, static_cast<std::int32_t>(p), x), 1e-9) << "point " << p;
+    const bool interface = (moving.point_tags[p] & kTagInterface) != 0;
+    out.interface_points += interface;
+    out.boundary_points += !interface;
+  }
+  const auto vox = voxel_volumes(v);
+  for (const auto& [m, vol] : before.volume) {
+    const double change = std::fabs(after.volume.at(m) / vol - 1.0);
+    EXPECT_LE(change, volume_change) << "label " << m;
+    out.worst_change = std::max(out.worst_change, change);
+    EXPECT_LE(std::fabs(after.volume.at(m) / vox.at(m) - 1.0), voxel_tol) << "label " << m;
+  }
+  EXPECT_GE(sm.min_dihedral_after, sm.min_dihedral_before);
+  EXPECT_GE(sm.min_dihedral_after, sf.min_dihedral_after);
+  out.min_fixed = sf.min_dihedral_after;
+  out.min_moving = sm.min_dihedral_after;
+  std::cout << "fixed interfaces: min dihedral " << sf.min_dihedral_before << " -> "
+            << sf.min_dihedral_after << " deg, " << sf.bad_after
+            << " bad; moving: " << sm.min_dihedral_after << " deg, " << sm.bad_after << " bad, "
+            << out.interface_points << " interface and " << out.boundary_points
+            << " boundary points moved (" << sm.boundary_moves << " moves), worst volume change "
+            << out.worst_change << "\n";
+  return out;
+}
+
+TEST(TetmeshLabels, MovingInterfacesKeepTrianglesJunctionsAndVolumes) {
+  // split_ball: both interface sheets move, the junction curves stay.
+  const Volume v = split_ball();
+  Mesh surface;
+  const Mesh base = tetrahedralize_labels(v, {}, nullptr, &surface);
+  const MovedSurface m = check_moving_interfaces(base, surface, v, 0.005, 0.02);
+  EXPECT_GT(m.interface_points, 10);
+  EXPECT_GT(m.boundary_points, 10);
+}
 
 std::vector<std::int32_t> labels_present_in(const Volume& v) {
   std::vector<std::int32_t> l;

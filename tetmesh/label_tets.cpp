@@ -901,6 +901,13 @@ TetImproveOptions label_improve_options() {
   return o;
 }
 
+TetImproveOptions label_improve_options(const Mesh& surface) {
+  TetImproveOptions o = label_improve_options();
+  o.project_vertex = label_sheet_projector(surface);
+  o.move_interfaces = true;
+  return o;
+}
+
 std::function<bool(std::int32_t, const Vec3&, Vec3*)> label_sheet_projector(const Mesh& surface) {
   struct Data {
     std::vector<Vec3> points;

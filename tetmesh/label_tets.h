@@ -88,6 +88,15 @@ Mesh tetrahedralize_labels(const Volume& volume, const LabelTetOptions& options 
 /// for 13.81 (a 20 degree target: 2.5 s, 14.44).
 TetImproveOptions label_improve_options();
 
+/// label_improve_options() for a mesh made by tetrahedralize_labels with its label surface
+/// `surface`: the interface and boundary vertices move too (move_interfaces, project_vertex =
+/// label_sheet_projector(surface)), each within its own sheet's triangles of the label surface;
+/// junctions (points of three sides, or where an interface meets the boundary) stay. The
+/// interface and boundary triangles stay the same (same vertex ids, same labels); the labels'
+/// volumes change only where a moved vertex leaves a bend of its star. What `octomesh tet
+/// --labels` and tet_bench's label rows run.
+TetImproveOptions label_improve_options(const Mesh& surface);
+
 /// Per-vertex projector for improve_tets' `project_vertex` (quality/tet_improve.h) over a mesh
 /// made by tetrahedralize_labels, from the label surface it returned (`surface`, whose points are
 /// the mesh's first points, same ids). A surface point whose triangles all separate the same two
