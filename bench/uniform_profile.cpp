@@ -1,5 +1,9 @@
 // uniform_profile: uniform dual contouring of one stored volume against vtkFlyingEdges3D in one
 // process, measured by CPU time (and driven under callgrind for instruction counts).
+// `--input gyroid` takes surface_bench's gyroid instead (sampled into a grid once, untimed, at
+// --gyroid-resolution, iso 0); `--source function` (or `mass`) has dc mesh the gyroid's
+// function itself (QEF vertices, or mass points), its sampling inside dc's time, while fe meshes
+// the sampled grid, as in surface_bench.
 //
 // The volume is loaded once; then the runs alternate between the methods (dc, fe, dc, fe, ...),
 // so both see the same machine load. For every run it prints wall seconds and the process's CPU
@@ -31,11 +35,13 @@
 #include <chrono>
 #include <cstdint>
 #include <cstdio>
+#include <memory>
 #include <string>
 #include <vector>
 
 #include "contour/surface.h"
 #include "volumes/grid_field.h"
+#include "volumes/implicit.h"
 #include "volumes/read_volume.h"
 
 namespace octomesh::bench {
@@ -75,7 +81,18 @@ int run(int argc, char** argv) {
   double iso = 60.0;
   int threads = 1, runs = 5;
   std::string methods = "dc,fe";
-  app.add_option("--input", input, "a stored volume (default ch2better.nii.gz)");
+  int gyroid_resolution = 256;
+  app.add_option("--input", input,
+                 "a stored volume (default ch2better.nii.gz), or \"gyroid\": the implicit gyroid "
+                 "sampled into a grid (surface_bench's pre-sampled gyroid; iso 0)");
+  app.add_option("--gyroid-resolution", gyroid_resolution, "gyroid samples per axis (256)")
+      ->check(CLI::Range(8, 4096));
+  std::string source = "samples";
+  app.add_option("--source", source,
+                 "gyroid only: what dc meshes: samples (the sampled grid, as fe; default), "
+                 "function (the implicit function, QEF vertices, sampling timed) or mass (the "
+                 "function, mass-point vertices)")
+      ->check(CLI::IsMember({"samples", "function", "mass"}));
   app.add_option("--iso", iso, "isovalue (default 60)");
   app.add_option("--threads", threads, "thread count for both methods (default 1)")
       ->check(CLI::PositiveNumber);
@@ -89,8 +106,16 @@ int run(int argc, char** argv) {
   tbb::global_control control(tbb::global_control::max_allowed_parallelism,
                               static_cast<size_t>(threads));
   vtkSMPTools::Initialize(threads);
-  const Volume v = read_volume(input);
-  const VolumeField field(v);
+  const bool gyroid = input == "gyroid";
+  if (gyroid && app.count("--iso") == 0) iso = 0.0;
+  const ImplicitPtr shape = gyroid ? parse_implicit("gyroid") : nullptr;
+  const Volume v = gyroid ? sample_implicit(*shape, grid_for(*shape, gyroid_resolution))
+                          : read_volume(input);
+  const VolumeField stored(v);
+  std::unique_ptr<ImplicitField> exact;
+  if (gyroid && source != "samples")
+    exact = std::make_unique<ImplicitField>(shape, v.geometry);
+  const GridField& field = exact ? static_cast<const GridField&>(*exact) : stored;
   std::printf("%s iso %g: %lld voxels, %d thread(s)\n", input.c_str(), iso,
               static_cast<long long>(v.geometry.sample_count()), threads);
   const Mat3& d = v.geometry.direction;
@@ -103,6 +128,7 @@ int run(int argc, char** argv) {
     if (do_dc) {
       SurfaceOptions options;
       options.iso = iso;
+      options.qef_vertices = source != "mass";
       SurfaceStats st;
       double sys0 = 0.0, sys1 = 0.0;
       const double c0 = cpu_seconds(&sys0);

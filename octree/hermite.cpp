@@ -24,13 +24,19 @@ double edge_crossing_parameter(const GridField& field, const Index3& v, int axis
   double ga = (inside0 ? f0 : f1) - iso, gb = (inside0 ? f1 : f0) - iso;
   if (!(ga >= 0.0)) ga = 0.0;
   if (!(gb < 0.0)) gb = -std::numeric_limits<double>::min();
-  int last_side = 0;  // Illinois: halve the stale end's value when one end is kept twice
-  for (int step = 0; step < tol::kHermiteRefineSteps; ++step) {
-    const double width = std::fabs(tb - ta);
-    if (width < tol::kHermiteRefineWidth) break;
-    double tn = ta + ga / (ga - gb) * (tb - ta);
-    if (!(std::fabs(tn - ta) > 0.0) || !(std::fabs(tn - tb) > 0.0) || !std::isfinite(tn))
-      tn = 0.5 * (ta + tb);
+  // Iterates: the linear root first, then secant steps through the last two iterates (order
+  // 1.6 on a smooth field), or, when that step leaves the bracket, the bracket's regula falsi
+  // step (Illinois: the value of an end kept twice in a row is halved); a bisection instead
+  // whenever a step is not below half the one before (a kink, a flat stretch, a second root
+  // nearby), so the bracket keeps shrinking. At most 2 kHermiteRefineSteps evaluations (one
+  // regula falsi and one bisection per step, as the bracket-width rule before it allowed).
+  double tn = t, tp = 0.0, gp = 0.0;
+  double last_step = std::numeric_limits<double>::infinity();
+  bool have_previous = false;
+  int last_side = 0;
+  auto strictly_inside = [&](double x) { return x > std::min(ta, tb) && x < std::max(ta, tb); };
+  for (int step = 0; step < 2 * tol::kHermiteRefineSteps; ++step) {
+    if (!strictly_inside(tn)) tn = 0.5 * (ta + tb);
     const double gn = field.value(p0 + tn * dir) - iso;
     if (!std::isfinite(gn)) break;
     if (gn >= 0.0) {
@@ -44,22 +50,25 @@ double edge_crossing_parameter(const GridField& field, const Index3& v, int axis
       if (last_side == 1) ga *= 0.5;
       last_side = 1;
     }
-    t = ga == 0.0 ? ta : ta + ga / (ga - gb) * (tb - ta);
-    if (std::fabs(tb - ta) > 0.5 * width) {
-      // Slow progress: one bisection step keeps the bracket shrinking geometrically.
-      const double tm = 0.5 * (ta + tb);
-      const double gm = field.value(p0 + tm * dir) - iso;
-      if (!std::isfinite(gm)) break;
-      if (gm >= 0.0) {
-        ta = tm;
-        ga = gm;
-      } else {
-        tb = tm;
-        gb = gm;
-      }
-      last_side = 0;
-      t = ga == 0.0 ? ta : ta + ga / (ga - gb) * (tb - ta);
+    if (gn == 0.0) {
+      t = tn;
+      break;
     }
+    double next = have_previous && gn != gp ? tn - gn * (tn - tp) / (gn - gp) : tn;
+    if (!strictly_inside(next)) next = ta + ga / (ga - gb) * (tb - ta);
+    const double step_size = std::fabs(next - tn);
+    // The estimate would move by less than the width: the root is found.
+    if (step_size < tol::kHermiteRefineWidth || std::fabs(tb - ta) < tol::kHermiteRefineWidth) {
+      t = next;
+      break;
+    }
+    if (step_size > 0.5 * last_step) next = 0.5 * (ta + tb);
+    last_step = step_size;
+    t = ta + ga / (ga - gb) * (tb - ta);  // the answer if the evaluations run out
+    tp = tn;
+    gp = gn;
+    have_previous = true;
+    tn = next;
   }
   return std::clamp(t, 0.0, 1.0);
 }

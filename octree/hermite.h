@@ -31,10 +31,14 @@ struct HermiteSample {
 /// Parameter t in [0, 1] of the crossing on the grid edge from vertex v to v + e_axis, where
 /// f0 = field.sample(v) and f1 = field.sample(v + e_axis).
 /// Stored data (field.dense() != nullptr): the exact root of the linear interpolant along the
-/// edge (the trilinear interpolant restricted to an edge is linear). Computed fields: starting
-/// from that root, at most tol::kHermiteRefineSteps safeguarded secant steps (Illinois variant
-/// of regula falsi, with a bisection step whenever the bracket shrinks by less than half) on
-/// field.value along the edge, stopping when the bracket is below tol::kHermiteRefineWidth voxels.
+/// edge (the trilinear interpolant restricted to an edge is linear). Computed fields: at most
+/// 2 tol::kHermiteRefineSteps evaluations of field.value along the edge, the first at that root,
+/// then secant steps through the last two evaluated points, or, where such a step would leave
+/// the bracket, the bracket's regula falsi step (Illinois variant); a bisection instead of any
+/// step not below half the one before (kinks, flat stretches); stopping when the next step would
+/// move the estimate by less than tol::kHermiteRefineWidth voxels (or the bracket is narrower
+/// than that). A smooth field takes about 3 evaluations a crossing (the gyroid at 64^3: 3.23,
+/// every root within 1e-9 voxel; tests/octree_hermite_refine.cpp).
 /// The bracket keeps the signs of the stored samples, so the result always lies on the edge.
 /// \pre axis in {0, 1, 2}; both vertices in the grid; is_inside(f0, iso) != is_inside(f1, iso).
 double edge_crossing_parameter(const GridField& field, const Index3& v, int axis, double f0,
