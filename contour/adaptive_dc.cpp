@@ -423,7 +423,8 @@ Mesh adaptive_dual_contour(const GridField& field, const SurfaceOptions& options
       local.seconds_check += seconds_since(t0);
       if (!split.empty()) ++local.distance_rounds;
     }
-    if (bad.empty() && split.empty() && round < kMaxRepairRounds && options.split_far_leaves) {
+    if (bad.empty() && split.empty() && round < kMaxRepairRounds &&
+        options.split_intersecting_leaves) {
       // Once the distance rule is met: coarse leaves owning a corner of two faces that intersect
       // (exact test) are split, since finer leaves follow the surface more closely; pairs among
       // voxel leaves stay.

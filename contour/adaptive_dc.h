@@ -59,11 +59,10 @@ struct AdaptiveStats {
 /// lies further than distance_tol from the isosurface (isosurface_distance_bound) is split and
 /// the surface rebuilt, so every such sample of the result within distance_tol comes from voxel
 /// leaves only.
-/// Then, also with options.split_far_leaves, a leaf coarser than the voxel level that owns a
-/// corner of two faces that intersect (the exact test of quality/self_intersection.h; quads by
-/// both of their splits) is split and the surface rebuilt, so intersecting pairs remain only
-/// among faces of voxel leaves (the tet mesher, which turns split_far_leaves off, does without
-/// it for now: tests/cli_tet_improve.cpp's block needs its inverted tets).
+/// Then, with options.split_intersecting_leaves (the tet mesher's too), a leaf coarser than the
+/// voxel level that owns a corner of two faces that intersect (the exact test of
+/// quality/self_intersection.h; quads by both of their splits) is split and the surface rebuilt,
+/// so intersecting pairs remain only among faces of voxel leaves.
 /// With options.collapse_tol > 0 (and triangles), the manifold surface is then simplified by
 /// collapse_edges (contour/surface_collapse.h) at that tolerance: vertices no longer map to
 /// leaves one to one, but topology, orientation and closedness are kept.

@@ -25,6 +25,10 @@ struct SurfaceOptions {
   /// finer leaves fold once more (tests/tetmesh_adaptive.cpp), so tets keep the octree stage's
   /// surface.
   bool split_far_leaves = true;
+  /// Adaptive only: leaves coarser than a voxel owning a corner of two intersecting faces are
+  /// split and the surface rebuilt (contour/adaptive_dc.h). On for the tet mesher too: no tets
+  /// bounded by a self-intersecting surface can all be positive.
+  bool split_intersecting_leaves = true;
   /// Uniform, computed fields (implicit functions) only: each vertex at the QEF minimiser of the
   /// exact normals where that is trustworthy (sharp edges and corners; contour/surface.h). Off:
   /// at the mass point of its sheet's crossings, as for stored images, which gives the mesh of

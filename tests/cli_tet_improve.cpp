@@ -15,7 +15,7 @@
 
 #include "mesh/mesh_io.h"
 #include "tests/cli_support.h"
-#include "volumes/read_volume.h"
+#include "tests/tet_fixtures.h"
 
 namespace octomesh::testing {
 namespace {
@@ -81,18 +81,11 @@ TEST(CliTetImprove, IntervalBoundaryVerticesMoveAlongBothIsosurfaces) {
 
 TEST(CliTetImprove, ReportGivesThePositiveMinimaAndTheInvertedCount) {
   const std::string dir = scratch("tet_improve_inverted");
-  // A block cut out of the Colin27 brain mask, adaptive at --error-tol 16: a few pyramids stay
-  // inverted there (tetmesh/tetrahedralize.h, KNOWN LIMITS; 3 tets). The block at (20, 80, 70) at
-  // the default error_tol used here before is valid since the kernel repair.
-  const Volume full = read_volume(std::string(OCTOMESH_MRICRON_DIR) + "/ch2bet.nii.gz");
-  const int n = 24;
-  const std::array<int, 3> lo = {91, 75, 75};
-  std::vector<float> block;
-  for (int k = 0; k < n; ++k)
-    for (int jj = 0; jj < n; ++jj)
-      for (int i = 0; i < n; ++i) block.push_back(full.at(lo[0] + i, lo[1] + jj, lo[2] + k));
-  write_nrrd(dir + "/block.nrrd", "float", {n, n, n}, block);
-  const RunResult r = run_octomesh("-q tet " + dir + "/block.nrrd --iso 60 --adaptive --error-tol 16 -o " + dir +
+  // A hashed 12^3 image whose adaptive surface intersects itself among voxel leaves: tets next
+  // to those faces stay inverted (tests/tet_fixtures.h).
+  const int n = 12;
+  write_nrrd(dir + "/block.nrrd", "float", {n, n, n}, tet_fixtures::hashed_values(n, 4));
+  const RunResult r = run_octomesh("-q tet " + dir + "/block.nrrd --iso 50 --adaptive --error-tol 16 -o " + dir +
                                        "/block.vtu --report " + dir + "/block.json",
                                    dir);
   ASSERT_EQ(r.code, 0) << r.err;

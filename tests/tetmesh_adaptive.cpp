@@ -13,8 +13,11 @@
 
 #include "common/errors.h"
 #include "contour/adaptive_dc.h"
+#include "quality/predicates.h"
+#include "quality/self_intersection.h"
 #include "quality/tet_improve.h"
 #include "quality/validate.h"
+#include "tests/tet_fixtures.h"
 #include "tetmesh/tetrahedralize.h"
 #include "volumes/implicit.h"
 #include "volumes/read_volume.h"
@@ -262,15 +265,55 @@ TEST(TetAdaptive, Colin27At2mmAndIso60IsConformingAndBoundedByTheSurface) {
   o.octree.error_tol = 16.0;
   TetStats stats;
   const Mesh mesh = tetrahedralize(field, o, &stats);
-  // KNOWN LIMIT (tetrahedralize.h): the adaptive surface here has 12 self-intersecting face
-  // pairs; 3 tets next to them stay inverted (no tets of that boundary can all be positive there).
-  // Everything else (conforming, closed, boundary = surface, volume) holds. 48 before the kernel
-  // repair, 15 before its peeling.
-  expect_valid(field, 60.0, o, mesh, stats, 3);
+  // Every tet positive since coarse leaves at self-intersecting faces are split for tets too
+  // (split_intersecting_leaves: 12 pairs and 3 inverted tets before); 48 inverted before the
+  // kernel repair, 15 before its peeling.
+  expect_valid(field, 60.0, o, mesh, stats);
+  EXPECT_EQ(find_self_intersections(adaptive_dual_contour(field, [&] {
+              SurfaceOptions so = tet_surface_options(o);
+              so.adaptive = true;
+              return so;
+            }()), 0).pairs, 0u);
   EXPECT_GT(stats.kernel_moves + stats.kernel_fans, 0);
   EXPECT_GT(stats.sheet_conflicts, 0);
   EXPECT_GT(stats.band_points, 0);
+}
 
+TEST(TetAdaptive, SelfIntersectingVoxelSurfaceKeepsItsInvertedTets) {
+  // The hashed image of tests/tet_fixtures.h: its adaptive surface intersects itself among voxel
+  // leaves (no split removes such pairs), and the tets next to those faces stay inverted: no tets
+  // bounded by that surface can all be positive there. tests/cli_tet_improve.cpp uses it for the
+  // report's inverted counts.
+  const int n = 12;
+  Volume v;
+  v.geometry.dims = {n, n, n};
+  v.values = tet_fixtures::hashed_values(n, 4);
+  const VolumeField field(v);
+  TetOptions o;
+  o.iso = 50.0;
+  o.adaptive = true;
+  o.octree.error_tol = 16.0;
+  TetStats stats;
+  const Mesh mesh = tetrahedralize(field, o, &stats);
+  expect_valid(field, 50.0, o, mesh, stats, 2);
+  EXPECT_EQ(stats.non_positive_tets, 2);
+  const Mesh surface = adaptive_dual_contour(field, tet_surface_options(o));
+  const SelfIntersection si = find_self_intersections(surface, 64);
+  EXPECT_GT(si.pairs, 0u);
+  // Each inverted tet has a corner on a face of an intersecting pair.
+  std::vector<std::int32_t> at_pairs;
+  for (const auto& [a, b] : si.examples)
+    for (int f : {a, b})
+      for (std::int32_t c : surface.tris.cells[static_cast<size_t>(f)]) at_pairs.push_back(c);
+  std::sort(at_pairs.begin(), at_pairs.end());
+  for (const auto& t : mesh.tets.cells) {
+    if (orient3d(mesh.points[static_cast<size_t>(t[0])], mesh.points[static_cast<size_t>(t[1])],
+                 mesh.points[static_cast<size_t>(t[2])], mesh.points[static_cast<size_t>(t[3])]) > 0)
+      continue;
+    bool touches = false;
+    for (std::int32_t c : t) touches = touches || std::binary_search(at_pairs.begin(), at_pairs.end(), c);
+    EXPECT_TRUE(touches);
+  }
 }
 
 }  // namespace

@@ -280,6 +280,7 @@ SurfaceOptions tet_surface_options(const TetOptions& options) {
   s.adaptive = options.adaptive;
   s.octree = options.octree;
   s.split_far_leaves = false;  // see SurfaceOptions::split_far_leaves
+  s.split_intersecting_leaves = true;
   return s;
 }
 

@@ -119,10 +119,11 @@ class EmptyRegionError : public MeshingError {
 /// `stats->non_positive_tets` counts what remains. KNOWN LIMITS: uniform grids of the implicit
 /// shapes tested and of Colin27 (ch2bet, iso 60) give none, adaptive octrees of the implicit
 /// shapes tested (sphere, torus, shell, exterior), of ch2bet at the default error_tol and of a
-/// 70 x 80 x 70 block cut out of it give none; at error_tol 16 the adaptive surface itself has
-/// self-intersecting face pairs (12 on ch2bet at 1 mm and at 2 mm), next to which no tets can
-/// all be positive, and a few pyramids elsewhere stay inverted (ch2bet: 5 of 4.2 M tets, 1 of
-/// them at a self-intersection; 2 mm: 3 of 824,337, all at self-intersections).
+/// 70 x 80 x 70 block cut out of it give none, nor ch2bet at 2 mm and error_tol 16 (coarse
+/// leaves at self-intersecting faces are split: SurfaceOptions::split_intersecting_leaves); at
+/// error_tol 16 at 1 mm a few pyramids stay inverted (4 of 4,233,790 tets, in regions no single
+/// point sees), and where the surface intersects itself among voxel leaves (hashed images:
+/// tests/tet_fixtures.h) no tets can all be positive.
 /// kExterior and kInterval mesh the inside of a derived field with the same machinery: -value at
 /// iso -iso, and min(value - lo, hi - value) at iso 0 (a stored field is copied into a derived
 /// image, a computed one is wrapped: exact values and gradients of the active branch). Their
@@ -139,7 +140,8 @@ Mesh tetrahedralize(const GridField& field, const TetOptions& options, TetStats*
 
 /// The surface options whose dual-contouring surface of `field` bounds tetrahedralize(field,
 /// options) in kInside mode: iso, adaptivity and octree options from `options`, triangles, one
-/// vertex per leaf (no collapse, no split_far_leaves).
+/// vertex per leaf (no collapse, no split_far_leaves; coarse leaves at self-intersecting faces
+/// split: split_intersecting_leaves).
 SurfaceOptions tet_surface_options(const TetOptions& options);
 
 }  // namespace octomesh
