@@ -254,15 +254,20 @@ Volume average2(const Volume& v) {
   return out;
 }
 
+TetOptions adaptive_options(double iso, double error_tol) {
+  TetOptions o;
+  o.iso = iso;
+  o.adaptive = true;
+  o.octree.error_tol = error_tol;
+  return o;
+}
+
 TEST(TetAdaptive, Colin27At2mmAndIso60IsConformingAndBoundedByTheSurface) {
   const Volume full = read_volume(std::string(OCTOMESH_MRICRON_DIR) + "/ch2bet.nii.gz");
   // The whole brain at 2 mm (the surface stays off the image border).
   const Volume brain = average2(full);
   const VolumeField field(brain);
-  TetOptions o;
-  o.iso = 60.0;
-  o.adaptive = true;
-  o.octree.error_tol = 16.0;
+  const TetOptions o = adaptive_options(60.0, 16.0);
   TetStats stats;
   const Mesh mesh = tetrahedralize(field, o, &stats);
   // Every tet positive since coarse leaves at self-intersecting faces are split for tets too
@@ -289,10 +294,7 @@ TEST(TetAdaptive, SelfIntersectingVoxelSurfaceKeepsItsInvertedTets) {
   v.geometry.dims = {n, n, n};
   v.values = tet_fixtures::hashed_values(n, 4);
   const VolumeField field(v);
-  TetOptions o;
-  o.iso = 50.0;
-  o.adaptive = true;
-  o.octree.error_tol = 16.0;
+  const TetOptions o = adaptive_options(50.0, 16.0);
   TetStats stats;
   const Mesh mesh = tetrahedralize(field, o, &stats);
   expect_valid(field, 50.0, o, mesh, stats, 2);
