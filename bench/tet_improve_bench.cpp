@@ -373,10 +373,11 @@ int main(int argc, char** argv) {
       std::printf("boundary components %zu (%lld under half a voxel)\n", box.size(),
                   static_cast<long long>(small));
     }
-    std::printf("improve: min dihedral %.4f -> %.4f, fits %lld refused %lld, caps %lld, boundary "
+    std::printf("improve: min dihedral %.4f -> %.4f, fits %lld refused %lld, caps %lld, corners %lld, boundary "
                 "contractions %lld, clusters %lld (voids filled %lld, refused %lld), rounds %d\n",
                 s.min_dihedral_before, s.min_dihedral_after, static_cast<long long>(s.fits),
                 static_cast<long long>(s.fits_refused), static_cast<long long>(s.caps_removed),
+                static_cast<long long>(s.corners_removed),
                 static_cast<long long>(s.boundary_contractions), static_cast<long long>(s.clusters),
                 static_cast<long long>(s.voids_filled), static_cast<long long>(s.void_refusals),
                 s.rounds);

@@ -1314,6 +1314,78 @@ class Work {
     return true;
   }
 
+  // Removal of the boundary tet t with exactly three boundary faces (a corner d of the surface
+  // whose only tet is t): its fourth face a-b-c becomes a boundary face and d is removed. Only
+  // when d is in no other tet (the surface stays a manifold: the fans of a, b, c lose d's two
+  // faces each and gain a-b-c), d is within surface_tolerance of the triangle a-b-c, the centre
+  // of a-b-c within it of its projection, and a-b-c is not folded (its outward normal within 90
+  // degrees of each of d's three faces). The boundary's components and Euler characteristic are
+  // kept (one vertex, three edges and two faces fewer). No tet is created.
+  bool remove_corner(std::int32_t t) {
+    if (!(opt_.surface_tolerance > 0.0) || !opt_.project) return false;
+    const Tet tt = T[static_cast<size_t>(t)];
+    for (std::int32_t v : tt)
+      if (!active[static_cast<size_t>(v)] || fixed[static_cast<size_t>(v)]) return false;
+    int inner = -1;  // the face shared with another tet
+    for (int f = 0; f < 4; ++f) {
+      const auto& fc = kTetFaces[static_cast<size_t>(f)];
+      const std::int32_t o = face_tets(tt[static_cast<size_t>(fc[0])], tt[static_cast<size_t>(fc[1])],
+                                       tt[static_cast<size_t>(fc[2])], t);
+      if (o < 0) continue;
+      if (inner >= 0 || mat[static_cast<size_t>(o)] != mat[static_cast<size_t>(t)]) return false;
+      inner = f;
+    }
+    if (inner < 0) return false;  // a tet alone: a component of its own
+    const auto& fc = kTetFaces[static_cast<size_t>(inner)];
+    std::int32_t d = -1;
+    for (std::int32_t v : tt)
+      if (v != tt[static_cast<size_t>(fc[0])] && v != tt[static_cast<size_t>(fc[1])] &&
+          v != tt[static_cast<size_t>(fc[2])])
+        d = v;
+    if (vt[static_cast<size_t>(d)].size() != 1) return false;
+    // Outward for the remaining neighbour: t's face reversed.
+    const std::array<std::int32_t, 3> face = {tt[static_cast<size_t>(fc[0])],
+                                              tt[static_cast<size_t>(fc[2])],
+                                              tt[static_cast<size_t>(fc[1])]};
+    const Vec3 n = normal(face);
+    for (int f = 0; f < 4; ++f) {
+      if (f == inner) continue;
+      const auto& gc = kTetFaces[static_cast<size_t>(f)];
+      const Vec3 o = normal({tt[static_cast<size_t>(gc[0])], tt[static_cast<size_t>(gc[1])],
+                             tt[static_cast<size_t>(gc[2])]});
+      if (!(n.dot(o) > 0.0)) return false;
+    }
+    const Vec3 &pa = P[static_cast<size_t>(face[0])], &pb = P[static_cast<size_t>(face[1])],
+               &pc = P[static_cast<size_t>(face[2])], &pd = P[static_cast<size_t>(d)];
+    if (point_triangle_distance(pd, pa, pb, pc) > opt_.surface_tolerance) return false;
+    const Vec3 x = (pa + pb + pc) / 3.0;
+    const Vec3 y = opt_.project(x);
+    if (!y.allFinite() || (y - x).norm() > opt_.surface_tolerance) return false;
+    kill_tet(t);
+    removed[static_cast<size_t>(d)] = 1;
+    ++stats_.corners_removed;
+    return true;
+  }
+
+  // The distance from p to the triangle a-b-c (the nearest of its plane's foot inside it, and its
+  // three edges).
+  static double point_triangle_distance(const Vec3& p, const Vec3& a, const Vec3& b, const Vec3& c) {
+    const Vec3 n = (b - a).cross(c - a);
+    const double nn = n.squaredNorm();
+    if (nn > 0.0) {
+      const Vec3 foot = p - (p - a).dot(n) / nn * n;
+      const auto side = [&](const Vec3& u, const Vec3& v) { return (v - u).cross(foot - u).dot(n) >= 0.0; };
+      if (side(a, b) && side(b, c) && side(c, a)) return (p - foot).norm();
+    }
+    const auto to_segment = [&](const Vec3& u, const Vec3& v) {
+      const Vec3 e = v - u;
+      const double ee = e.squaredNorm();
+      const double s = ee > 0.0 ? std::clamp((p - u).dot(e) / ee, 0.0, 1.0) : 0.0;
+      return (p - (u + s * e)).norm();
+    };
+    return std::min({to_segment(a, b), to_segment(b, c), to_segment(c, a)});
+  }
+
   // The distance between the segments p0-p1 and q0-q1 (sampled closest pair, then clamped).
   static double segment_distance(const Vec3& p0, const Vec3& p1, const Vec3& q0, const Vec3& q1) {
     const Vec3 u = p1 - p0, v = q1 - q0, w = p0 - q0;
@@ -1352,7 +1424,8 @@ class Work {
     }
     if (opt_.surface_tolerance > 0.0)
       for (size_t t = 0; t < T.size(); ++t)
-        if (alive[t] && bad(q[t])) remove_cap(static_cast<std::int32_t>(t));
+        if (alive[t] && bad(q[t]) && !remove_cap(static_cast<std::int32_t>(t)))
+          remove_corner(static_cast<std::int32_t>(t));
     if (opt_.contraction && opt_.cluster_length > 0.0) {
       // Clusters of almost coincident vertices at the bad tets' short edges.
       for (size_t t = 0; t < T.size(); ++t) {

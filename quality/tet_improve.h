@@ -48,6 +48,10 @@
 //  - cap removal (`surface_tolerance` > 0): a bad tet with two boundary faces is removed (its two
 //    other faces become boundary faces) when the surface stays a manifold, moves by at most
 //    surface_tolerance and does not fold;
+//  - corner removal (`surface_tolerance` > 0): a bad tet with three boundary faces whose apex is
+//    in no other tet is removed with its apex (its fourth face becomes a boundary face) when the
+//    apex is within surface_tolerance of that face, the face's centre within it of the surface,
+//    and the face does not fold;
 //  - boundary edge contraction (`surface_tolerance` > 0): step 2 also contracts a boundary vertex
 //    into a neighbour along a boundary edge no longer than surface_tolerance, when the link
 //    condition holds with the boundary coned to a virtual vertex and no boundary triangle turns
@@ -60,11 +64,13 @@
 // (boundary vertices only move along the surface), and the mesh stays conforming. Vertices tagged kTagFeature never
 // move, nor kTagInterface unless `move_interfaces` (then only along their interface, through
 // the projector), and no topological change touches tets of two materials, so material
-// interfaces are kept. Contracted vertices are removed from mesh.points (ids are
-// compacted, order kept; boundary vertices only by boundary edge contraction).
-// NOT YET DONE: boundary 2-3 / 4-4 swaps and face flips, removal of tets with three boundary
-// faces, point insertion (bench/tet_improve_bench classifies the tets left under 10 degrees:
-// mostly needle boundary triangles whose contraction is refused, and caps with a flat face).
+// interfaces are kept. Contracted vertices and removed corners' apexes are removed from
+// mesh.points (ids are compacted, order kept; boundary vertices only by boundary edge
+// contraction, cluster collapse and corner removal).
+// NOT YET DONE: boundary 2-3 / 4-4 swaps and face flips, point insertion (bench/tet_improve_bench
+// classifies the tets left under 10 degrees: mostly needle boundary triangles whose contraction
+// is refused, caps with a flat face, and slivers across the zero-thickness sheet at x = 93 of
+// ch2bet; it also lists the boundary's small components and why far vertices were not fitted).
 // Deterministic (serial local work; per-tet quality evaluated in parallel).
 #pragma once
 
@@ -144,6 +150,7 @@ struct TetImproveStats {
   std::int64_t fits = 0, fits_refused = 0;  // boundary vertices fitted onto the surface
   std::int64_t far_before = 0, far_after = 0;  // boundary vertices beyond fit_distance
   std::int64_t caps_removed = 0;    // boundary tets with two boundary faces removed
+  std::int64_t corners_removed = 0; // boundary tets with three boundary faces removed (a vertex each)
   std::int64_t clusters = 0;        // clusters of almost coincident vertices collapsed
   std::int64_t voids_filled = 0;    // of those, closed boundary components (voids) filled in
   std::int64_t void_refusals = 0;   // collapses refused because they would fill a void in
@@ -157,7 +164,8 @@ struct TetImproveStats {
   std::int64_t inverted_before = 0, inverted_after = 0;
   double min_positive_mean_ratio_before = 0.0, min_positive_mean_ratio_after = 0.0;
   double min_positive_dihedral_before = 0.0, min_positive_dihedral_after = 0.0;  // degrees
-  /// Old point id -> new point id (-1 for a contracted point); empty when no point was removed.
+  /// Old point id -> new point id (-1 for a removed point: contracted, or a removed corner's
+  /// apex); empty when no point was removed.
   std::vector<std::int32_t> point_map;
 };
 

@@ -1,5 +1,5 @@
 // The sliver and surface operators of improve_tets (quality/tet_improve.h): the worst-angle
-// ascent, fitting boundary vertices onto the surface, and cap removal, each accepted or refused
+// ascent, fitting boundary vertices onto the surface, cap and corner removal, each accepted or refused
 // for a known reason on a tiny mesh.
 #include <gtest/gtest.h>
 
@@ -219,6 +219,65 @@ TEST(QualityTetSurfaceOps, CapRemovalOpensTheTwoLowerFacesWithinTheTolerance) {
   d.project = onto_plane;
   EXPECT_EQ(improve_tets(off, d).caps_removed, 0);
   EXPECT_EQ(off.tets.size(), 3u);
+}
+
+// A flat corner d (id 3) lifted `lift` above the triangle a-b-c (z = 0) of the tet (a, b, c, e)
+// below it: the tet (a, b, c, d) has three boundary faces and d is in no other tet.
+Mesh corner_on_a_face(double lift) {
+  Mesh m;
+  m.points = {Vec3(0, 0, 0), Vec3(1, 0, 0), Vec3(0.5, 0.9, 0), Vec3(0.5, 0.3, lift),
+              Vec3(0.5, 0.3, -0.8)};
+  add_positive(m, 0, 1, 2, 3);
+  add_positive(m, 0, 1, 2, 4);
+  m.point_tags.assign(5, kTagBoundary);
+  return m;
+}
+
+TEST(QualityTetSurfaceOps, CornerRemovalTakesAFlatTetWithThreeBoundaryFacesAndItsApex) {
+  Mesh m = corner_on_a_face(0.05);
+  ASSERT_EQ(non_positive(m), 0);
+  const VolumeCheck c0 = check_volume(m);
+  ASSERT_TRUE(c0.valid());
+  ASSERT_EQ(c0.tets_by_boundary_faces[3], 2);
+  const double before = min_dihedral(m);
+  ASSERT_LT(before, 10.0);
+  TetImproveOptions o = none();
+  o.project = onto_plane;
+  o.surface_tolerance = 0.1;
+  const TetImproveStats s = improve_tets(m, o);
+  EXPECT_EQ(s.corners_removed, 1);
+  EXPECT_EQ(s.caps_removed, 0);
+  ASSERT_EQ(m.tets.size(), 1u);
+  ASSERT_EQ(m.points.size(), 4u);  // the apex is gone, the ids compacted
+  EXPECT_EQ(s.point_map, (std::vector<std::int32_t>{0, 1, 2, -1, 3}));
+  EXPECT_EQ(m.points[3], Vec3(0.5, 0.3, -0.8));
+  EXPECT_EQ(non_positive(m), 0);
+  const VolumeCheck c = check_volume(m);
+  EXPECT_TRUE(c.valid());
+  EXPECT_TRUE(c.boundary.closed_manifold());
+  EXPECT_EQ(c.boundary.components, c0.boundary.components);
+  EXPECT_EQ(c.boundary.euler_characteristic, c0.boundary.euler_characteristic);
+  EXPECT_GT(min_dihedral(m), before);
+  // The apex farther from a-b-c than the tolerance: refused.
+  Mesh high = corner_on_a_face(0.05);
+  o.surface_tolerance = 0.04;
+  EXPECT_EQ(improve_tets(high, o).corners_removed, 0);
+  EXPECT_EQ(high.tets.size(), 2u);
+  // The apex beyond the edge b-c, barely above the plane: its face on b-c faces down, so the
+  // surface would fold there; refused within a tolerance above its distance (0.28; under e's
+  // 0.8, so that the tet below stays too).
+  Mesh fold = corner_on_a_face(0.02);
+  fold.points[3] = Vec3(1.1, 0.4, 0.02);
+  ASSERT_EQ(non_positive(fold), 0);
+  o.surface_tolerance = 0.5;
+  EXPECT_EQ(improve_tets(fold, o).corners_removed, 0);
+  EXPECT_EQ(fold.tets.size(), 2u);
+  // Off by default.
+  Mesh off = corner_on_a_face(0.05);
+  TetImproveOptions d = none();
+  d.project = onto_plane;
+  EXPECT_EQ(improve_tets(off, d).corners_removed, 0);
+  EXPECT_EQ(off.tets.size(), 2u);
 }
 
 TEST(QualityTetSurfaceOps, NewTetsFlatOnTheSurfaceAreRefused) {

@@ -229,7 +229,7 @@ TEST(TetImprove, WithTheSurfaceOperationsNeverLowersTheMinimumNorInverts) {
         << "seed " << seed;
     EXPECT_NEAR(after.total_volume, before.total_volume, 0.03 * before.total_volume);
     EXPECT_EQ(static_cast<std::int64_t>(original.points.size() - mesh.points.size()),
-              s.contractions);
+              s.contractions + s.corners_removed);
     // kTagBoundary is exactly the vertices of boundary faces.
     const Mesh surface = boundary_surface(mesh);
     std::vector<char> on(mesh.points.size(), 0);
