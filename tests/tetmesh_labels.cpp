@@ -353,15 +353,21 @@ TEST(TetmeshLabels, ImprovementKeepsInterfaces) {
             << " tets\n";
 }
 
-// Distance from p to the nearest of the triangles of surface point v (at their positions in
-// `surface`).
-double star_distance(const Mesh& surface, std::int32_t v, const Vec3& p) {
+// The triangles of each surface point (indices into surface.tris).
+std::vector<std::vector<size_t>> point_stars(const Mesh& surface) {
+  std::vector<std::vector<size_t>> stars(surface.points.size());
+  for (size_t t = 0; t < surface.tris.size(); ++t)
+    for (std::int32_t v : surface.tris.cells[t]) stars[static_cast<size_t>(v)].push_back(t);
+  return stars;
+}
+
+// Distance from p to the nearest of the triangles `star` of `surface` (at their positions there),
+// computed apart from the projector's closest-point code: the plane distance when p projects into
+// the triangle, else the nearest of its edges.
+double star_distance(const Mesh& surface, const std::vector<size_t>& star, const Vec3& p) {
   double best = std::numeric_limits<double>::infinity();
-  for (size_t t = 0; t < surface.tris.size(); ++t) {
+  for (size_t t : star) {
     const auto& c = surface.tris.cells[t];
-    if (c[0] != v && c[1] != v && c[2] != v) continue;
-    // Sample the triangle finely enough for a test bound: the exact nearest point comes from the
-    // projector, this only checks it (barycentric grid of step 1/64, then the plane distance).
     const Vec3& a = surface.points[static_cast<size_t>(c[0])];
     const Vec3& b = surface.points[static_cast<size_t>(c[1])];
     const Vec3& cc = surface.points[static_cast<size_t>(c[2])];
@@ -409,6 +415,7 @@ TEST(TetmeshLabels, SheetProjectorMapsOntoTheStarOfItsSheet) {
   const Mesh mesh = tetrahedralize_labels(v, {}, nullptr, &surface);
   const auto project = label_sheet_projector(surface);
   const std::vector<char> junction = junction_points(surface);
+  const std::vector<std::vector<size_t>> stars = point_stars(surface);
   const double plane = kOrigin[0] + 13.5;
   // Points whose triangles all lie in the plane.
   std::vector<char> flat(surface.points.size(), 1);
@@ -437,9 +444,9 @@ TEST(TetmeshLabels, SheetProjectorMapsOntoTheStarOfItsSheet) {
     const Vec3 off = x + Vec3(0.3, 0.2, -0.1);
     ASSERT_TRUE(project(id, off, &out));
     EXPECT_NEAR(out[0], plane, 1e-9);
-    EXPECT_LT(star_distance(surface, id, out), 1e-9);
+    EXPECT_LT(star_distance(surface, stars[p], out), 1e-9);
     // The nearest point of the star: no nearer point on it.
-    EXPECT_LE((out - off).norm(), star_distance(surface, id, off) + 1e-9);
+    EXPECT_LE((out - off).norm(), star_distance(surface, stars[p], off) + 1e-9);
   }
   EXPECT_GT(on_plane, 100);
   EXPECT_GT(refused, 0);
@@ -474,11 +481,12 @@ MovedSurface check_moving_interfaces(const Mesh& base, const Mesh& surface, cons
   for (size_t p = 0; p < ns && !sm.point_map.empty(); ++p)
     EXPECT_EQ(sm.point_map[p], static_cast<std::int32_t>(p));
   const std::vector<char> junction = junction_points(surface);
+  const std::vector<std::vector<size_t>> stars = point_stars(surface);
   for (size_t p = 0; p < ns; ++p) {
     const Vec3& x = moving.points[p];
     if (x == surface.points[p]) continue;
     EXPECT_FALSE(junction[p]) << "junction point " << p << " moved";
-    EXPECT_LT(star_distance(surface, static_cast<std::int32_t>(p), x), 1e-9) << "point " << p;
+    EXPECT_LT(star_distance(surface, stars[p], x), 1e-9) << "point " << p;
     const bool interface = (moving.point_tags[p] & kTagInterface) != 0;
     out.interface_points += interface;
     out.boundary_points += !interface;
@@ -579,6 +587,22 @@ TEST(TetmeshLabelsRealData, AalAtlasLabelsWithinTwoPercentOfTheirVoxels) {
             << stats.interface_triangles << " interface triangles, " << stats.apex_fans
             << " apex fans, " << stats.added_points << " added points, worst label " << worst_label
             << " " << worst << " off its voxel volume, " << seconds << " s\n";
+}
+
+TEST(TetmeshLabelsRealData, AalInterfacesSlideAlongTheLabelSurface) {
+  // Three adjacent AAL labels (110, 111, 112: 1,822, 5,324 and 2,956 voxels; 111 touches both
+  // others): the checks of check_moving_interfaces on real data, each label within 2 % of its
+  // voxels and 0.5 % of its volume with fixed interfaces.
+  const Volume v = read_labels("aal.nii.gz");
+  LabelTetOptions o;
+  o.labels = {110, 111, 112};
+  Mesh surface;
+  LabelTetStats stats;
+  const Mesh base = tetrahedralize_labels(v, o, &stats, &surface);
+  EXPECT_GT(stats.interface_triangles, 0);
+  const MovedSurface m = check_moving_interfaces(base, surface, v, 0.005, 0.02);
+  EXPECT_GT(m.interface_points, 100);
+  EXPECT_GT(m.boundary_points, 100);
 }
 
 }  // namespace
