@@ -21,23 +21,12 @@
 #include "tetmesh/tetrahedralize.h"
 #include "volumes/implicit.h"
 #include "volumes/read_volume.h"
+#include "volumes/volume.h"
 
 namespace octomesh {
 namespace {
 
 constexpr double kPi = 3.14159265358979323846;
-
-std::array<std::int32_t, 3> canonical(std::array<std::int32_t, 3> t) {
-  while (t[0] > t[1] || t[0] > t[2]) t = {t[1], t[2], t[0]};
-  return t;
-}
-
-std::vector<std::array<std::int32_t, 3>> sorted_tris(const Mesh& m) {
-  std::vector<std::array<std::int32_t, 3>> out;
-  for (const auto& t : m.tris.cells) out.push_back(canonical(t));
-  std::sort(out.begin(), out.end());
-  return out;
-}
 
 // min(value - lo, hi - value), or -value: the field whose inside tetrahedralize meshes for
 // kInterval / kExterior, written out here the same way (values and gradients of the active
@@ -77,7 +66,6 @@ VolumeCheck expect_valid(const GridField& surface_field, double iso, const TetOp
   so.iso = iso;
   so.adaptive = true;
   const Mesh surface = adaptive_dual_contour(surface_field, so);
-  const VolumeCheck check = check_volume(tets);
   std::printf("tets %lld leaves %lld band points %lld conflicts %lld steiner %lld relocated %lld "
               "kernel moves %lld fans %lld non-positive %lld largest inside leaf %.3f mm\n",
               static_cast<long long>(stats.tets), static_cast<long long>(stats.leaves),
@@ -87,27 +75,7 @@ VolumeCheck expect_valid(const GridField& surface_field, double iso, const TetOp
               static_cast<long long>(stats.relocated_vertices),
               static_cast<long long>(stats.kernel_moves), static_cast<long long>(stats.kernel_fans),
               static_cast<long long>(stats.non_positive_tets), stats.largest_inside_leaf);
-  EXPECT_EQ(check.inverted, stats.non_positive_tets);
-  EXPECT_LE(check.inverted, max_inverted);
-  if (max_inverted == 0) {
-    EXPECT_TRUE(check.valid());
-  }
-  EXPECT_TRUE(check.conforming());
-  EXPECT_EQ(check.overshared_faces, 0);
-  EXPECT_EQ(check.hanging_nodes, 0);
-  EXPECT_EQ(check.boundary.boundary_edges, 0);
-  EXPECT_EQ(check.boundary.nonmanifold_edges, 0);
-  EXPECT_TRUE(check.boundary.oriented());
-  EXPECT_EQ(stats.boundary_points, static_cast<std::int64_t>(surface.points.size()));
-  bool same_points = tets.points.size() >= surface.points.size();
-  for (size_t v = 0; same_points && v < surface.points.size(); ++v)
-    same_points = tets.points[v] == surface.points[v];
-  EXPECT_TRUE(same_points);
-  const Mesh boundary = boundary_surface(tets);
-  EXPECT_TRUE(sorted_tris(boundary) == sorted_tris(surface));
-  const SurfaceCheck s = check_surface(surface);
-  EXPECT_NEAR(check.total_volume, s.enclosed_volume, 1e-9 * std::abs(s.enclosed_volume));
-  return check;
+  return tet_fixtures::expect_bounded_by(surface, tets, stats, max_inverted);
 }
 
 TEST(TetAdaptive, SphereHasNoInvertedTetAndTheAdaptiveSurfaceAsBoundary) {
@@ -234,26 +202,6 @@ TEST(TetAdaptive, ImprovementKeepsTheAdaptiveMeshValid) {
 namespace octomesh {
 namespace {
 
-// The average of the 2^3 blocks of `v` (sample (0,0,0) at the centre of the first block).
-Volume average2(const Volume& v) {
-  Volume out;
-  out.geometry = v.geometry;
-  for (int a = 0; a < 3; ++a) out.geometry.dims[a] = v.geometry.dims[a] / 2;
-  out.geometry.spacing = v.geometry.spacing * 2.0;
-  out.geometry.origin = v.geometry.to_physical(Vec3(0.5, 0.5, 0.5));
-  const Index3 n = out.geometry.dims;
-  out.values.resize(static_cast<size_t>(n[0] * n[1] * n[2]));
-  size_t at = 0;
-  for (std::int64_t k = 0; k < n[2]; ++k)
-    for (std::int64_t j = 0; j < n[1]; ++j)
-      for (std::int64_t i = 0; i < n[0]; ++i) {
-        double s = 0.0;
-        for (int c = 0; c < 8; ++c) s += v.at(2 * i + (c & 1), 2 * j + (c >> 1 & 1), 2 * k + (c >> 2 & 1));
-        out.values[at++] = static_cast<float>(s / 8.0);
-      }
-  return out;
-}
-
 TetOptions adaptive_options(double iso, double error_tol) {
   TetOptions o;
   o.iso = iso;
@@ -265,7 +213,8 @@ TetOptions adaptive_options(double iso, double error_tol) {
 TEST(TetAdaptive, Colin27At2mmAndIso60IsConformingAndBoundedByTheSurface) {
   const Volume full = read_volume(std::string(OCTOMESH_MRICRON_DIR) + "/ch2bet.nii.gz");
   // The whole brain at 2 mm (the surface stays off the image border).
-  const Volume brain = average2(full);
+  const Index3 half{full.dims()[0] / 2, full.dims()[1] / 2, full.dims()[2] / 2};
+  const Volume brain = block_average(full, {0, 0, 0}, half, 2);
   const VolumeField field(brain);
   const TetOptions o = adaptive_options(60.0, 16.0);
   TetStats stats;
@@ -282,6 +231,22 @@ TEST(TetAdaptive, Colin27At2mmAndIso60IsConformingAndBoundedByTheSurface) {
   EXPECT_GT(stats.kernel_moves + stats.kernel_fans, 0);
   EXPECT_GT(stats.sheet_conflicts, 0);
   EXPECT_GT(stats.band_points, 0);
+}
+
+TEST(TetAdaptive, Colin27BlocksWithoutKernelsAreFilledByTheAdvancingFront) {
+  // 32^3 blocks of ch2bet at error_tol 16 round three of the four pyramids the whole brain left
+  // inverted: regions that no single point sees (1, 1 and 2 non-positive tets before
+  // fill_cavity), now filled with added points, the boundary unchanged.
+  const Volume full = read_volume(std::string(OCTOMESH_MRICRON_DIR) + "/ch2bet.nii.gz");
+  for (const Index3& lo : {Index3{64, 48, 112}, Index3{88, 80, 64}, Index3{96, 64, 64}}) {
+    const Volume block = tet_fixtures::crop(full, lo, {32, 32, 32});
+    const VolumeField field(block);
+    const TetOptions o = adaptive_options(60.0, 16.0);
+    TetStats stats;
+    const Mesh mesh = tetrahedralize(field, o, &stats);
+    expect_valid(field, 60.0, o, mesh, stats);
+    EXPECT_GT(stats.kernel_fans, 0);
+  }
 }
 
 TEST(TetAdaptive, SelfIntersectingVoxelSurfaceKeepsItsInvertedTets) {

@@ -119,7 +119,8 @@ TEST(KernelRepair, ARegionThatNoPointSeesIsLeftAndCounted) {
   std::vector<Tet> tets;
   octahedron(&p, &tets);
   // Pull boundary vertex 4 (the top) down through the bottom: the octahedron's top half folds
-  // over its bottom half, and no point sees every face.
+  // over its bottom half, no point sees every face and the boundary intersects itself (so the
+  // advancing front refuses it too).
   p[4] = Vec3(0, 0, -2);
   const std::int64_t bad = non_positive(p, tets);
   ASSERT_GT(bad, 0);

@@ -5,11 +5,15 @@
 #include <Eigen/Geometry>
 
 #include <algorithm>
+#include <cstdio>
+#include <cstdlib>
 #include <cmath>
 #include <limits>
+#include <map>
 #include <numeric>
 
 #include "quality/predicates.h"
+#include "quality/self_intersection.h"
 
 namespace octomesh {
 
@@ -22,6 +26,10 @@ using Tri = std::array<std::int32_t, 3>;
 // region's boundary may have (each peeling step searches its faces and solves a kernel LP).
 constexpr int kRounds = 6;
 constexpr size_t kMaxRegionFaces = 400;
+// The most faces of a region filled by the advancing front (fill_cavity) when no fan fills it.
+constexpr size_t kMaxCavityFaces = 2000;
+// Front vertices tried per face of the advancing front (best tets first).
+constexpr size_t kCandidates = 64;
 
 // The face of `t` opposite slot k, ordered so that a point x in slot k makes the tet positive
 // exactly when orient3d(face, x) > 0.
@@ -197,6 +205,126 @@ bool fill_region(std::vector<Vec3>& points, std::vector<Tri> faces, std::int32_t
   return false;
 }
 
+
+// The mean ratio of a tet (1: regular, -> 0: flat; <= 0 when not positive): 12 (3 V)^(2/3) over
+// the sum of the squared edge lengths.
+double mean_ratio(const Vec3& a, const Vec3& b, const Vec3& c, const Vec3& d) {
+  const double v = (b - a).cross(c - a).dot(d - a) / 6.0;
+  if (!(v > 0.0)) return 0.0;
+  const double l2 = (b - a).squaredNorm() + (c - a).squaredNorm() + (d - a).squaredNorm() +
+                    (c - b).squaredNorm() + (d - b).squaredNorm() + (d - c).squaredNorm();
+  return 12.0 * std::cbrt(9.0 * v * v) / l2;
+}
+
+Tri sorted_key(Tri f) {
+  std::sort(f.begin(), f.end());
+  return f;
+}
+
+// The advancing front of fill_cavity: the faces still to be closed, oriented with the unfilled
+// region on their positive side, with their boxes; alive faces by sorted key; front vertex counts.
+class Front {
+ public:
+  Front(const std::vector<Vec3>& points, const std::vector<Tri>& faces) : points_(points) {
+    for (const Tri& f : faces) add(f);
+  }
+  size_t size() const { return by_key_.size(); }
+  const std::vector<Tri>& faces() const { return faces_; }
+  bool alive(size_t i) const { return alive_[i] != 0; }
+  // The alive face with this vertex set, or -1.
+  std::int64_t find(const Tri& f) const {
+    const auto it = by_key_.find(sorted_key(f));
+    return it == by_key_.end() ? -1 : static_cast<std::int64_t>(it->second);
+  }
+  void add(const Tri& f) {
+    by_key_[sorted_key(f)] = faces_.size();
+    faces_.push_back(f);
+    alive_.push_back(1);
+    Vec3 lo = points_[static_cast<size_t>(f[0])], hi = lo;
+    for (std::int32_t v : f) {
+      lo = lo.cwiseMin(points_[static_cast<size_t>(v)]);
+      hi = hi.cwiseMax(points_[static_cast<size_t>(v)]);
+      if (static_cast<size_t>(v) >= uses_.size()) uses_.resize(static_cast<size_t>(v) + 1, 0);
+      if (uses_[static_cast<size_t>(v)]++ == 0) vertices_.push_back(v);
+    }
+    lo_.push_back(lo);
+    hi_.push_back(hi);
+  }
+  void remove(size_t i) {
+    alive_[i] = 0;
+    by_key_.erase(sorted_key(faces_[i]));
+    for (std::int32_t v : faces_[i]) --uses_[static_cast<size_t>(v)];
+  }
+  // The vertices of alive faces (the list is pruned lazily).
+  const std::vector<std::int32_t>& vertices() {
+    size_t kept = 0;
+    for (std::int32_t v : vertices_)
+      if (uses_[static_cast<size_t>(v)] > 0) vertices_[kept++] = v;
+    vertices_.resize(kept);
+    return vertices_;
+  }
+  bool box_overlaps(size_t i, const Vec3& lo, const Vec3& hi) const {
+    return (lo_[i].array() <= hi.array()).all() && (lo.array() <= hi_[i].array()).all();
+  }
+
+ private:
+  const std::vector<Vec3>& points_;
+  std::vector<Tri> faces_;
+  std::vector<char> alive_;
+  std::vector<Vec3> lo_, hi_;
+  std::map<Tri, size_t> by_key_;
+  std::vector<int> uses_;
+  std::vector<std::int32_t> vertices_;
+};
+
+// True when the tet t = (f[0], f[1], f[2], apex), f alive in the front at index `base`, lies in
+// the unfilled region: positive, no front vertex inside it, and none of its three other faces
+// meets a front face other than in what they share by index (exact, quality/self_intersection.h);
+// a face of t that is in the front already must have t on its positive side.
+bool fits(const std::vector<Vec3>& points, Front& front, size_t base, const Tet& t) {
+  if (!positive(points, t)) return false;
+  Vec3 lo = points[static_cast<size_t>(t[0])], hi = lo;
+  for (std::int32_t v : t) {
+    lo = lo.cwiseMin(points[static_cast<size_t>(v)]);
+    hi = hi.cwiseMax(points[static_cast<size_t>(v)]);
+  }
+  std::array<Tri, 3> sides;
+  std::array<std::int64_t, 3> in_front;
+  for (int k = 0; k < 3; ++k) {
+    const Tri inward = face_towards(t, k);  // t on its positive side
+    sides[static_cast<size_t>(k)] = inward;
+    in_front[static_cast<size_t>(k)] = front.find(inward);
+    if (in_front[static_cast<size_t>(k)] >= 0) {
+      const Tri& g = front.faces()[static_cast<size_t>(in_front[static_cast<size_t>(k)])];
+      bool same = false;
+      for (int r = 0; r < 3; ++r)
+        same = same || (g[0] == inward[static_cast<size_t>(r)] && g[1] == inward[static_cast<size_t>((r + 1) % 3)]);
+      if (!same) return false;
+    }
+  }
+  for (std::int32_t q : front.vertices()) {
+    if (q == t[0] || q == t[1] || q == t[2] || q == t[3]) continue;
+    const Vec3& x = points[static_cast<size_t>(q)];
+    if (!((x.array() >= lo.array()).all() && (x.array() <= hi.array()).all())) continue;
+    bool inside = true;
+    for (int k = 0; k < 4 && inside; ++k) {
+      const Tri f = face_towards(t, k);
+      inside = orient3d(points[static_cast<size_t>(f[0])], points[static_cast<size_t>(f[1])],
+                        points[static_cast<size_t>(f[2])], x) > 0;
+    }
+    if (inside) return false;
+  }
+  const auto& faces = front.faces();
+  for (size_t g = 0; g < faces.size(); ++g) {
+    if (g == base || !front.alive(g) || !front.box_overlaps(g, lo, hi)) continue;
+    for (int k = 0; k < 3; ++k) {
+      if (in_front[static_cast<size_t>(k)] == static_cast<std::int64_t>(g)) continue;
+      if (triangles_intersect(points, sides[static_cast<size_t>(k)], faces[g])) return false;
+    }
+  }
+  return true;
+}
+
 }  // namespace
 
 bool kernel_centre(const std::vector<Vec3>& points, const std::vector<Tri>& faces, Vec3* at) {
@@ -322,6 +450,131 @@ bool kernel_centre(const std::vector<Vec3>& points, const std::vector<Tri>& face
   return true;
 }
 
+bool cavity_is_embedded(const std::vector<Vec3>& points, const std::vector<Tri>& faces) {
+  const size_t n = faces.size();
+  std::vector<Vec3> lo(n), hi(n);
+  for (size_t i = 0; i < n; ++i) {
+    lo[i] = hi[i] = points[static_cast<size_t>(faces[i][0])];
+    for (std::int32_t v : faces[i]) {
+      lo[i] = lo[i].cwiseMin(points[static_cast<size_t>(v)]);
+      hi[i] = hi[i].cwiseMax(points[static_cast<size_t>(v)]);
+    }
+  }
+  for (size_t i = 0; i < n; ++i)
+    for (size_t j = i + 1; j < n; ++j) {
+      if (!((lo[i].array() <= hi[j].array()).all() && (lo[j].array() <= hi[i].array()).all())) continue;
+      if (triangles_intersect(points, faces[i], faces[j])) return false;
+    }
+  return true;
+}
+
+bool fill_cavity(std::vector<Vec3>& points, const std::vector<Tri>& faces, std::vector<Tet>* out,
+                 std::int64_t* steiner) {
+  out->clear();
+  if (faces.empty()) return true;
+  if (faces.size() < 4 || !cavity_is_embedded(points, faces)) return false;
+  const size_t first_new = points.size();
+  const size_t max_steps = 40 * faces.size() + 1000, max_new = 4 * faces.size() + 16;
+  std::int64_t added = 0;
+  Front front(points, faces);
+  std::vector<char> failed(faces.size(), 0);
+  auto give_up = [&] {
+    out->clear();
+    points.resize(first_new);
+    return false;
+  };
+  auto commit = [&](size_t base, const Tet& t) {
+    out->push_back(t);
+    front.remove(base);
+    for (int k = 0; k < 3; ++k) {
+      const Tri inward = face_towards(t, k);
+      const std::int64_t g = front.find(inward);
+      if (g >= 0) {
+        front.remove(static_cast<size_t>(g));
+      } else {
+        front.add({inward[0], inward[2], inward[1]});
+        failed.push_back(0);
+      }
+    }
+    std::fill(failed.begin(), failed.end(), 0);
+  };
+  for (size_t step = 0; front.size() > 0; ++step) {
+    if (step >= max_steps) return give_up();
+    // The smallest alive face not failed since the last commit.
+    size_t base = failed.size();
+    double best_area = std::numeric_limits<double>::infinity();
+    for (size_t i = 0; i < front.faces().size(); ++i) {
+      if (!front.alive(i) || failed[i]) continue;
+      const Tri& f = front.faces()[i];
+      const Vec3& a = points[static_cast<size_t>(f[0])];
+      const double area =
+          (points[static_cast<size_t>(f[1])] - a).cross(points[static_cast<size_t>(f[2])] - a).norm();
+      if (area < best_area) {
+        best_area = area;
+        base = i;
+      }
+    }
+    if (base == failed.size()) return give_up();
+    const Tri f = front.faces()[base];
+    const Vec3 a = points[static_cast<size_t>(f[0])];  // copies: points grows below
+    const Vec3 b = points[static_cast<size_t>(f[1])];
+    const Vec3 c = points[static_cast<size_t>(f[2])];
+    // Existing front vertices, best tet first.
+    std::vector<std::pair<double, std::int32_t>> candidates;
+    for (std::int32_t v : front.vertices()) {
+      if (v == f[0] || v == f[1] || v == f[2]) continue;
+      const double q = mean_ratio(a, b, c, points[static_cast<size_t>(v)]);
+      if (q > 0.0) candidates.push_back({-q, v});
+    }
+    std::sort(candidates.begin(), candidates.end());
+    if (candidates.size() > kCandidates) candidates.resize(kCandidates);
+    double found_q = 0.0;
+    std::int32_t found = -1;
+    for (const auto& [q, v] : candidates) {
+      if (fits(points, front, base, {f[0], f[1], f[2], v})) {
+        found_q = -q;
+        found = v;
+        break;
+      }
+    }
+    if (found >= 0 && found_q >= 0.2) {
+      commit(base, {f[0], f[1], f[2], found});
+      continue;
+    }
+    // A new point above the face's centroid at the height of a regular tet, lowered until the tet
+    // fits.
+    if (points.size() - first_new < max_new) {
+      const Vec3 n = (b - a).cross(c - a);
+      const double len = n.norm();
+      const double edge = ((b - a).norm() + (c - b).norm() + (a - c).norm()) / 3.0;
+      bool placed = false;
+      if (len > 0.0) {
+        const Vec3 centroid = (a + b + c) / 3.0;
+        const auto id = static_cast<std::int32_t>(points.size());
+        for (double scale : {1.0, 0.7, 0.5, 0.35, 0.25, 0.15}) {
+          points.push_back(centroid + (n / len) * (std::sqrt(2.0 / 3.0) * edge * scale));
+          const Tet t{f[0], f[1], f[2], id};
+          if (mean_ratio(a, b, c, points.back()) > found_q && fits(points, front, base, t)) {
+            commit(base, t);
+            ++added;
+            placed = true;
+            break;
+          }
+          points.pop_back();
+        }
+      }
+      if (placed) continue;
+    }
+    if (found >= 0) {
+      commit(base, {f[0], f[1], f[2], found});
+      continue;
+    }
+    failed[base] = 1;
+  }
+  if (steiner != nullptr) *steiner += added;
+  return true;
+}
+
 KernelRepairStats repair_by_kernels(std::vector<Vec3>& points, std::vector<Tet>& tets,
                                     std::int32_t first_interior, int max_growth) {
   KernelRepairStats stats;
@@ -408,12 +661,20 @@ KernelRepairStats repair_by_kernels(std::vector<Vec3>& points, std::vector<Tet>&
           if (j - i == 1) boundary.push_back(faces[i].second);
           i = j;
         }
-        if (boundary.size() > kMaxRegionFaces) break;
+        if (boundary.size() > kMaxCavityFaces) break;
         std::vector<Tet> fill;
-        if (fill_region(points, boundary, removed.front(), &fill, &stats.peeled)) {
+        bool filled = false;
+        if (boundary.size() <= kMaxRegionFaces &&
+            fill_region(points, boundary, removed.front(), &fill, &stats.peeled)) {
+          ++stats.refanned;
+          filled = true;
+        } else if (fill_cavity(points, boundary, &fill, &stats.steiner)) {
+          ++stats.filled;
+          filled = true;
+        }
+        if (filled) {
           for (std::int32_t s2 : region) dead[static_cast<size_t>(s2)] = 1;
           added.insert(added.end(), fill.begin(), fill.end());
-          ++stats.refanned;
           progress = true;
           break;
         }
