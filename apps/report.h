@@ -24,7 +24,14 @@ class Report {
 };
 
 /// One phase of a run: shows its progress on stderr (common/progress.h; the algorithms report
-/// their units into it) and records its wall time into the report when it goes out of scope.
+/// their units into it) and records its wall time into the report when it goes out of scope,
+/// and under peak_memory_mb[phase] the peak resident memory of the process (MB, 2^20 bytes;
+/// VmHWM of /proc/self/status, Linux only; the largest if the phase repeats): by default the
+/// peak since the process started, so the last phase's figure is the run's peak as
+/// /usr/bin/time -v reports it. With the environment variable OCTOMESH_PHASE_PEAKS=1 the peak
+/// is reset at the start of every phase (/proc/self/clear_refs), so each figure is that phase's
+/// own (with what is still held from before it; inner phases count towards the outer ones);
+/// then the process's own peak (getrusage, /usr/bin/time) is only that of the last phases.
 class PhaseTimer {
  public:
   PhaseTimer(Report& report, std::string phase);
@@ -36,6 +43,7 @@ class PhaseTimer {
   std::string phase_;
   std::chrono::steady_clock::time_point start_;
   Progress progress_;
+  size_t depth_;  // index of this phase among the open ones
 };
 
 }  // namespace octomesh

@@ -142,11 +142,22 @@ double tet_volume(const Vec3& a, const Vec3& b, const Vec3& c, const Vec3& d) {
   return (b - a).cross(c - a).dot(d - a) / 6.0;
 }
 
+namespace {
+
+// Six times the signed volume of tet p, as tet_metrics computes it (its volume is this / 6, bit
+// for bit, so compute_mesh_metrics can find the volume range without the other metrics).
+double tet_det(const std::array<Vec3, 4>& p) {
+  const Vec3 u = p[1] - p[0], v = p[2] - p[0], w = p[3] - p[0];
+  return u.dot(v.cross(w));
+}
+
+}  // namespace
+
 TetMetrics tet_metrics(const std::array<Vec3, 4>& p) {
   TetMetrics m;
   const Vec3 u = p[1] - p[0], v = p[2] - p[0], w = p[3] - p[0];
   const Vec3 e12 = p[2] - p[1], e13 = p[3] - p[1], e23 = p[3] - p[2];
-  const double det = u.dot(v.cross(w));
+  const double det = tet_det(p);
   m.volume = det / 6.0;
   const double l01 = u.norm(), l02 = v.norm(), l03 = w.norm();
   const double l12 = e12.norm(), l13 = e13.norm(), l23 = e23.norm();
@@ -284,39 +295,64 @@ HexMetrics hex_metrics(const std::array<Vec3, 8>& p) {
   return m;
 }
 
-MetricStats summarize_metric(const std::string& name, const std::vector<double>& values, double lo,
-                             double hi, int bins) {
-  MetricStats s;
-  s.name = name;
-  s.count = static_cast<std::int64_t>(values.size());
-  s.histogram.lo = lo;
-  s.histogram.hi = hi;
-  s.histogram.counts.assign(static_cast<size_t>(std::max(bins, 1)), 0);
-  if (values.empty()) return s;
-  double sum = 0.0;
-  s.min = std::numeric_limits<double>::infinity();
-  s.max = -std::numeric_limits<double>::infinity();
-  const double width = (hi - lo) / static_cast<double>(s.histogram.counts.size());
-  for (const double v : values) {
-    sum += v;
-    s.min = std::min(s.min, v);
-    s.max = std::max(s.max, v);
-    if (!(v >= lo)) {
+namespace {
+
+// The statistics of one metric, value by value in cell order (summarize_metric's, and
+// compute_mesh_metrics' over blocks of cells: the same sums in the same order).
+class MetricAccumulator {
+ public:
+  MetricAccumulator(const std::string& name, double lo, double hi, int bins) {
+    s_.name = name;
+    s_.histogram.lo = lo;
+    s_.histogram.hi = hi;
+    s_.histogram.counts.assign(static_cast<size_t>(std::max(bins, 1)), 0);
+    s_.min = std::numeric_limits<double>::infinity();
+    s_.max = -std::numeric_limits<double>::infinity();
+    width_ = (hi - lo) / static_cast<double>(s_.histogram.counts.size());
+  }
+  void add(double v) {
+    ++s_.count;
+    sum_ += v;
+    s_.min = std::min(s_.min, v);
+    s_.max = std::max(s_.max, v);
+    Histogram& h = s_.histogram;
+    if (!(v >= h.lo)) {
       if (std::isnan(v)) {
-        ++s.histogram.above;
+        ++h.above;
       } else {
-        ++s.histogram.below;
+        ++h.below;
       }
-    } else if (v > hi) {
-      ++s.histogram.above;
+    } else if (v > h.hi) {
+      ++h.above;
     } else {
-      auto bin = static_cast<size_t>((v - lo) / width);
-      bin = std::min(bin, s.histogram.counts.size() - 1);
-      ++s.histogram.counts[bin];
+      auto bin = static_cast<size_t>((v - h.lo) / width_);
+      bin = std::min(bin, h.counts.size() - 1);
+      ++h.counts[bin];
     }
   }
-  s.mean = sum / static_cast<double>(values.size());
-  return s;
+  MetricStats finish() const {
+    MetricStats s = s_;
+    if (s.count == 0) {
+      s.min = s.max = 0;
+    } else {
+      s.mean = sum_ / static_cast<double>(s.count);
+    }
+    return s;
+  }
+
+ private:
+  MetricStats s_;
+  double sum_ = 0.0;
+  double width_ = 1.0;
+};
+
+}  // namespace
+
+MetricStats summarize_metric(const std::string& name, const std::vector<double>& values, double lo,
+                             double hi, int bins) {
+  MetricAccumulator a(name, lo, hi, bins);
+  for (const double v : values) a.add(v);
+  return a.finish();
 }
 
 namespace {
@@ -331,34 +367,69 @@ struct MetricSpec {
   int bins;
 };
 
-template <typename M>
-std::vector<MetricStats> summarize_all(const std::vector<M>& cells,
-                                       const std::vector<MetricSpec<M>>& specs) {
-  std::vector<MetricStats> out;
-  if (cells.empty()) return out;
-  std::vector<double> values(cells.size());
-  for (const auto& spec : specs) {
-    for (size_t i = 0; i < cells.size(); ++i) values[i] = cells[i].*(spec.field);
-    double lo = spec.lo, hi = spec.hi;
-    if (lo == hi) {
-      const auto [mn, mx] = std::minmax_element(values.begin(), values.end());
-      lo = std::max(*mn, -kMetricMax);
-      hi = std::min(*mx, kMetricMax);
-      if (!(hi > lo)) hi = lo + std::max(1.0, std::fabs(lo));
-    }
-    out.push_back(summarize_metric(spec.name, values, lo, hi, spec.bins));
-  }
-  return out;
-}
+// Cells per block of compute_mesh_metrics: the metrics of one block are computed in parallel,
+// then added to the statistics in cell order, so memory does not grow with the mesh.
+constexpr size_t kMetricBlock = size_t{1} << 16;
 
-template <typename M, int N, typename F>
-std::vector<M> per_cell(const Mesh& mesh, const CellBlock<N>& block, F metric) {
-  std::vector<M> out(block.size());
-  tbb::parallel_for(size_t{0}, block.size(), [&](size_t i) {
-    std::array<Vec3, N> p;
-    for (int k = 0; k < N; ++k) p[k] = mesh.points[static_cast<size_t>(block.cells[i][k])];
-    out[i] = metric(p);
+// The metrics of the cells of `block`: `metric` maps the corner points to the per-cell struct,
+// `range_metric` fills at least the fields of the specs with a data range (sizes) with the
+// same values (it may leave the others out). A first pass over blocks accumulates the fixed-bin
+// metrics and the sizes' [min, max]; a second pass (only with size specs) bins the sizes.
+template <typename M, int N, typename F, typename R>
+std::vector<MetricStats> summarize_cells(const Mesh& mesh, const CellBlock<N>& block, F metric,
+                                         R range_metric, const std::vector<MetricSpec<M>>& specs) {
+  std::vector<MetricStats> out;
+  const size_t n = block.size();
+  if (n == 0) return out;
+  std::vector<M> buffer(std::min(n, kMetricBlock));
+  auto for_blocks = [&](auto&& cell_metric, auto&& fold) {
+    for (size_t b0 = 0; b0 < n; b0 += kMetricBlock) {
+      const size_t b1 = std::min(n, b0 + kMetricBlock);
+      tbb::parallel_for(b0, b1, [&](size_t i) {
+        std::array<Vec3, N> p;
+        for (int k = 0; k < N; ++k) p[k] = mesh.points[static_cast<size_t>(block.cells[i][k])];
+        buffer[i - b0] = cell_metric(p);
+      });
+      for (size_t i = b0; i < b1; ++i) fold(buffer[i - b0]);
+    }
+  };
+  std::vector<MetricAccumulator> fixed;
+  std::vector<size_t> fixed_spec, range_spec;
+  for (size_t k = 0; k < specs.size(); ++k) {
+    if (specs[k].lo == specs[k].hi) {
+      range_spec.push_back(k);
+    } else {
+      fixed_spec.push_back(k);
+      fixed.emplace_back(specs[k].name, specs[k].lo, specs[k].hi, specs[k].bins);
+    }
+  }
+  // The sizes' range, as std::minmax_element finds it (the first smallest, the last largest).
+  std::vector<double> mn(range_spec.size()), mx(range_spec.size());
+  bool first = true;
+  for_blocks(metric, [&](const M& m) {
+    for (size_t k = 0; k < fixed.size(); ++k) fixed[k].add(m.*(specs[fixed_spec[k]].field));
+    for (size_t k = 0; k < range_spec.size(); ++k) {
+      const double v = m.*(specs[range_spec[k]].field);
+      if (first || v < mn[k]) mn[k] = v;
+      if (first || !(v < mx[k])) mx[k] = v;
+    }
+    first = false;
   });
+  std::vector<MetricAccumulator> ranged;
+  for (size_t k = 0; k < range_spec.size(); ++k) {
+    const double lo = std::max(mn[k], -kMetricMax);
+    double hi = std::min(mx[k], kMetricMax);
+    if (!(hi > lo)) hi = lo + std::max(1.0, std::fabs(lo));
+    ranged.emplace_back(specs[range_spec[k]].name, lo, hi, specs[range_spec[k]].bins);
+  }
+  if (!ranged.empty()) {
+    for_blocks(range_metric, [&](const M& m) {
+      for (size_t k = 0; k < ranged.size(); ++k) ranged[k].add(m.*(specs[range_spec[k]].field));
+    });
+  }
+  out.resize(specs.size());
+  for (size_t k = 0; k < fixed.size(); ++k) out[fixed_spec[k]] = fixed[k].finish();
+  for (size_t k = 0; k < ranged.size(); ++k) out[range_spec[k]] = ranged[k].finish();
   return out;
 }
 
@@ -371,44 +442,52 @@ MeshMetrics compute_mesh_metrics(const Mesh& mesh) {
   using Q = QuadMetrics;
   using K = TetMetrics;
   using H = HexMetrics;
-  const auto tris = per_cell<T>(mesh, mesh.tris, [](const std::array<Vec3, 3>& p) {
+  const auto tri_metric = [](const std::array<Vec3, 3>& p) {
     return triangle_metrics(p[0], p[1], p[2]);
-  });
-  out.triangles = summarize_all<T>(tris, {{"area", &T::area, 0, 0, 20},
-                                          {"aspect_ratio", &T::aspect_ratio, 1, 10, 18},
-                                          {"radius_ratio", &T::radius_ratio, 1, 10, 18},
-                                          {"min_angle", &T::min_angle, 0, 180, 18},
-                                          {"max_angle", &T::max_angle, 0, 180, 18},
-                                          {"edge_ratio", &T::edge_ratio, 1, 10, 18},
-                                          {"scaled_jacobian", &T::scaled_jacobian, -1, 1, 20},
-                                          {"condition", &T::condition, 1, 10, 18}});
-  const auto quads = per_cell<Q>(mesh, mesh.quads, quad_metrics);
-  out.quads = summarize_all<Q>(quads, {{"area", &Q::area, 0, 0, 20},
-                                       {"aspect_ratio", &Q::aspect_ratio, 1, 10, 18},
-                                       {"edge_ratio", &Q::edge_ratio, 1, 10, 18},
-                                       {"scaled_jacobian", &Q::scaled_jacobian, -1, 1, 20},
-                                       {"condition", &Q::condition, 1, 10, 18},
-                                       {"min_angle", &Q::min_angle, 0, 180, 18},
-                                       {"max_angle", &Q::max_angle, 0, 180, 18}});
-  const auto tets = per_cell<K>(mesh, mesh.tets, tet_metrics);
-  out.tets = summarize_all<K>(tets, {{"volume", &K::volume, 0, 0, 20},
-                                     {"aspect_ratio", &K::aspect_ratio, 1, 10, 18},
-                                     {"radius_ratio", &K::radius_ratio, 1, 10, 18},
-                                     {"edge_ratio", &K::edge_ratio, 1, 10, 18},
-                                     {"scaled_jacobian", &K::scaled_jacobian, -1, 1, 20},
-                                     {"condition", &K::condition, 1, 10, 18},
-                                     {"min_dihedral", &K::min_dihedral, 0, 180, 36},
-                                     {"max_dihedral", &K::max_dihedral, 0, 180, 36},
-                                     {"mean_ratio", &K::mean_ratio, -1, 1, 20}});
-  const auto hexes = per_cell<H>(mesh, mesh.hexes, hex_metrics);
-  out.hexes = summarize_all<H>(hexes, {{"volume", &H::volume, 0, 0, 20},
-                                       {"jacobian", &H::jacobian, 0, 0, 20},
-                                       {"scaled_jacobian", &H::scaled_jacobian, -1, 1, 20},
-                                       {"condition", &H::condition, 1, 10, 18},
-                                       {"oddy", &H::oddy, 0, 20, 20},
-                                       {"edge_ratio", &H::edge_ratio, 1, 10, 18},
-                                       {"shape", &H::shape, 0, 1, 20},
-                                       {"skew", &H::skew, 0, 1, 20}});
+  };
+  out.triangles =
+      summarize_cells<T>(mesh, mesh.tris, tri_metric, tri_metric,
+                         {{"area", &T::area, 0, 0, 20},
+                          {"aspect_ratio", &T::aspect_ratio, 1, 10, 18},
+                          {"radius_ratio", &T::radius_ratio, 1, 10, 18},
+                          {"min_angle", &T::min_angle, 0, 180, 18},
+                          {"max_angle", &T::max_angle, 0, 180, 18},
+                          {"edge_ratio", &T::edge_ratio, 1, 10, 18},
+                          {"scaled_jacobian", &T::scaled_jacobian, -1, 1, 20},
+                          {"condition", &T::condition, 1, 10, 18}});
+  out.quads = summarize_cells<Q>(mesh, mesh.quads, quad_metrics, quad_metrics,
+                                 {{"area", &Q::area, 0, 0, 20},
+                                  {"aspect_ratio", &Q::aspect_ratio, 1, 10, 18},
+                                  {"edge_ratio", &Q::edge_ratio, 1, 10, 18},
+                                  {"scaled_jacobian", &Q::scaled_jacobian, -1, 1, 20},
+                                  {"condition", &Q::condition, 1, 10, 18},
+                                  {"min_angle", &Q::min_angle, 0, 180, 18},
+                                  {"max_angle", &Q::max_angle, 0, 180, 18}});
+  // The tets' size pass needs their volume only.
+  const auto tet_volume_only = [](const std::array<Vec3, 4>& p) {
+    K m;
+    m.volume = tet_det(p) / 6.0;
+    return m;
+  };
+  out.tets = summarize_cells<K>(mesh, mesh.tets, tet_metrics, tet_volume_only,
+                                {{"volume", &K::volume, 0, 0, 20},
+                                 {"aspect_ratio", &K::aspect_ratio, 1, 10, 18},
+                                 {"radius_ratio", &K::radius_ratio, 1, 10, 18},
+                                 {"edge_ratio", &K::edge_ratio, 1, 10, 18},
+                                 {"scaled_jacobian", &K::scaled_jacobian, -1, 1, 20},
+                                 {"condition", &K::condition, 1, 10, 18},
+                                 {"min_dihedral", &K::min_dihedral, 0, 180, 36},
+                                 {"max_dihedral", &K::max_dihedral, 0, 180, 36},
+                                 {"mean_ratio", &K::mean_ratio, -1, 1, 20}});
+  out.hexes = summarize_cells<H>(mesh, mesh.hexes, hex_metrics, hex_metrics,
+                                 {{"volume", &H::volume, 0, 0, 20},
+                                  {"jacobian", &H::jacobian, 0, 0, 20},
+                                  {"scaled_jacobian", &H::scaled_jacobian, -1, 1, 20},
+                                  {"condition", &H::condition, 1, 10, 18},
+                                  {"oddy", &H::oddy, 0, 20, 20},
+                                  {"edge_ratio", &H::edge_ratio, 1, 10, 18},
+                                  {"shape", &H::shape, 0, 1, 20},
+                                  {"skew", &H::skew, 0, 1, 20}});
   return out;
 }
 

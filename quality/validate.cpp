@@ -6,6 +6,7 @@
 #include <Eigen/Geometry>
 #include <algorithm>
 #include <cmath>
+#include <limits>
 #include <numeric>
 #include <string>
 #include <vector>
@@ -314,74 +315,150 @@ CellFace quad_face(const Id v[4], std::int64_t cell, int local) {
 
 }  // namespace
 
-std::vector<CellFace> cell_faces(const Mesh& mesh) {
-  check_vertex_ids(mesh);
-  const size_t nt = mesh.tets.size(), nh = mesh.hexes.size();
-  // Bucketed by the smallest id, which leads the key: the faces are counted per bucket, then
-  // written straight into their bucket (one table, no unsorted copy: 20 M tets make 2 GB of
-  // faces), then each bucket is sorted.
-  const auto tet_face = [&](size_t t, int f) {
-    const auto& c = mesh.tets.cells[t];
-    const auto& lf = kTetFaces[f];
-    return tri_face(c[lf[0]], c[lf[1]], c[lf[2]], static_cast<std::int64_t>(t), f);
-  };
-  const auto hex_face = [&](size_t h, int f) {
-    const auto& c = mesh.hexes.cells[h];
-    const Id v[4] = {c[kHexFaces[f][0]], c[kHexFaces[f][1]], c[kHexFaces[f][2]],
-                     c[kHexFaces[f][3]]};
-    return quad_face(v, static_cast<std::int64_t>(nt + h), f);
-  };
-  const auto bucket_of = [](const CellFace& f) { return static_cast<size_t>(f.hi >> 32); };
-  const size_t buckets = mesh.points.size();
-  std::vector<size_t> start(buckets + 1, 0);
-  for (size_t t = 0; t < nt; ++t)
-    for (int f = 0; f < 4; ++f) ++start[bucket_of(tet_face(t, f)) + 1];
-  for (size_t h = 0; h < nh; ++h)
-    for (int f = 0; f < 6; ++f) ++start[bucket_of(hex_face(h, f)) + 1];
-  for (size_t b = 0; b < buckets; ++b) start[b + 1] += start[b];
-  std::vector<CellFace> faces(4 * nt + 6 * nh);
-  {
-    std::vector<size_t> fill(start.begin(), start.end() - 1);
-    for (size_t t = 0; t < nt; ++t)
-      for (int f = 0; f < 4; ++f) {
-        const CellFace cf = tet_face(t, f);
-        faces[fill[bucket_of(cf)]++] = cf;
-      }
-    for (size_t h = 0; h < nh; ++h)
-      for (int f = 0; f < 6; ++f) {
-        const CellFace cf = hex_face(h, f);
-        faces[fill[bucket_of(cf)]++] = cf;
-      }
+namespace {
+
+// Face records per pass of match_faces by default (24 bytes each: 192 MB), so that the face
+// table of a mesh of any size fits in a bounded memory; cell_faces makes one pass over all.
+constexpr std::uint64_t kFacesPerPass = std::uint64_t{1} << 23;
+
+// Cells per chunk of the face passes: a pass skips the chunks whose faces' smallest ids all lie
+// outside its range.
+constexpr size_t kFaceChunk = 4096;
+
+// The faces of the tets and hexes of a mesh, bucketed by their smallest vertex id (the bucket of
+// a face leads its key), made in passes over ranges of buckets.
+class FaceTable {
+ public:
+  explicit FaceTable(const Mesh& mesh)
+      : mesh_(mesh), nt_(mesh.tets.size()), nh_(mesh.hexes.size()) {
+    check_vertex_ids(mesh);
+    // Faces per bucket, and per chunk of cells the range of their faces' buckets.
+    count_.assign(mesh.points.size(), 0);
+    const size_t cells = nt_ + nh_;
+    const size_t chunks = (cells + kFaceChunk - 1) / kFaceChunk;
+    chunk_lo_.assign(chunks, std::numeric_limits<std::uint32_t>::max());
+    chunk_hi_.assign(chunks, 0);
+    for (size_t c = 0; c < cells; ++c) {
+      for_faces(c, [&](const CellFace& f) {
+        const std::uint32_t b = bucket_of(f);
+        if (count_[b] == std::numeric_limits<std::uint32_t>::max()) {
+          throw InputError("mesh: vertex " + std::to_string(b) + " is in more than 2^32 faces");
+        }
+        ++count_[b];
+        chunk_lo_[c / kFaceChunk] = std::min(chunk_lo_[c / kFaceChunk], b);
+        chunk_hi_[c / kFaceChunk] = std::max(chunk_hi_[c / kFaceChunk], b);
+      });
+    }
   }
-  tbb::parallel_for(tbb::blocked_range<size_t>(0, buckets),
-                    [&](const tbb::blocked_range<size_t>& r) {
-                      for (size_t b = r.begin(); b != r.end(); ++b) {
-                        std::sort(faces.begin() + static_cast<std::ptrdiff_t>(start[b]),
-                                  faces.begin() + static_cast<std::ptrdiff_t>(start[b + 1]),
-                                  [](const CellFace& x, const CellFace& y) {
-                                    if (x.hi != y.hi) return x.hi < y.hi;
-                                    if (x.lo != y.lo) return x.lo < y.lo;
-                                    return x.tag < y.tag;
-                                  });
-                      }
-                    });
+
+  size_t buckets() const { return count_.size(); }
+  std::uint64_t faces_in(size_t b) const { return count_[b]; }
+
+  /// The faces whose buckets are in [b0, b1), sorted by face key and then by tag, into `faces`
+  /// (resized). Each bucket's count is used as its fill position and ends as its end offset.
+  void make(size_t b0, size_t b1, std::vector<CellFace>& faces) {
+    std::uint64_t total = 0;
+    for (size_t b = b0; b < b1; ++b) total += count_[b];
+    if (total > std::numeric_limits<std::uint32_t>::max()) {
+      throw InputError("mesh: more than 2^32 faces in one pass");
+    }
+    faces.resize(total);
+    // count_[b] becomes the start of bucket b within this pass.
+    std::uint32_t offset = 0;
+    for (size_t b = b0; b < b1; ++b) {
+      const std::uint32_t n = count_[b];
+      count_[b] = offset;
+      offset += n;
+    }
+    for (size_t chunk = 0; chunk < chunk_lo_.size(); ++chunk) {
+      if (chunk_hi_[chunk] < b0 || chunk_lo_[chunk] >= b1) continue;
+      const size_t end = std::min(nt_ + nh_, (chunk + 1) * kFaceChunk);
+      for (size_t c = chunk * kFaceChunk; c < end; ++c) {
+        for_faces(c, [&](const CellFace& f) {
+          const std::uint32_t b = bucket_of(f);
+          if (b >= b0 && b < b1) faces[count_[b]++] = f;
+        });
+      }
+    }
+    // Now count_[b] is the end of bucket b: sort each bucket, then restore the counts.
+    tbb::parallel_for(tbb::blocked_range<size_t>(b0, b1), [&](const tbb::blocked_range<size_t>& r) {
+      for (size_t b = r.begin(); b != r.end(); ++b) {
+        const std::uint32_t start = b == b0 ? 0 : count_[b - 1];
+        std::sort(faces.begin() + static_cast<std::ptrdiff_t>(start),
+                  faces.begin() + static_cast<std::ptrdiff_t>(count_[b]),
+                  [](const CellFace& x, const CellFace& y) {
+                    if (x.hi != y.hi) return x.hi < y.hi;
+                    if (x.lo != y.lo) return x.lo < y.lo;
+                    return x.tag < y.tag;
+                  });
+      }
+    });
+    for (size_t b = b1; b-- > b0;) count_[b] -= b == b0 ? 0 : count_[b - 1];
+  }
+
+ private:
+  static std::uint32_t bucket_of(const CellFace& f) { return static_cast<std::uint32_t>(f.hi >> 32); }
+
+  // Calls fn(face) for the faces of cell c (tets first, then hexes).
+  template <typename Fn>
+  void for_faces(size_t c, Fn&& fn) const {
+    if (c < nt_) {
+      const auto& v = mesh_.tets.cells[c];
+      for (int f = 0; f < 4; ++f) {
+        const auto& lf = kTetFaces[f];
+        fn(tri_face(v[lf[0]], v[lf[1]], v[lf[2]], static_cast<std::int64_t>(c), f));
+      }
+    } else {
+      const auto& v = mesh_.hexes.cells[c - nt_];
+      for (int f = 0; f < 6; ++f) {
+        const auto& lf = kHexFaces[f];
+        const Id q[4] = {v[lf[0]], v[lf[1]], v[lf[2]], v[lf[3]]};
+        fn(quad_face(q, static_cast<std::int64_t>(c), f));
+      }
+    }
+  }
+
+  const Mesh& mesh_;
+  size_t nt_, nh_;
+  std::vector<std::uint32_t> count_;
+  std::vector<std::uint32_t> chunk_lo_, chunk_hi_;
+};
+
+}  // namespace
+
+std::vector<CellFace> cell_faces(const Mesh& mesh) {
+  FaceTable table(mesh);
+  std::vector<CellFace> faces;
+  table.make(0, table.buckets(), faces);
   return faces;
 }
 
-FaceMatching match_faces(const Mesh& mesh) {
-  const std::vector<CellFace> faces = cell_faces(mesh);
+FaceMatching match_faces(const Mesh& mesh) { return match_faces(mesh, kFacesPerPass); }
+
+FaceMatching match_faces(const Mesh& mesh, std::uint64_t faces_per_pass) {
+  FaceTable table(mesh);
   FaceMatching out;
-  for (size_t i = 0; i < faces.size();) {
-    size_t j = i + 1;
-    while (j < faces.size() && faces[j].same_face(faces[i])) ++j;
-    const size_t n = j - i;
-    if (n == 1) out.boundary.emplace_back(faces[i].cell(), faces[i].local());
-    if (n == 2) {
-      ++out.interior;
-      if (faces[i].forward() == faces[i + 1].forward()) ++out.misoriented;
+  std::vector<CellFace> faces;
+  // Passes over ranges of buckets of at most faces_per_pass faces (or one bucket).
+  for (size_t b0 = 0; b0 < table.buckets();) {
+    size_t b1 = b0;
+    std::uint64_t total = 0;
+    while (b1 < table.buckets() && (b1 == b0 || total + table.faces_in(b1) <= faces_per_pass))
+      total += table.faces_in(b1++);
+    table.make(b0, b1, faces);
+    for (size_t i = 0; i < faces.size();) {
+      size_t j = i + 1;
+      while (j < faces.size() && faces[j].same_face(faces[i])) ++j;
+      const size_t n = j - i;
+      if (n == 1) out.boundary.emplace_back(faces[i].cell(), faces[i].local());
+      if (n == 2) {
+        ++out.interior;
+        if (faces[i].forward() == faces[i + 1].forward()) ++out.misoriented;
+      }
+      if (n > 2) ++out.overshared;
+      i = j;
     }
-    if (n > 2) ++out.overshared;
-    i = j;
+    b0 = b1;
   }
   std::sort(out.boundary.begin(), out.boundary.end());
   return out;
@@ -389,22 +466,48 @@ FaceMatching match_faces(const Mesh& mesh) {
 
 namespace {
 
-Mesh make_boundary_mesh(const Mesh& mesh, const FaceMatching& matching) {
+// The boundary faces of `matching` as a surface mesh. `compact` false: every point of `mesh`
+// is copied with its id; true: only the points of boundary faces, in the order of their ids (a
+// monotone renumbering: check_surface and count_hanging_nodes give the same counts, sums and
+// bounds on it, except unreferenced_vertices, which counts the points the copy leaves out).
+Mesh make_boundary_mesh(const Mesh& mesh, const FaceMatching& matching, bool compact = false) {
   Mesh out;
-  out.points = mesh.points;
-  out.point_tags = mesh.point_tags;
   const auto nt = static_cast<std::int64_t>(mesh.tets.size());
+  std::vector<Id> id;  // compact: the new id of each point of a boundary face, -1 elsewhere
+  if (compact) {
+    id.assign(mesh.points.size(), -1);
+    auto mark = [&](Id v) { id[static_cast<size_t>(v)] = 0; };
+    for (const auto& [cell, local] : matching.boundary) {
+      if (cell < nt) {
+        for (const int k : kTetFaces[local]) mark(mesh.tets.cells[static_cast<size_t>(cell)][k]);
+      } else {
+        for (const int k : kHexFaces[local]) mark(mesh.hexes.cells[static_cast<size_t>(cell - nt)][k]);
+      }
+    }
+    Id next = 0;
+    for (size_t v = 0; v < id.size(); ++v) {
+      if (id[v] < 0) continue;
+      id[v] = next++;
+      out.points.push_back(mesh.points[v]);
+      if (!mesh.point_tags.empty()) out.point_tags.push_back(mesh.point_tags[v]);
+    }
+  } else {
+    out.points = mesh.points;
+    out.point_tags = mesh.point_tags;
+  }
+  const auto map = [&](Id v) { return compact ? id[static_cast<size_t>(v)] : v; };
   for (const auto& [cell, local] : matching.boundary) {
     if (cell < nt) {
       const auto& c = mesh.tets.cells[static_cast<size_t>(cell)];
       const auto& lf = kTetFaces[local];
-      out.tris.add({c[lf[0]], c[lf[1]], c[lf[2]]},
+      out.tris.add({map(c[lf[0]]), map(c[lf[1]]), map(c[lf[2]])},
                    mesh.tets.material_of(static_cast<size_t>(cell)));
     } else {
       const auto h = static_cast<size_t>(cell - nt);
       const auto& c = mesh.hexes.cells[h];
       const auto& lf = kHexFaces[local];
-      out.quads.add({c[lf[0]], c[lf[1]], c[lf[2]], c[lf[3]]}, mesh.hexes.material_of(h));
+      out.quads.add({map(c[lf[0]]), map(c[lf[1]]), map(c[lf[2]]), map(c[lf[3]])},
+                    mesh.hexes.material_of(h));
     }
   }
   return out;
@@ -629,8 +732,11 @@ VolumeCheck check_volume(const Mesh& mesh) {
     }
     i = j;
   }
-  const Mesh boundary = make_boundary_mesh(mesh, matching);
+  // The boundary with its own points only (not a copy of every point of the mesh).
+  const Mesh boundary = make_boundary_mesh(mesh, matching, true);
   out.boundary = check_surface(boundary);
+  out.boundary.unreferenced_vertices =
+      static_cast<std::int64_t>(mesh.points.size()) - out.boundary.vertices;
   out.hanging_nodes = count_hanging_nodes(boundary);
   return out;
 }

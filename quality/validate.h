@@ -102,7 +102,8 @@ struct VolumeCheck {
   }
 };
 
-/// Checks the tetrahedra and hexahedra of `mesh`.
+/// Checks the tetrahedra and hexahedra of `mesh`. Memory beyond the mesh: match_faces' (192 MB
+/// and 4 bytes per point), 1 byte per point and the boundary surface with its own points only.
 /// Throws InputError when a cell references a vertex id outside [0, mesh.points.size()).
 VolumeCheck check_volume(const Mesh& mesh);
 
@@ -124,17 +125,24 @@ struct CellFace {
 
 /// Every (cell, local face) of the tets and hexes of `mesh`, sorted by face key and then by tag,
 /// so the entries of one face are adjacent and in cell order. Linear time (bucketed by the
-/// smallest id). Throws InputError like check_volume.
+/// smallest id); 24 bytes per face (match_faces needs far less). Throws InputError like
+/// check_volume.
 std::vector<CellFace> cell_faces(const Mesh& mesh);
 
 /// The matching of cell_faces(): the faces in exactly one cell (as (cell, local face), sorted),
 /// and the counts of faces in two cells, in more than two, and in two cells traversed the same
 /// way. Throws InputError like check_volume.
+/// The faces are made and matched in passes over ranges of their smallest vertex id, each pass
+/// holding at most `faces_per_pass` face records (24 bytes each; more only where one vertex has
+/// more faces), so the memory beyond the mesh is that, 4 bytes per point and the result; each
+/// pass reads the cells again (skipping blocks of cells with no face in its range). The result
+/// does not depend on faces_per_pass. The default: 2^23 records (192 MB).
 struct FaceMatching {
   std::vector<std::pair<std::int64_t, int>> boundary;  // (cell, local face), sorted
   std::int64_t interior = 0, overshared = 0, misoriented = 0;
 };
 FaceMatching match_faces(const Mesh& mesh);
+FaceMatching match_faces(const Mesh& mesh, std::uint64_t faces_per_pass);
 
 /// The faces of the tets and hexes of `volume_mesh` that belong to exactly one cell, oriented
 /// outward from that cell (triangles from tets, quads from hexes), each with its cell's material.
