@@ -12,8 +12,11 @@
 
 namespace octomesh {
 
-/// Writes `mesh` to `path` as a .vtu file. Throws InputError when `path` cannot be written or the
-/// mesh's arrays are inconsistent.
+/// Writes `mesh` to `path` as a .vtu file: the file VTK's writer makes (the format above, UInt64
+/// headers, Int64 connectivity and offsets), streamed array by array from the mesh by octomesh's
+/// own writer, so the memory beyond the mesh is a few compressed blocks (VTK's writer needed a
+/// vtkUnstructuredGrid copy: about 70 bytes per tet). Throws InputError when `path` cannot be
+/// written or the mesh's arrays are inconsistent.
 void write_vtu(const Mesh& mesh, const std::string& path);
 
 /// Writes the surface cells of `mesh` to `path` as a .vtp file (Polys); of a mesh with tets or

@@ -19,6 +19,7 @@
 #include "mesh/ply_io.h"
 #include "mesh/stl_io.h"
 #include "mesh/vtk_xml_io.h"
+#include "tests/test_meshes.h"
 
 namespace octomesh {
 namespace {
@@ -150,6 +151,47 @@ TEST(MeshFormats, VtuKeepsPointTagsAndOtherMaterial) {
   // The quads had none: VTK's single array fills them with -1 (outside).
   EXPECT_EQ(back.quads.other_material, (std::vector<std::int32_t>{-1, -1}));
   EXPECT_TRUE(back.tets.other_material.empty());
+}
+
+// The streamed .vtu writer on a mesh of every cell type large enough for several batches of
+// compressed blocks (the connectivity alone is 92 blocks of 32 KiB): VTK's reader gives every
+// point bit for bit, every cell, material, other_material and tag back.
+TEST(MeshFormats, VtuOfManyBlocksRoundTripsExactly) {
+  Mesh m = test_meshes::kuhn_grid(25);
+  const size_t nt = m.tets.size();
+  for (size_t t = 0; t < nt; ++t) m.tets.material.push_back(static_cast<std::int32_t>(t % 7) - 3);
+  for (Vec3& p : m.points) p = odd_point(p.x(), p.y(), p.z());
+  const Mesh hexes = test_meshes::hex_grid(20);
+  const auto base = static_cast<std::int32_t>(m.points.size());
+  for (const Vec3& p : hexes.points) m.points.push_back(odd_point(p.x() + 30, p.y(), p.z()));
+  for (size_t h = 0; h < hexes.hexes.size(); ++h) {
+    auto c = hexes.hexes.cells[h];
+    for (auto& v : c) v += base;
+    m.hexes.add(c, static_cast<std::int32_t>(h % 5));
+    m.quads.add({c[0], c[1], c[2], c[3]}, static_cast<std::int32_t>(h % 3));
+  }
+  for (size_t t = 0; t < 50000; ++t) {
+    const auto& c = m.tets.cells[t];
+    m.tris.add({c[0], c[1], c[2]}, static_cast<std::int32_t>(t % 11));
+    m.tris.other_material.push_back(static_cast<std::int32_t>(t % 13) - 1);
+  }
+  m.point_tags.resize(m.points.size());
+  for (size_t v = 0; v < m.points.size(); ++v) m.point_tags[v] = static_cast<std::uint32_t>(v % 8);
+  ASSERT_GT(4 * nt * 8, size_t{64} * 32768);  // more than one batch of 64 blocks
+  const Mesh back = round_trip(m, "many_blocks.vtu");
+  ASSERT_EQ(back.points.size(), m.points.size());
+  for (size_t v = 0; v < m.points.size(); ++v) ASSERT_EQ(back.points[v], m.points[v]) << v;
+  EXPECT_EQ(back.point_tags, m.point_tags);
+  EXPECT_EQ(back.tris.cells, m.tris.cells);
+  EXPECT_EQ(back.tris.material, m.tris.material);
+  EXPECT_EQ(back.tris.other_material, m.tris.other_material);
+  EXPECT_EQ(back.quads.cells, m.quads.cells);
+  EXPECT_EQ(back.quads.material, m.quads.material);
+  EXPECT_EQ(back.quads.other_material, std::vector<std::int32_t>(m.quads.size(), -1));
+  EXPECT_EQ(back.tets.cells, m.tets.cells);
+  EXPECT_EQ(back.tets.material, m.tets.material);
+  EXPECT_EQ(back.hexes.cells, m.hexes.cells);
+  EXPECT_EQ(back.hexes.material, m.hexes.material);
 }
 
 TEST(MeshFormats, ExodusKeepsPointTags) {
