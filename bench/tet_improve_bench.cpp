@@ -1,5 +1,5 @@
 // tet_improve_bench: the tet pipeline of `octomesh tet --iso` (tetrahedralize, then improve_tets
-// with the options the CLI uses inside an isosurface) on one image or on a block of it, the
+// with the options the CLI uses inside an isosurface: tet_improve_options) on one image or on a block of it, the
 // improvement timed (wall and this process's CPU seconds), and the tets left under a dihedral
 // angle classified: by boundary faces and boundary vertices, by shape (slivers: two dihedral
 // angles near 180 degrees and no short edge; caps: a vertex near its opposite face, a face angle
@@ -31,6 +31,7 @@
 #include "quality/metrics.h"
 #include "quality/tet_improve.h"
 #include "quality/validate.h"
+#include "tetmesh/tet_improve_options.h"
 #include "tetmesh/tetrahedralize.h"
 #include "volumes/grid_field.h"
 #include "volumes/read_volume.h"
@@ -116,13 +117,11 @@ int main(int argc, char** argv) {
     Mesh m = tetrahedralize(field, o);
     const double mesh_wall =
         std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
-    // The options of `octomesh tet` inside an isosurface (apps/cmd_tet.cpp).
-    TetImproveOptions io;
-    io.project = isosurface_projector(field, iso);
-    io.fit_distance = 0.1 * voxel;
-    io.surface_tolerance = 0.5 * voxel;
-    io.cluster_length = 0.1 * voxel;
-    io.optimise_below = 15.0;
+    // The boundary's topology before improvement (components through shared vertices, Euler
+    // characteristic), compared with after below.
+    const SurfaceCheck topology_before = check_surface(boundary_surface(m));
+    // The options of `octomesh tet` inside an isosurface (tetmesh/tet_improve_options.h).
+    TetImproveOptions io = tet_improve_options(field, o);
     io.fill_voids = fill_voids;
     const auto t1 = std::chrono::steady_clock::now();
     const double c1 = cpu_seconds();
@@ -332,6 +331,12 @@ int main(int argc, char** argv) {
     // voxel) listed with their centre (index) and the sample values of the voxel there.
     {
       const Mesh surface = boundary_surface(m);
+      const SurfaceCheck topology_after = check_surface(surface);
+      std::printf("boundary topology: components %lld -> %lld, Euler characteristic %lld -> %lld\n",
+                  static_cast<long long>(topology_before.components),
+                  static_cast<long long>(topology_after.components),
+                  static_cast<long long>(topology_before.euler_characteristic),
+                  static_cast<long long>(topology_after.euler_characteristic));
       std::vector<std::int32_t> root(m.points.size());
       for (size_t x = 0; x < root.size(); ++x) root[x] = static_cast<std::int32_t>(x);
       const auto find = [&](std::int32_t x) {
