@@ -445,6 +445,8 @@ HexImproveOptions hex_fit_options(const GridGeometry& geometry) {
   o.accept_floor = 0.3;
   o.feature_angle_deg = 180.0;
   o.optimise_below = 0.7;
+  o.approach_rounds = 3;
+  o.approach_floor = 0.4;
   return o;
 }
 

@@ -133,8 +133,9 @@ Mesh hexahedralize_pillowed(const GridField& field, const HexOptions& options,
 /// The options of improve_hexes() for a mesh of hexahedralize_pillowed() over this grid: the
 /// boundary brought to within tol::kHexSurfaceToleranceVoxels of the isosurface by up to 10
 /// fitting sweeps, moves may lower a hex's scaled Jacobian down to 0.3, no feature vertices (the
-/// creases of a mesh of boxes are the staircase's, not the surface's), and the vertices of hexes
-/// below 0.7 optimised.
+/// creases of a mesh of boxes are the staircase's, not the surface's), the vertices of hexes
+/// below 0.7 optimised, and 3 rounds of the last approach of the far boundary vertices, each
+/// lowering hexes to 0.4 at most (then raised again by the worst-first ascent).
 HexImproveOptions hex_fit_options(const GridGeometry& geometry);
 
 /// Projection onto the isosurface {field.value = iso} for quality/ (physical coordinates, mm):

@@ -314,17 +314,23 @@ class HexImprover {
     for (size_t u : ring2) add_hexes(u);
     std::sort(hexes.begin(), hexes.end());
     hexes.erase(std::unique(hexes.begin(), hexes.end()), hexes.end());
-    auto set_min = [&](double stop_below) {
-      double m = 1.0;
-      for (std::int32_t hi : hexes) {
-        m = std::min(m, hex_scaled_jacobian9(corners(mesh_.hexes.cells[static_cast<size_t>(hi)])));
-        if (m < stop_below) break;
-      }
-      return m;
+    auto value = [&](std::int32_t hi) {
+      return hex_scaled_jacobian9(corners(mesh_.hexes.cells[static_cast<size_t>(hi)]));
     };
-    const double old_min = set_min(-2.0);
-    if (old_min <= tol::kHexValidScaledJacobian) return false;
-    const double need = std::max(std::min(old_min, floor), tol::kHexValidScaledJacobian);
+    // Per hex: each must stay valid and at or above min(its value before, floor).
+    std::vector<double> need(hexes.size());
+    for (size_t k = 0; k < hexes.size(); ++k) {
+      const double before = value(hexes[k]);
+      if (before <= tol::kHexValidScaledJacobian) return false;
+      need[k] = std::max(std::min(before, floor), tol::kHexValidScaledJacobian);
+    }
+    auto holds = [&] {
+      for (size_t k = 0; k < hexes.size(); ++k) {
+        const double now = value(hexes[k]);
+        if (!(now > tol::kHexValidScaledJacobian) || now < need[k]) return false;
+      }
+      return true;
+    };
     std::vector<Vec3> old1(ring1.size()), old2(ring2.size());
     for (size_t k = 0; k < ring1.size(); ++k) old1[k] = pts_[ring1[k]];
     for (size_t k = 0; k < ring2.size(); ++k) old2[k] = pts_[ring2[k]];
@@ -333,7 +339,6 @@ class HexImprover {
       for (size_t k = 0; k < ring1.size(); ++k) pts_[ring1[k]] = old1[k];
       for (size_t k = 0; k < ring2.size(); ++k) pts_[ring2[k]] = old2[k];
     };
-    star_vertex_ = kNoVertex;  // the star cache does not hold for joint moves
     const double partial = std::max(0.0, 1.0 - 0.75 * opt_.surface_tolerance / len);
     // Fractions of the displacement for ring 1 and ring 2.
     static constexpr double kWeights[5][2] = {{1, 0.5}, {1, 0}, {0.5, 0}, {1, 1}, {0.5, 0.25}};
@@ -344,8 +349,11 @@ class HexImprover {
         pts_[v] = xv;
         for (size_t k = 0; k < ring1.size(); ++k) pts_[ring1[k]] = old1[k] + w[0] * scale * delta;
         for (size_t k = 0; k < ring2.size(); ++k) pts_[ring2[k]] = old2[k] + w[1] * scale * delta;
-        const double m = set_min(need);
-        if (m >= need && m > tol::kHexValidScaledJacobian) {
+        if (holds()) {
+          // A joint move: the star cache may hold any of these vertices' old places.
+          moved(v);
+          for (size_t u : ring1) moved(u);
+          for (size_t u : ring2) moved(u);
           ++stats.moves_accepted;
           return true;
         }
@@ -390,16 +398,29 @@ class HexImprover {
   void maximin(HexImproveStats& stats) {
     worst_rounds(opt_.maximin_rounds, [&](size_t v) { compass(v, stats); });
     worst_first(stats);
-    // Last, the boundary vertices still too far from the surface approach it (their moves
-    // keep every hex above raise_below or no worse, so the minimum stays).
-    for (int round = 0; round < 3; ++round) {
-      compute_curvatures();
-      const std::vector<char> far = far_vertices();
+    // Last, the boundary vertices still too far from the surface approach it, in rounds each
+    // followed by another worst-first ascent (which raises the hexes the approach lowered to
+    // approach_floor(): alternating lets more vertices reach the surface).
+    for (int round = 0; round < opt_.approach_rounds; ++round) {
       std::int64_t moved = 0;
-      for (size_t v = 0; v < pts_.size(); ++v)
-        if (far[v] && active_[v] && approach(v, stats)) ++moved;
+      for (int pass = 0; pass < 3; ++pass) {
+        compute_curvatures();
+        const std::vector<char> far = far_vertices();
+        std::int64_t pass_moved = 0;
+        for (size_t v = 0; v < pts_.size(); ++v)
+          if (far[v] && active_[v] && approach(v, stats)) ++pass_moved;
+        moved += pass_moved;
+        if (pass_moved == 0) break;
+      }
       if (moved == 0) break;
+      worst_first(stats);
     }
+  }
+
+  // The floor of approach(): approach_floor, but not below accept_floor nor above raise_below
+  // (with raise_below 0 there is no ascent after it to undo, so accept_floor).
+  double approach_floor() const {
+    return std::max(opt_.accept_floor, std::min(opt_.raise_below, opt_.approach_floor));
   }
 
   // Worst hex first: the hexes below raise_below in a queue by their 9-point scaled Jacobian;
@@ -459,24 +480,23 @@ class HexImprover {
     if (!(length > 0)) return false;
     const Vec3 t1 = (std::abs(n.x()) < 0.9 ? Vec3::UnitX() : Vec3::UnitY()).cross(n).normalized();
     const Vec3 dirs[6] = {-n, n, t1, -t1, n.cross(t1), -n.cross(t1)};
-    // Its moves keep the hexes above raise_below (or no worse), so that the ascent that
-    // follows is not undone.
-    const double floor = std::max(opt_.accept_floor, opt_.raise_below);
+    // Its moves keep each hex at or above min(its value, this floor), so that little of the
+    // ascent before is undone (the ascent after raises what they lowered).
+    const double floor = approach_floor();
     bool moved = false;
     for (double h = 0.5 * length; h > 0.05 * length && dist > opt_.surface_tolerance; h *= 0.5) {
       bool step = true;
       for (int guard = 0; step && guard < 4 && dist > opt_.surface_tolerance; ++guard) {
         step = false;
         const Vec3 x = pts_[v];
-        const double old_min = local_min_sj(v);
-        if (old_min <= tol::kHexValidScaledJacobian) return moved;
+        if (local_min_sj(v) <= tol::kHexValidScaledJacobian) return moved;
         for (const Vec3& d : dirs) {
           const Vec3 raw = x + h * d;
           for (const Vec3& cand : {project_(raw), raw}) {
             if (!cand.allFinite()) continue;
             const double dc = surface_distance(cand);
             if (!(dc < dist - 1e-3 * length)) continue;
-            if (!accept(v, cand, old_min, dist, floor)) continue;
+            if (!accept(v, cand, dist, floor)) continue;
             dist = dc;
             step = moved = true;
             ++stats.moves_accepted;
@@ -803,14 +823,13 @@ class HexImprover {
                      [&](size_t a, size_t b) { return depth_[a] > depth_[b]; });
     for (size_t v : order) {
       if (!active_[v] || delta[v].squaredNorm() == 0.0) continue;
-      const double old_min = local_min_sj(v);
-      if (old_min <= tol::kHexValidScaledJacobian) continue;
+      if (local_min_sj(v) <= tol::kHexValidScaledJacobian) continue;
       const double old_dist = boundary_[v] ? surface_distance(pts_[v]) : 0.0;
       const Vec3 x = pts_[v];
       double s = 1.0;
       bool moved = false;
       for (int attempt = 0; attempt < 4 && !moved; ++attempt, s *= 0.5)
-        moved = accept(v, x + s * delta[v], old_min, old_dist);
+        moved = accept(v, x + s * delta[v], old_dist);
       ++(moved ? stats.moves_accepted : stats.moves_rejected);
     }
   }
@@ -909,31 +928,66 @@ class HexImprover {
     return 0;
   }
 
+  // An entry of the star cache of load_star().
+  struct StarHex {
+    std::int32_t hex;
+    int local;
+    double fixed;  // the smallest scaled Jacobian of the hex's 4 corners without v
+  };
+
   // The star of v (its hexes and v's corner in each) and the smallest scaled Jacobian of the 4
-  // corners of each hex that do not contain v: only v moves while v is worked on, so that part
-  // is computed once per vertex (recomputed when another vertex moved since).
+  // corners of each hex that do not contain v (per hex and over the star): only v moves while v
+  // is worked on, so that part is computed once per vertex (recomputed when another vertex moved
+  // since: every write to another vertex's point goes through moved()).
   void load_star(size_t v) const {
     if (star_vertex_ == v) return;
     star_vertex_ = v;
+    star_values_vertex_ = kNoVertex;
     star_.clear();
     star_fixed_min_ = 1.0;
     for (std::int64_t k = hex_of_vertex_.offset[v]; k < hex_of_vertex_.offset[v + 1]; ++k) {
       const std::int32_t hi = hex_of_vertex_.items[static_cast<size_t>(k)];
       const int i = local_of(v, hi);
-      star_.push_back({hi, i});
       const std::array<Vec3, 8> p = corners(mesh_.hexes.cells[static_cast<size_t>(hi)]);
+      double fixed = 1.0;
       for (int c : kFixedCorners[i]) {
         const auto& t = kHexCornerTets[c];
-        star_fixed_min_ =
-            std::min(star_fixed_min_, scaled_det(p[t[1]] - p[t[0]], p[t[2]] - p[t[0]],
-                                                 p[t[3]] - p[t[0]]));
+        fixed = std::min(fixed, scaled_det(p[t[1]] - p[t[0]], p[t[2]] - p[t[0]],
+                                           p[t[3]] - p[t[0]]));
       }
+      star_.push_back({hi, i, fixed});
+      star_fixed_min_ = std::min(star_fixed_min_, fixed);
     }
   }
 
-  // Called after pts_[v] changed for good.
-  void moved(size_t v) const {
-    if (star_vertex_ != v) star_vertex_ = kNoVertex;
+  // Called after the point of vertex u changed while u is not the vertex being worked on (a
+  // joint move): the star cache of another vertex may hold u's old place.
+  void moved(size_t u) const {
+    if (star_vertex_ != u) star_vertex_ = kNoVertex;
+  }
+
+  // The 9-point scaled Jacobian of the star hex sh of the loaded star (its fixed corners from
+  // the cache).
+  double star_hex_value(const StarHex& sh) const {
+    const std::array<Vec3, 8> p = corners(mesh_.hexes.cells[static_cast<size_t>(sh.hex)]);
+    double s = sh.fixed;
+    for (int c : kMovingCorners[sh.local]) {
+      const auto& t = kHexCornerTets[c];
+      s = std::min(s, scaled_det(p[t[1]] - p[t[0]], p[t[2]] - p[t[0]], p[t[3]] - p[t[0]]));
+    }
+    const auto x = principal_axes(p);
+    return std::min(s, scaled_det(x[0], x[1], x[2]));
+  }
+
+  // The 9-point scaled Jacobian of every hex of v's star (in star_ order) at v's current place.
+  const std::vector<double>& star_values(size_t v) const {
+    load_star(v);
+    if (star_values_vertex_ == v && star_values_at_ == pts_[v]) return star_values_;
+    star_values_.resize(star_.size());
+    for (size_t k = 0; k < star_.size(); ++k) star_values_[k] = star_hex_value(star_[k]);
+    star_values_vertex_ = v;
+    star_values_at_ = pts_[v];
+    return star_values_;
   }
 
   // The smallest 9-point scaled Jacobian of the hexes around v; with `stop_below`, the scan may
@@ -943,13 +997,7 @@ class HexImprover {
     double s = star_fixed_min_;
     if (s < stop_below) return s;
     for (const StarHex& sh : star_) {
-      const std::array<Vec3, 8> p = corners(mesh_.hexes.cells[static_cast<size_t>(sh.hex)]);
-      for (int c : kMovingCorners[sh.local]) {
-        const auto& t = kHexCornerTets[c];
-        s = std::min(s, scaled_det(p[t[1]] - p[t[0]], p[t[2]] - p[t[0]], p[t[3]] - p[t[0]]));
-      }
-      const auto x = principal_axes(p);
-      s = std::min(s, scaled_det(x[0], x[1], x[2]));
+      s = std::min(s, star_hex_value(sh));
       if (s < stop_below) break;
     }
     return s;
@@ -997,33 +1045,46 @@ class HexImprover {
     return x - n * n.dot(x - pts_[v]);
   }
 
-  // Commits pts_[v] = candidate when the checks of the header pass.
-  bool accept(size_t v, const Vec3& candidate, double old_min, double old_dist) {
-    return accept(v, candidate, old_min, old_dist, opt_.accept_floor);
+  // Commits pts_[v] = candidate when the checks of the header pass: a boundary vertex ends no
+  // further from the surface than max(surface_tolerance, old_dist), and every hex around v stays
+  // valid and at or above min(its value before, floor) (per hex: a move may not take a good hex
+  // down to the level of a bad neighbour).
+  bool accept(size_t v, const Vec3& candidate, double old_dist) {
+    return accept(v, candidate, old_dist, opt_.accept_floor);
   }
-  bool accept(size_t v, const Vec3& candidate, double old_min, double old_dist, double floor) {
+  bool accept(size_t v, const Vec3& candidate, double old_dist, double floor) {
     if (!candidate.allFinite()) return false;
     if (boundary_[v] && project_) {
       const double d = surface_distance(candidate);
       if (d > std::max(opt_.surface_tolerance, old_dist)) return false;
     }
+    const std::vector<double>& values = star_values(v);
+    before_.assign(values.begin(), values.end());
     const Vec3 old = pts_[v];
     pts_[v] = candidate;
-    const double s = local_min_sj(v, std::max(std::min(old_min, floor),
-                                              tol::kHexValidScaledJacobian));
-    if (s > tol::kHexValidScaledJacobian && (s >= old_min || s >= floor)) return true;
+    if (keeps_floor(before_, floor)) return true;
     pts_[v] = old;
     return false;
   }
 
+  // Whether every hex of the loaded star (at the current place of its vertex) is valid and at
+  // or above min(before[k], floor), before[k] its value before (star_values()).
+  bool keeps_floor(const std::vector<double>& before, double floor) const {
+    for (size_t k = 0; k < star_.size(); ++k) {
+      const double need = std::max(std::min(before[k], floor), tol::kHexValidScaledJacobian);
+      const double now = star_hex_value(star_[k]);
+      if (!(now > tol::kHexValidScaledJacobian) || now < need) return false;
+    }
+    return true;
+  }
+
   void try_move(size_t v, const Vec3& target, HexImproveStats& stats) {
-    const double old_min = local_min_sj(v);
-    if (old_min <= tol::kHexValidScaledJacobian) return;  // leave invalid neighbourhoods alone
+    if (local_min_sj(v) <= tol::kHexValidScaledJacobian) return;  // leave invalid neighbourhoods alone
     const double old_dist = boundary_[v] ? surface_distance(pts_[v]) : 0.0;
     const Vec3 x = pts_[v];
     double s = 1.0;
     for (int attempt = 0; attempt < 3; ++attempt, s *= 0.5) {
-      if (accept(v, place(v, x + s * (target - x)), old_min, old_dist)) {
+      if (accept(v, place(v, x + s * (target - x)), old_dist)) {
         ++stats.moves_accepted;
         return;
       }
@@ -1033,7 +1094,7 @@ class HexImprover {
       const Vec3 p = place(v, target);
       s = 0.5;
       for (int attempt = 0; attempt < 3; ++attempt, s *= 0.5) {
-        if (accept(v, x + s * (p - x), old_min, old_dist)) {
+        if (accept(v, x + s * (p - x), old_dist)) {
           ++stats.moves_accepted;
           return;
         }
@@ -1098,8 +1159,7 @@ class HexImprover {
   // of the hexes around v, with the analytic gradient; boundary vertices move in their
   // tangent plane and are projected.
   void optimise_vertex(size_t v, HexImproveStats& stats) {
-    double old_min = local_min_sj(v);
-    if (old_min <= tol::kHexValidScaledJacobian) return;
+    if (local_min_sj(v) <= tol::kHexValidScaledJacobian) return;
     double length = 0.0;
     int count = 0;
     hex_of_vertex_.for_each(v, [&](std::int32_t hi) {
@@ -1152,7 +1212,7 @@ class HexImprover {
         for (int variant = 0; variant < (boundary_[v] && project_ ? 2 : 1) && !moved; ++variant) {
           const Vec3 cand = variant == 0 ? place(v, x + alpha * dir) : Vec3(x + alpha * dir);
           if (energy_at(cand) >= e0) continue;
-          if (accept(v, cand, old_min, old_dist)) moved = true;
+          if (accept(v, cand, old_dist)) moved = true;
         }
       }
       if (!moved) {
@@ -1160,7 +1220,6 @@ class HexImprover {
         return;
       }
       ++stats.moves_accepted;
-      old_min = local_min_sj(v);
       grad_prev = grad;
       dir_prev = dir;
     }
@@ -1179,14 +1238,15 @@ class HexImprover {
   std::vector<double> curvature_;
   std::vector<Vec3> normal_;
   // The star cache of load_star().
-  struct StarHex {
-    std::int32_t hex;
-    int local;
-  };
   static constexpr size_t kNoVertex = static_cast<size_t>(-1);
   mutable size_t star_vertex_ = kNoVertex;
   mutable std::vector<StarHex> star_;
   mutable double star_fixed_min_ = 1.0;
+  // star_values() of star_values_vertex_ at star_values_at_.
+  mutable std::vector<double> star_values_;
+  std::vector<double> before_;  // scratch of accept()
+  mutable size_t star_values_vertex_ = kNoVertex;
+  mutable Vec3 star_values_at_ = Vec3::Constant(std::numeric_limits<double>::quiet_NaN());
 };
 
 void sj_summary(const Mesh& mesh, double* min_out, double* mean_out) {
@@ -1217,6 +1277,9 @@ void check_options(const HexImproveOptions& o) {
   if (o.band_rings < 0) bad("band_rings", o.band_rings, ">= 0");
   if (o.maximin_rounds < 0) bad("maximin_rounds", o.maximin_rounds, ">= 0");
   if (!(o.raise_below >= 0 && o.raise_below <= 1)) bad("raise_below", o.raise_below, "[0, 1]");
+  if (o.approach_rounds < 0) bad("approach_rounds", o.approach_rounds, ">= 0");
+  if (!(o.approach_floor > 0 && o.approach_floor <= 1))
+    bad("approach_floor", o.approach_floor, "(0, 1]");
   if (!(o.accept_floor > 0 && o.accept_floor <= 1)) bad("accept_floor", o.accept_floor, "(0, 1]");
   if (!(o.feature_angle_deg > 0 && o.feature_angle_deg <= 180))
     bad("feature_angle_deg", o.feature_angle_deg, "(0, 180] degrees");

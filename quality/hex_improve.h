@@ -7,17 +7,20 @@
 // gradient ascent and compass search of the smallest scaled Jacobian at their vertices; and the
 // boundary vertices still too far from the surface step toward it (along the normal either way
 // and in the tangent plane, where the projector's Newton walk fails) without lowering a hex
-// below raise_below. In the fitting sweeps, a boundary vertex still too far whose own move would
-// fold its hexes moves to its projection jointly with the interior vertices within two edge
-// rings (the pillow copy below it, then the ring below that), each ring by a fraction of its
-// displacement, when that keeps the hexes around them at or above min(before, 0.45).
+// below min(its value, approach_floor), in rounds each followed by another worst-first ascent. In the fitting sweeps, a boundary vertex still too far whose own move would fold its
+// hexes moves to its projection jointly with the interior vertices within two edge rings (the
+// pillow copy below it, then the ring below that), each ring by a fraction of its displacement,
+// when that keeps every hex around them at or above min(its value before, 0.45).
 //
 // Every move is checked before it is committed: the 9-point scaled Jacobian (8 corners and the
 // centre, Verdict's definition) of every hex around the vertex must stay above
-// tol::kHexValidScaledJacobian, and the smallest of them must not decrease unless it stays above
-// HexImproveOptions::accept_floor. A rejected move is retried at half the step (a few times), then
-// dropped. So a valid mesh stays valid, and its minimum scaled Jacobian never decreases below
-// min(its initial value, accept_floor).
+// tol::kHexValidScaledJacobian and, hex by hex, at or above min(its own value before, the
+// phase's floor) (HexImproveOptions::accept_floor; approach_floor for the last approach), so a
+// move cannot take a good hex down to the level of a bad neighbour; the compass search and the
+// ascent take only steps that raise the smallest value around the vertex. A rejected move is
+// retried at half the step (a few times), then dropped. So a valid mesh stays valid, and its
+// minimum scaled Jacobian never decreases below min(its initial value, accept_floor,
+// approach_floor).
 //
 // Depends on mesh/ only: the isosurface is reached through a projection callback supplied by the
 // caller (hexmesh/ or the CLI). Coordinates are physical (mm).
@@ -105,6 +108,14 @@ struct HexImproveOptions {
   /// Then, worst hex first, the hexes below this 9-point scaled Jacobian are raised by gradient
   /// ascent and compass search of their vertices' smallest scaled Jacobian (0: not done).
   double raise_below = 0.5;
+  /// Rounds of the last approach of the boundary vertices still further than surface_tolerance
+  /// (each followed by a worst-first ascent of the hexes below raise_below; stops when no vertex
+  /// moved; 0: none).
+  int approach_rounds = 1;
+  /// The approach's moves keep each hex at or above min(its value, this floor), the floor taken
+  /// within [accept_floor, raise_below] (accept_floor when raise_below is lower: no ascent to
+  /// undo).
+  double approach_floor = 0.5;
   /// A boundary vertex where some boundary quad's normal turns more than this from the vertex's
   /// mean normal is a feature (a crease or corner, as on a box) and stays fixed (degrees); 180:
   /// no feature (for a staircase input whose creases are not the surface's).

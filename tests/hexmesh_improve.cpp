@@ -160,5 +160,41 @@ TEST(HexmeshImprove, BrainBlockMinimumScaledJacobian) {
   EXPECT_LE(bd.beyond_half_voxel, 169);
 }
 
+TEST(HexmeshImprove, FittingKeepsEveryHexAboveItsFloor) {
+  // The worst hex of the whole brain in session 5 (SJ 0.211 at brain voxel (78.2, 131.3, 49.8),
+  // `hex_bench --iso 60 --block 62 115 34 32 --worst 1`: 0.2085) is a pillow hex with four
+  // boundary vertices at a staircase corner. The fitting's acceptance compared the smallest value
+  // around the moved vertex only, so a move could take a good hex down to the level of a bad
+  // neighbour (the pillowed boxes start at 0.05) once the vertex sat on the surface, and the
+  // ascent could not raise it again. This is the 16^3 block centred there: session 5's
+  // improvement ended at 0.234 on it; with the per-hex floor (no hex below min(its value, the
+  // floor)) and the alternating last approach: measured (2026-12-15, session 6) min 0.309, mean
+  // 0.739, 107 boundary vertices beyond 0.5 voxel (session 5: 110).
+  const Volume v = brain_block({70, 123, 42}, 16);
+  const VolumeField field(v);
+  HexOptions o;
+  o.iso = 60;
+  Mesh m = hexahedralize_pillowed(field, o, PillowOptions{});
+  ASSERT_EQ(m.hexes.size(), 4397u);
+  HexImproveStats is;
+  improve_hexes(m, hex_fit_options(field.geometry()), hex_isosurface_projector(field, 60.0), &is,
+                hex_isosurface_distance(field, 60.0));
+  const VolumeCheck vc = check_volume(m);
+  std::int64_t two_plus = 0;
+  for (size_t k = 2; k < vc.hexes_by_boundary_faces.size(); ++k)
+    two_plus += vc.hexes_by_boundary_faces[k];
+  const BoundaryDistance bd = boundary_distance(m, field, 60.0);
+  std::printf("brain block (70, 123, 42, 16): SJ min %.4f -> %.4f mean %.4f, %lld beyond 0.5\n",
+              is.min_scaled_jacobian_before, is.min_scaled_jacobian_after,
+              is.mean_scaled_jacobian_after, static_cast<long long>(bd.beyond_half_voxel));
+  EXPECT_TRUE(vc.valid());
+  EXPECT_EQ(two_plus, 0);
+  EXPECT_LT(is.min_scaled_jacobian_before, 0.1);
+  EXPECT_NEAR(is.min_scaled_jacobian_after, min_sj(m), 1e-15);
+  EXPECT_GE(is.min_scaled_jacobian_after, 0.3);
+  EXPECT_GE(is.mean_scaled_jacobian_after, 0.73);
+  EXPECT_LE(bd.beyond_half_voxel, 110);
+}
+
 }  // namespace
 }  // namespace octomesh
