@@ -114,10 +114,14 @@ Mesh hexahedralize(const GridField& field, const HexOptions& options, HexStats* 
 /// Schneiders' face template (transition_block(): 13 hexes, its 3 x 3 face on the finer cubes).
 /// All-hex, conforming, no hanging node. Points: cell centres as in hexahedralize() (QEF points
 /// for boundary cells, pulled toward the centre where a hex is invalid; boxes with
-/// centres_only), the rest at their place in the cubes and layer hexes. Stats: region_vertices
-/// is the number of hexes of the uniform mesh of the finest grid. Throws what hexahedralize()
-/// throws, InputError for refinement_levels outside [0, 5] or octree.max_level beyond the
-/// voxel level, and what the octree throws for its options.
+/// centres_only), the cube corners at their lattice places, the layer copies as above, and the
+/// points of each transition block at its template coordinates in its layer hex (bilinear over
+/// the face, linear across; the block's inner points at 0.1 of the layer's depth, not the
+/// template's 1/4), placed again from the face points and copies once the QEF points are in (a
+/// point whose move would leave a hex invalid stays, with the other moved points of that hex).
+/// Stats: region_vertices is the number of hexes of the uniform mesh of the finest grid. Throws
+/// what hexahedralize() throws, InputError for refinement_levels outside [0, 5] or
+/// octree.max_level beyond the voxel level, and what the octree throws for its options.
 Mesh hexahedralize_adaptive(const GridField& field, const HexOptions& options,
                             HexStats* stats = nullptr);
 

@@ -1079,7 +1079,8 @@ class HexImprover {
   }
 
   void try_move(size_t v, const Vec3& target, HexImproveStats& stats) {
-    if (local_min_sj(v) <= tol::kHexValidScaledJacobian) return;  // leave invalid neighbourhoods alone
+    // Invalid neighbourhoods are left alone.
+    if (local_min_sj(v) <= tol::kHexValidScaledJacobian) return;
     const double old_dist = boundary_[v] ? surface_distance(pts_[v]) : 0.0;
     const Vec3 x = pts_[v];
     double s = 1.0;

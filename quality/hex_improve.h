@@ -7,7 +7,8 @@
 // gradient ascent and compass search of the smallest scaled Jacobian at their vertices; and the
 // boundary vertices still too far from the surface step toward it (along the normal either way
 // and in the tangent plane, where the projector's Newton walk fails) without lowering a hex
-// below min(its value, approach_floor), in rounds each followed by another worst-first ascent. In the fitting sweeps, a boundary vertex still too far whose own move would fold its
+// below min(its value, approach_floor), in rounds each followed by another worst-first ascent.
+// In the fitting sweeps, a boundary vertex still too far whose own move would fold its
 // hexes moves to its projection jointly with the interior vertices within two edge rings (the
 // pillow copy below it, then the ring below that), each ring by a fraction of its displacement,
 // when that keeps every hex around them at or above min(its value before, 0.45).
