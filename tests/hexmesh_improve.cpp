@@ -124,6 +124,19 @@ TEST(HexmeshImprove, WorstFirstAscentAloneRaisesTheMinimum) {
 }
 
 
+// improve_hexes with hex_fit_options and the hex projector toward field >= 60 (as `octomesh
+// hex`); the check of the result and its hexes with two or more boundary faces.
+VolumeCheck improve_to_iso60(Mesh& m, const VolumeField& field, HexImproveStats* is,
+                             std::int64_t* two_plus) {
+  improve_hexes(m, hex_fit_options(field.geometry()), hex_isosurface_projector(field, 60.0), is,
+                hex_isosurface_distance(field, 60.0));
+  const VolumeCheck vc = check_volume(m);
+  *two_plus = 0;
+  for (size_t k = 2; k < vc.hexes_by_boundary_faces.size(); ++k)
+    *two_plus += vc.hexes_by_boundary_faces[k];
+  return vc;
+}
+
 TEST(HexmeshImprove, BrainBlockMinimumScaledJacobian) {
   // ch2bet >= 60, the 32^3 block from (55, 84, 28) at 1 mm cells, around the worst hex of the
   // whole brain (`hex_bench --worst 5`: SJ 0.248 at voxel (71, 100, 44); this block alone is
@@ -139,12 +152,8 @@ TEST(HexmeshImprove, BrainBlockMinimumScaledJacobian) {
   o.level = -1;
   Mesh m = hexahedralize_pillowed(field, o, PillowOptions{});
   HexImproveStats is;
-  improve_hexes(m, hex_fit_options(field.geometry()), hex_isosurface_projector(field, 60.0), &is,
-                hex_isosurface_distance(field, 60.0));
-  const VolumeCheck vc = check_volume(m);
   std::int64_t two_plus = 0;
-  for (size_t k = 2; k < vc.hexes_by_boundary_faces.size(); ++k)
-    two_plus += vc.hexes_by_boundary_faces[k];
+  const VolumeCheck vc = improve_to_iso60(m, field, &is, &two_plus);
   std::printf("brain block (55, 84, 28, 32): %zu hexes, SJ min %.4f -> %.4f mean %.4f\n",
               m.hexes.size(), is.min_scaled_jacobian_before, is.min_scaled_jacobian_after,
               is.mean_scaled_jacobian_after);
@@ -177,12 +186,8 @@ TEST(HexmeshImprove, FittingKeepsEveryHexAboveItsFloor) {
   Mesh m = hexahedralize_pillowed(field, o, PillowOptions{});
   ASSERT_EQ(m.hexes.size(), 4397u);
   HexImproveStats is;
-  improve_hexes(m, hex_fit_options(field.geometry()), hex_isosurface_projector(field, 60.0), &is,
-                hex_isosurface_distance(field, 60.0));
-  const VolumeCheck vc = check_volume(m);
   std::int64_t two_plus = 0;
-  for (size_t k = 2; k < vc.hexes_by_boundary_faces.size(); ++k)
-    two_plus += vc.hexes_by_boundary_faces[k];
+  const VolumeCheck vc = improve_to_iso60(m, field, &is, &two_plus);
   const BoundaryDistance bd = boundary_distance(m, field, 60.0);
   std::printf("brain block (70, 123, 42, 16): SJ min %.4f -> %.4f mean %.4f, %lld beyond 0.5\n",
               is.min_scaled_jacobian_before, is.min_scaled_jacobian_after,
