@@ -1046,9 +1046,11 @@ class HexImprover {
   }
 
   // Commits pts_[v] = candidate when the checks of the header pass: a boundary vertex ends no
-  // further from the surface than max(surface_tolerance, old_dist), and every hex around v stays
-  // valid and at or above min(its value before, floor) (per hex: a move may not take a good hex
-  // down to the level of a bad neighbour).
+  // further from the surface than max(surface_tolerance, old_dist), and every hex around it
+  // stays valid and at or above min(its value before, floor) (per hex: a move may not take a good
+  // hex down to the level of a bad neighbour, which is how the fitting of pillowed boundary
+  // vertices lowered the brain's minimum); around an interior vertex the smallest value may not
+  // drop unless it ends at or above floor (per hex there lowered the adaptive sphere's mean).
   bool accept(size_t v, const Vec3& candidate, double old_dist) {
     return accept(v, candidate, old_dist, opt_.accept_floor);
   }
@@ -1062,9 +1064,20 @@ class HexImprover {
     before_.assign(values.begin(), values.end());
     const Vec3 old = pts_[v];
     pts_[v] = candidate;
-    if (keeps_floor(before_, floor)) return true;
+    if (boundary_[v] ? keeps_floor(before_, floor) : keeps_star_min(before_, floor)) return true;
     pts_[v] = old;
     return false;
+  }
+
+  // The rule for interior vertices: the smallest scaled Jacobian of the star stays valid and
+  // does not drop, or ends at or above floor (before[k] as in keeps_floor).
+  bool keeps_star_min(const std::vector<double>& before, double floor) const {
+    double old_min = 1.0, now_min = 1.0;
+    for (size_t k = 0; k < star_.size(); ++k) {
+      old_min = std::min(old_min, before[k]);
+      now_min = std::min(now_min, star_hex_value(star_[k]));
+    }
+    return now_min > tol::kHexValidScaledJacobian && (now_min >= old_min || now_min >= floor);
   }
 
   // Whether every hex of the loaded star (at the current place of its vertex) is valid and at

@@ -15,9 +15,11 @@
 //
 // Every move is checked before it is committed: the 9-point scaled Jacobian (8 corners and the
 // centre, Verdict's definition) of every hex around the vertex must stay above
-// tol::kHexValidScaledJacobian and, hex by hex, at or above min(its own value before, the
-// phase's floor) (HexImproveOptions::accept_floor; approach_floor for the last approach), so a
-// move cannot take a good hex down to the level of a bad neighbour; the compass search and the
+// tol::kHexValidScaledJacobian and, for a boundary vertex hex by hex, at or above min(its own
+// value before, the phase's floor) (HexImproveOptions::accept_floor; approach_floor for the last
+// approach), so a boundary move cannot take a good hex down to the level of a bad neighbour;
+// around an interior vertex the smallest value must not drop unless it ends at or above the
+// floor; the compass search and the
 // ascent take only steps that raise the smallest value around the vertex. A rejected move is
 // retried at half the step (a few times), then dropped. So a valid mesh stays valid, and its
 // minimum scaled Jacobian never decreases below min(its initial value, accept_floor,
