@@ -74,3 +74,11 @@ if(TARGET octomesh_contour)
   target_link_libraries(sphere_memory PRIVATE octomesh_contour octomesh_volumes octomesh_warnings
                         CLI11::CLI11)
 endif()
+
+# collapse_bench: the adaptive surface's edge collapse alone (wall and CPU seconds, a hash of the
+# result), on an image or a block of it, the surface before the collapse cached in a file.
+if(TARGET octomesh_contour AND TARGET octomesh_quality AND TARGET octomesh_volume_io)
+  add_executable(collapse_bench collapse_bench.cpp)
+  target_link_libraries(collapse_bench PRIVATE octomesh_contour octomesh_quality
+                        octomesh_volume_io octomesh_volumes octomesh_warnings CLI11::CLI11)
+endif()

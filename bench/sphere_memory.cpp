@@ -12,36 +12,23 @@
 // sphere's area 4 pi r^2): when memory grows with the surface, the last two stay about constant
 // while the grid grows 8x a row.
 //   build/bench/sphere_memory [--resolutions 1024 2048 4096] [--error-tol 2] [--threads 2]
-#include <sys/wait.h>
 #include <tbb/global_control.h>
-#include <unistd.h>
 
 #include <CLI/CLI.hpp>
 #include <chrono>
 #include <cmath>
 #include <cstdio>
-#include <cstring>
-#include <fstream>
 #include <iostream>
 #include <string>
 #include <vector>
 
-#include "common/errors.h"
+#include "bench/child_process.h"
 #include "contour/surface.h"
 #include "volumes/grid_field.h"
 #include "volumes/implicit.h"
 
 namespace octomesh::bench {
 namespace {
-
-double status_mb(const char* key) {
-  std::ifstream f("/proc/self/status");
-  std::string line;
-  const std::size_t n = std::strlen(key);
-  while (std::getline(f, line))
-    if (line.compare(0, n, key) == 0) return std::stod(line.substr(n + 1)) / 1024.0;  // kB
-  return -1.0;
-}
 
 struct Result {
   int ok = 0;
@@ -73,38 +60,6 @@ Result run(int n, double error_tol, int threads) {
   return r;
 }
 
-Result in_child(int n, double error_tol, int threads) {
-  int fds[2];
-  if (pipe(fds) != 0) throw MeshingError("sphere_memory: pipe() failed");
-  std::cout.flush();
-  const pid_t pid = fork();
-  if (pid < 0) throw MeshingError("sphere_memory: fork() failed");
-  if (pid == 0) {
-    close(fds[0]);
-    Result r;
-    try {
-      r = run(n, error_tol, threads);
-    } catch (const std::exception& e) {
-      r = Result();
-      std::snprintf(r.message, sizeof(r.message), "%s", e.what());
-    }
-    const ssize_t w = write(fds[1], &r, sizeof(r));
-    close(fds[1]);
-    _exit(w == static_cast<ssize_t>(sizeof(r)) ? 0 : 1);
-  }
-  close(fds[1]);
-  Result r;
-  const ssize_t got = read(fds[0], &r, sizeof(r));
-  close(fds[0]);
-  int status = 0;
-  waitpid(pid, &status, 0);
-  if (got != static_cast<ssize_t>(sizeof(r))) {
-    r = Result();
-    std::snprintf(r.message, sizeof(r.message), "child died (status %d)", status);
-  }
-  return r;
-}
-
 int bench_main(int argc, char** argv) {
   CLI::App app{"sphere_memory: peak memory of an implicit sphere's adaptive surface vs its size"};
   std::vector<int> resolutions = {1024, 2048, 4096};
@@ -124,7 +79,8 @@ int bench_main(int argc, char** argv) {
               "| peak bytes / triangle | peak bytes / voxel^2 of surface |\n|---:|---:|---:|---:|"
               "---:|---:|---:|---:|---:|\n");
   for (const int n : resolutions) {
-    const Result r = in_child(n, error_tol, threads);
+    const Result r =
+        run_in_child<Result>("sphere_memory", [&] { return run(n, error_tol, threads); });
     const double samples = std::pow(static_cast<double>(n), 3.0);
     if (!r.ok) {
       std::printf("| %d | %.3g | %.0f | failed: %s |\n", n, samples, samples * 4.0 / 1048576.0,
@@ -146,13 +102,5 @@ int bench_main(int argc, char** argv) {
 }  // namespace octomesh::bench
 
 int main(int argc, char** argv) {
-  try {
-    return octomesh::bench::bench_main(argc, argv);
-  } catch (const octomesh::InputError& e) {
-    std::cerr << "sphere_memory: error: " << e.what() << "\n";
-    return 2;
-  } catch (const std::exception& e) {
-    std::cerr << "sphere_memory: error: " << e.what() << "\n";
-    return 1;
-  }
+  return octomesh::bench::guarded_main("sphere_memory", octomesh::bench::bench_main, argc, argv);
 }

@@ -16,9 +16,7 @@
 #include <openvdb/openvdb.h>
 #include <openvdb/tools/Dense.h>
 #include <openvdb/tools/VolumeToMesh.h>
-#include <sys/wait.h>
 #include <tbb/global_control.h>
-#include <unistd.h>
 #include <vtkCellArray.h>
 #include <vtkFloatArray.h>
 #include <vtkFlyingEdges3D.h>
@@ -45,6 +43,7 @@
 #include <tuple>
 #include <vector>
 
+#include "bench/child_process.h"
 #include "common/errors.h"
 #include "mesh/mesh.h"
 #include "volumes/grid_field.h"
@@ -279,16 +278,6 @@ struct Result {
   double measure_seconds = 0;
 };
 
-double status_mb(const char* key) {
-  std::ifstream f("/proc/self/status");
-  std::string line;
-  const std::size_t n = std::strlen(key);
-  while (std::getline(f, line)) {
-    if (line.compare(0, n, key) == 0) return std::stod(line.substr(n + 1)) / 1024.0;  // kB
-  }
-  return -1.0;
-}
-
 void reset_peak() { std::ofstream("/proc/self/clear_refs") << "5"; }
 
 // The exact implicit function of an implicit input on its grid (null for images).
@@ -443,56 +432,6 @@ Result run_child(const Input& in, const Method& method, int threads, int runs, b
   r.triangles = static_cast<std::int64_t>(out.mesh.tris.size() + 2 * out.mesh.quads.size());
   if (measure_it) measure(v, exact.get(), in.iso, out, r, breakdown);
   r.ok = 1;
-  return r;
-}
-
-// Runs run_child in a forked process and returns what it sent.
-Result in_child(const Input& in, const Method& method, int threads, int runs, bool measure_it,
-                bool breakdown) {
-  int fds[2];
-  if (pipe(fds) != 0) throw MeshingError("surface_bench: pipe() failed");
-  std::cout.flush();
-  std::cerr.flush();
-  const pid_t pid = fork();
-  if (pid < 0) throw MeshingError("surface_bench: fork() failed");
-  if (pid == 0) {
-    close(fds[0]);
-    Result r;
-    try {
-      r = run_child(in, method, threads, runs, measure_it, breakdown);
-    } catch (const std::exception& e) {
-      r = Result();
-      std::snprintf(r.message, sizeof(r.message), "%s", e.what());
-    }
-    const char* p = reinterpret_cast<const char*>(&r);
-    size_t left = sizeof(r);
-    while (left > 0) {
-      const ssize_t w = write(fds[1], p, left);
-      if (w <= 0) break;
-      p += w;
-      left -= static_cast<size_t>(w);
-    }
-    close(fds[1]);
-    _exit(0);
-  }
-  close(fds[1]);
-  Result r;
-  char* p = reinterpret_cast<char*>(&r);
-  size_t got = 0;
-  while (got < sizeof(r)) {
-    const ssize_t n = read(fds[0], p + got, sizeof(r) - got);
-    if (n <= 0) break;
-    got += static_cast<size_t>(n);
-  }
-  close(fds[0]);
-  int status = 0;
-  waitpid(pid, &status, 0);
-  if (got != sizeof(r)) {
-    r = Result();
-    std::snprintf(r.message, sizeof(r.message), "child died (%s %d)",
-                  WIFSIGNALED(status) ? "signal" : "exit",
-                  WIFSIGNALED(status) ? WTERMSIG(status) : WEXITSTATUS(status));
-  }
   return r;
 }
 
@@ -686,7 +625,9 @@ int bench_main(int argc, char** argv) {
       bool measured = false;
       for (auto it = thread_counts.rbegin(); it != thread_counts.rend(); ++it) {
         if (m.serial && *it != 1) continue;
-        Row row{in.name, m, *it, in_child(in, m, *it, runs, !measured, breakdown), nullptr};
+        Row row{in.name, m, *it, run_in_child<Result>("surface_bench", [&] {
+                  return run_child(in, m, *it, runs, !measured, breakdown);
+                }), nullptr};
         measured = measured || (row.r.ok && row.r.measured);
         // The row as soon as it is known, so that a run stopped early still leaves its rows.
         Row shown = row;
@@ -755,13 +696,5 @@ int bench_main(int argc, char** argv) {
 }  // namespace octomesh::bench
 
 int main(int argc, char** argv) {
-  try {
-    return octomesh::bench::bench_main(argc, argv);
-  } catch (const octomesh::InputError& e) {
-    std::cerr << "surface_bench: error: " << e.what() << "\n";
-    return 2;
-  } catch (const std::exception& e) {
-    std::cerr << "surface_bench: error: " << e.what() << "\n";
-    return 1;
-  }
+  return octomesh::bench::guarded_main("surface_bench", octomesh::bench::bench_main, argc, argv);
 }
