@@ -14,6 +14,7 @@ namespace octomesh {
 namespace {
 
 constexpr double kInf = std::numeric_limits<double>::infinity();
+constexpr float kInfF = std::numeric_limits<float>::infinity();
 // A face may turn by at most this much in one collapse (cosine, about 70 degrees).
 constexpr double kMaxTurnCos = 0.34;
 // 4 sqrt(3) area / sum of squared edge lengths: 1 for an equilateral triangle.
@@ -110,6 +111,25 @@ double line_distance(const Signed& g, const Vec3& p, double limit) {
   return best <= limit ? best : kInf;
 }
 
+// True when line_distance(g, p, tol) <= tol, decided by the two ends of the gradient line's
+// segments of length tol first (the other sign at an end: a crossing within tol on that segment,
+// by continuity), so that most samples near the surface cost one value and one gradient; the
+// full search only when neither end is across.
+bool within_tolerance(const Signed& g, const Vec3& p, double tol) {
+  const double v = g(p);
+  if (v == 0.0) return true;
+  if (!g.on_grid(p)) return false;  // p itself counts as outside and far: as line_distance
+  const Vec3 grad = g.gradient(p);
+  const double s = grad.norm();
+  if (std::fabs(v) > 2.0 * tol * s) return false;  // line_distance's first-order refusal
+  if (s > 0.0 && std::isfinite(s)) {
+    const bool in = v >= 0.0;
+    const Vec3 u = (in ? -tol : tol) / s * grad;  // towards the surface first
+    if ((g(p + u) >= 0.0) != in || (g(p - u) >= 0.0) != in) return true;
+  }
+  return line_distance(g, p, tol) <= tol;
+}
+
 // p moved onto the isosurface by Newton steps along the gradient, at most `reach` from p; p itself
 // when the steps do not get closer.
 Vec3 project(const Signed& g, const Vec3& p, double reach) {
@@ -172,6 +192,19 @@ double shape(const Vec3& a, const Vec3& b, const Vec3& c) {
 
 // ---- the surface being simplified -------------------------------------------------------------
 
+// A face's bounding box in floats, rounded outwards (so it contains the face); lo > hi: a dead
+// face. Kept per face so the grid's scan rejects far faces without reading their corners.
+struct Box {
+  float lo[3] = {1.0f, 1.0f, 1.0f}, hi[3] = {0.0f, 0.0f, 0.0f};
+  bool dead() const { return lo[0] > hi[0]; }
+  // True when the box is apart from [a, b] (doubles) along some axis.
+  bool apart(const Vec3& a, const Vec3& b) const {
+    for (int k = 0; k < 3; ++k)
+      if (static_cast<double>(lo[k]) > b[k] || static_cast<double>(hi[k]) < a[k]) return true;
+    return false;
+  }
+};
+
 struct Candidate {
   double cost;
   std::int32_t u, v;
@@ -206,6 +239,7 @@ class Collapser {
       cells_[a] = static_cast<std::int64_t>(std::ceil((static_cast<double>(dims[static_cast<size_t>(a)]) + 2.0) / kGridCell)) + 1;
     grid_.assign(static_cast<size_t>(cells_[0] * cells_[1] * cells_[2]), {});
     in_cells_.assign(tris_.size(), {-1, -1, -1, -1, -1, -1});
+    box_.assign(tris_.size(), Box());
     for (std::size_t f = 0; f < tris_.size(); ++f) insert_face(static_cast<std::int32_t>(f));
     seen_.assign(tris_.size(), 0);
   }
@@ -217,17 +251,17 @@ class Collapser {
   void refit() {
     const double tol = options_.tolerance;
     for (std::size_t u = 0; u < x_.size(); ++u) {
-      if (line_distance(g_, x_[u], tol) <= tol) continue;
+      if (within_tolerance(g_, x_[u], tol)) continue;
       Vec3 x = project(g_, x_[u], 1.0);
-      if (!(line_distance(g_, x, tol) <= tol) &&
-          !(nearest_isosurface_point(field_, iso_, x_[u], &x) && line_distance(g_, x, tol) <= tol))
+      if (!within_tolerance(g_, x, tol) &&
+          !(nearest_isosurface_point(field_, iso_, x_[u], &x) && within_tolerance(g_, x, tol)))
         continue;
       // All the way onto the surface, or (when that turns or crosses faces) part of the way, as
       // long as the point is within the tolerance.
       const Vec3 from = x_[u];
       for (const double t : {1.0, 0.75, 0.5, 0.3}) {
         const Vec3 y = from + t * (x - from);
-        if (t < 1.0 && !(line_distance(g_, y, tol) <= tol)) break;
+        if (t < 1.0 && !within_tolerance(g_, y, tol)) break;
         if (!centroids_no_further(static_cast<std::int32_t>(u), y)) continue;
         if (move_vertex(static_cast<std::int32_t>(u), y)) {
           ++stats_.refitted_vertices;
@@ -243,7 +277,7 @@ class Collapser {
         const Tri& t = tris_[f];
         const Vec3 c = (x_[static_cast<size_t>(t[0])] + x_[static_cast<size_t>(t[1])] +
                         x_[static_cast<size_t>(t[2])]) / 3.0;
-        if (line_distance(g_, c, tol) <= tol) continue;
+        if (within_tolerance(g_, c, tol)) continue;
         if (split_face(static_cast<std::int32_t>(f))) ++split;
       }
       stats_.split_faces += split;
@@ -296,13 +330,13 @@ class Collapser {
           for (const std::int32_t w : nu_) mean += x_[static_cast<size_t>(w)];
           mean /= static_cast<double>(nu_.size());
           for (const Vec3& y : {project(g_, mean, 1.0), mean}) {
-            if (!(line_distance(g_, y, tol) <= tol)) continue;
+            if (!within_tolerance(g_, y, tol)) continue;
             bool within = true;
             for (const std::int32_t k : faces_of_[static_cast<size_t>(u)]) {
               Vec3 c = Vec3::Zero();
               for (const std::int32_t w : tris_[static_cast<size_t>(k)])
                 c += w == u ? y : x_[static_cast<size_t>(w)];
-              within = within && line_distance(g_, c / 3.0, tol) <= tol;
+              within = within && within_tolerance(g_, c / 3.0, tol);
             }
             if (within && move_vertex(u, y, false)) {
               ++stats_.untangled_vertices;
@@ -394,6 +428,13 @@ class Collapser {
     for (int k = 1; k < 3; ++k) {
       lo = lo.cwiseMin(x_[static_cast<size_t>(t[static_cast<size_t>(k)])]);
       hi = hi.cwiseMax(x_[static_cast<size_t>(t[static_cast<size_t>(k)])]);
+    }
+    Box& box = box_[static_cast<size_t>(f)];
+    for (int k = 0; k < 3; ++k) {
+      box.lo[k] = static_cast<float>(lo[k]);
+      if (static_cast<double>(box.lo[k]) > lo[k]) box.lo[k] = std::nextafter(box.lo[k], -kInfF);
+      box.hi[k] = static_cast<float>(hi[k]);
+      if (static_cast<double>(box.hi[k]) < hi[k]) box.hi[k] = std::nextafter(box.hi[k], kInfF);
     }
     std::array<std::int32_t, 6> r;
     cell_range(lo, hi, r);
@@ -507,9 +548,9 @@ class Collapser {
     // the tolerance stays within it, and one beyond it gets no further).
     const double g_distance = line_distance(g_, (pa + pb + pd) / 3.0, kRefitReach * tol);
     Vec3 m = project(g_, 0.5 * (pa + pb), 0.5 * longest);
-    if (!(line_distance(g_, m, tol) <= tol) &&
+    if (!within_tolerance(g_, m, tol) &&
         !(nearest_isosurface_point(field_, iso_, 0.5 * (pa + pb), &m) &&
-          (m - 0.5 * (pa + pb)).norm() <= 0.5 * longest && line_distance(g_, m, tol) <= tol))
+          (m - 0.5 * (pa + pb)).norm() <= 0.5 * longest && within_tolerance(g_, m, tol)))
       return false;
     const std::int32_t mid = static_cast<std::int32_t>(x_.size());
     const Tri nt[4] = {{a, mid, c}, {mid, b, c}, {b, mid, d}, {mid, a, d}};
@@ -557,6 +598,7 @@ class Collapser {
       face_alive_.push_back(1);
       seen_.push_back(0);
       in_cells_.push_back({-1, -1, -1, -1, -1, -1});
+      box_.push_back(Box());
     }
     // Face lists: b loses f (now f2), a loses g (now g2); c gains f2, d gains g2.
     for (std::int32_t& h : faces_of_[static_cast<size_t>(b)])
@@ -593,24 +635,20 @@ class Collapser {
       auto& list = grid_[cell];
       for (size_t e = 0; e < list.size() && !hit;) {
         const std::int32_t h = list[e];
-        if (!face_alive_[static_cast<size_t>(h)]) {
+        const Box& box = box_[static_cast<size_t>(h)];
+        if (box.dead()) {
           list[e] = list.back();
           list.pop_back();
           continue;
         }
         ++e;
-        if (seen_[static_cast<size_t>(h)] == visit_) continue;
+        if (box.apart(lo_all, hi_all) || seen_[static_cast<size_t>(h)] == visit_) continue;
         seen_[static_cast<size_t>(h)] = visit_;
         const Tri& o = tris_[static_cast<size_t>(h)];
-        const Vec3 s3[3] = {x_[static_cast<size_t>(o[0])], x_[static_cast<size_t>(o[1])],
-                            x_[static_cast<size_t>(o[2])]};
-        const Vec3 slo = s3[0].cwiseMin(s3[1]).cwiseMin(s3[2]),
-                   shi = s3[0].cwiseMax(s3[1]).cwiseMax(s3[2]);
-        if ((slo.array() > hi_all.array()).any() || (shi.array() < lo_all.array()).any()) continue;
         for (const NewFace& nf : new_faces_) {
           const Vec3* c = nf.c;
           const Vec3 lo = c[0].cwiseMin(c[1]).cwiseMin(c[2]), hi = c[0].cwiseMax(c[1]).cwiseMax(c[2]);
-          if ((slo.array() > hi.array()).any() || (shi.array() < lo.array()).any()) continue;
+          if (box.apart(lo, hi)) continue;
           if (triangles_intersect(x_, nf.id, o)) {
             hit = true;
             break;
@@ -695,7 +733,7 @@ class Collapser {
     const double len = (b - a).norm();
     const Vec3 x = project(g_, place(u, v, q), std::max(len, 0.5));
     const double tol = options_.tolerance;
-    if (!(line_distance(g_, x, tol) <= tol)) {
+    if (!within_tolerance(g_, x, tol)) {
       ++stats_.refused_error;
       return;
     }
@@ -730,23 +768,22 @@ class Collapser {
     for (std::int32_t f : changed_) {
       const Tri& t = tris_[static_cast<size_t>(f)];
       const Vec3 c0 = corner(t[0]), c1 = corner(t[1]), c2 = corner(t[2]);
-      if (!(line_distance(g_, (c0 + c1 + c2) / 3.0, tol) <= tol)) {
+      if (!within_tolerance(g_, (c0 + c1 + c2) / 3.0, tol)) {
         ++stats_.refused_error;
         return;
       }
-      // The midpoint of each edge from the merged vertex.
-      for (int k = 0; k < 3; ++k) {
-        const std::int32_t w = t[static_cast<size_t>(k)];
-        if (w != u && w != v) continue;
-        for (int j = 1; j <= 2; ++j) {
-          const std::int32_t o = t[static_cast<size_t>((k + j) % 3)];
-          if (!(line_distance(g_, 0.5 * (x + x_[static_cast<size_t>(o)]), tol) <= tol)) {
-            ++stats_.refused_error;
-            return;
-          }
+    }
+    // The midpoint of each edge from the merged vertex: the neighbours of u and v but u and v
+    // (each edge once; nu_ and nv_ are sorted).
+    for (const auto* list : {&nu_, &nv_})
+      for (const std::int32_t w : *list) {
+        if (w == u || w == v || (list == &nv_ && std::binary_search(nu_.begin(), nu_.end(), w)))
+          continue;
+        if (!within_tolerance(g_, 0.5 * (x + x_[static_cast<size_t>(w)]), tol)) {
+          ++stats_.refused_error;
+          return;
         }
       }
-    }
     // No new face may cross a face it shares no vertex with.
     ++visit_;
     for (std::int32_t f : changed_) seen_[static_cast<size_t>(f)] = visit_;
@@ -774,6 +811,7 @@ class Collapser {
     // Apply: v merges into u at x.
     for (int k = 0; k < 2; ++k) {
       face_alive_[static_cast<size_t>(shared[k])] = 0;
+      box_[static_cast<size_t>(shared[k])] = Box();
       for (std::int32_t w : tris_[static_cast<size_t>(shared[k])])
         if (w != u && w != v) erase(faces_of_[static_cast<size_t>(w)], shared[k]);
     }
@@ -848,6 +886,7 @@ class Collapser {
   std::int64_t cells_[3] = {0, 0, 0};
   std::vector<std::vector<std::int32_t>> grid_;
   std::vector<std::array<std::int32_t, 6>> in_cells_;  // per face: the box of cells listing it
+  std::vector<Box> box_;  // per face: its bounding box (set by insert_face; empty when dead)
   std::vector<NewFace> new_faces_;
   std::vector<std::uint32_t> seen_;
   std::uint32_t visit_ = 0;
