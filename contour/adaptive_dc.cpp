@@ -235,14 +235,16 @@ Mesh adaptive_dual_contour(const GridField& field, const SurfaceOptions& options
   AdaptiveStats local;
   local.seconds_octree = seconds_since(t0);
   const GridGeometry& grid = field.geometry();
-  std::unordered_map<std::uint64_t, LeafSurface> cache;   // unflipped surfaces by leaf key
+  // Unflipped surfaces by leaf key, of the leaves of earlier rounds: a round moves its leaves'
+  // surfaces out (each surface is kept once, here or in the round's array) and back at its end.
+  std::unordered_map<std::uint64_t, LeafSurface> cache;
   std::unordered_map<std::uint64_t, std::uint8_t> flips;  // voxel leaves: flipped faces
 
   std::vector<Vec3> final_points;
   Faces final_faces;
   for (int round = 0;; ++round) {
     t0 = Clock::now();
-    const std::vector<MinimalEdge> edges = tree.minimal_edges(true);
+    std::vector<MinimalEdge> edges = tree.minimal_edges(true);
     local.seconds_edges += seconds_since(t0);
     t0 = Clock::now();
     if (edges.empty()) {
@@ -269,7 +271,7 @@ Mesh adaptive_dual_contour(const GridField& field, const SurfaceOptions& options
       const std::uint64_t key = tree.leaf_key(surface_leaves[s]);
       const auto it = cache.find(key);
       if (it != cache.end() && flips.count(key) == 0) {
-        surfaces[s] = it->second;
+        surfaces[s] = std::move(it->second);
       } else {
         fresh[s] = 1;
       }
@@ -279,9 +281,15 @@ Mesh adaptive_dual_contour(const GridField& field, const SurfaceOptions& options
       const auto it = flips.find(tree.leaf_key(surface_leaves[s]));
       surfaces[s] = tree.leaf_surface(surface_leaves[s], it == flips.end() ? 0 : it->second);
     });
-    for (size_t s = 0; s < surface_leaves.size(); ++s)
-      if (fresh[s] && flips.count(tree.leaf_key(surface_leaves[s])) == 0)
-        cache.emplace(tree.leaf_key(surface_leaves[s]), surfaces[s]);
+    std::vector<char>().swap(fresh);
+    // Before the tree is refined: the surfaces of the leaves without flipped faces go (back) to
+    // the cache for the next round.
+    auto stash_surfaces = [&] {
+      for (size_t s = 0; s < surface_leaves.size(); ++s) {
+        const std::uint64_t key = tree.leaf_key(surface_leaves[s]);
+        if (flips.count(key) == 0) cache[key] = std::move(surfaces[s]);
+      }
+    };
     local.flipped_faces += separate_sheets(tree, surface_leaves, slot, surfaces, flips);
     std::vector<std::int32_t> base(surface_leaves.size() + 1, 0);
     for (size_t s = 0; s < surface_leaves.size(); ++s)
@@ -324,6 +332,8 @@ Mesh adaptive_dual_contour(const GridField& field, const SurfaceOptions& options
       poly.outward[e.axis] = e.start_inside ? 1.0 : -1.0;
       polygons.push_back(poly);
     }
+    const std::size_t minimal_edge_count = edges.size();
+    std::vector<MinimalEdge>().swap(edges);
 
     // A polygon that no diagonal splits into triangles facing its edge's outward direction is a
     // fold (minimisers pulled apart by sharp or noisy data): its vertices go back to their mass
@@ -343,6 +353,7 @@ Mesh adaptive_dual_contour(const GridField& field, const SurfaceOptions& options
       local.reverted_vertices += changed;
       if (changed == 0) break;
     }
+    std::vector<Vec3>().swap(mass);
 
     // Faces: quads kept or split along the better facing diagonal (avoiding an existing edge).
     Faces faces;
@@ -376,6 +387,9 @@ Mesh adaptive_dual_contour(const GridField& field, const SurfaceOptions& options
         faces.add(t2, 3);
       }
     }
+    // Freed before the checks (the intersection test's grid is the round's peak).
+    std::unordered_set<std::uint64_t>().swap(polygon_edges);
+    std::vector<Polygon>().swap(polygons);
 
     local.seconds_faces += seconds_since(t0);
     t0 = Clock::now();
@@ -470,6 +484,7 @@ Mesh adaptive_dual_contour(const GridField& field, const SurfaceOptions& options
       (by_intersection ? local.intersection_leaves : local.distance_leaves) +=
           static_cast<std::int64_t>(split.size());
       t0 = Clock::now();
+      stash_surfaces();
       tree.refine(split);
       local.seconds_repair += seconds_since(t0);
       continue;
@@ -482,7 +497,7 @@ Mesh adaptive_dual_contour(const GridField& field, const SurfaceOptions& options
       }
       local.leaves = static_cast<std::int64_t>(tree.leaf_count());
       local.surface_leaves = static_cast<std::int64_t>(surface_leaves.size());
-      local.minimal_edges = static_cast<std::int64_t>(edges.size());
+      local.minimal_edges = static_cast<std::int64_t>(minimal_edge_count);
       local.surface_leaves_per_level.fill(0);
       for (size_t l : surface_leaves)
         ++local.surface_leaves_per_level[static_cast<size_t>(tree.leaf_level(l))];
@@ -532,6 +547,7 @@ Mesh adaptive_dual_contour(const GridField& field, const SurfaceOptions& options
     ++local.repair_rounds;
     local.repaired_leaves += static_cast<std::int64_t>(split.size());
     t0 = Clock::now();
+    stash_surfaces();
     tree.refine(split);
     local.seconds_repair += seconds_since(t0);
   }
