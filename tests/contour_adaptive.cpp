@@ -15,10 +15,14 @@
 #include "quality/validate.h"
 #include "volumes/grid_field.h"
 #include "volumes/implicit.h"
-#include "volumes/read_volume.h"
+#include "tests/contour_adaptive_fixtures.h"
 
 namespace octomesh {
 namespace {
+
+using adaptive_test::brain_options;
+using adaptive_test::ch2bet;
+using adaptive_test::expect_closed_outward;
 
 // Counts what the octree asks of a field.
 class CountingField final : public GridField {
@@ -43,15 +47,6 @@ class CountingField final : public GridField {
   const GridField& f_;
 };
 
-void expect_valid_surface(const Mesh& m, const SurfaceCheck& c) {
-  EXPECT_TRUE(c.closed_manifold()) << "boundary " << c.boundary_edges << " non-manifold edges "
-                                   << c.nonmanifold_edges << " vertices " << c.nonmanifold_vertices;
-  EXPECT_TRUE(c.oriented()) << c.misoriented_edges << " misoriented edges";
-  EXPECT_EQ(c.degenerate_faces, 0);
-  EXPECT_EQ(c.unreferenced_vertices, 0);
-  EXPECT_GT(c.enclosed_volume, 0.0);  // outward orientation
-}
-
 struct ShapeCase {
   const char* spec;
   int resolution;
@@ -69,7 +64,7 @@ TEST_P(AdaptiveShapes, ClosedManifoldFewerFacesBoundedError) {
   AdaptiveStats st;
   const Mesh m = adaptive_dual_contour(field, o, &st);
   const SurfaceCheck c = check_surface(m);
-  expect_valid_surface(m, c);
+  expect_closed_outward(c);
   EXPECT_EQ(find_self_intersections(m).pairs, 0u);
 
   const Mesh u = extract_surface(field, o);
@@ -109,7 +104,7 @@ TEST(ContourAdaptive, QuadsAreTheTrianglesBeforeTheSplit) {
   EXPECT_EQ(t.tris.size(), 2 * q.quads.size() + q.tris.size());
   EXPECT_EQ(t.points.size(), q.points.size());
   const SurfaceCheck c = check_surface(q);
-  expect_valid_surface(q, c);
+  expect_closed_outward(c);
   EXPECT_EQ(c.euler_characteristic, 0);
 }
 
@@ -121,7 +116,7 @@ TEST(ContourAdaptive, MirroredGridStaysOutward) {
   ImplicitField field(f, g);
   const Mesh m = adaptive_dual_contour(field, SurfaceOptions());
   const SurfaceCheck c = check_surface(m);
-  expect_valid_surface(m, c);
+  expect_closed_outward(c);
   EXPECT_EQ(c.euler_characteristic, 2);
 }
 
@@ -159,7 +154,7 @@ TEST(ContourAdaptive, Sphere4096IsSampledOnlyNearItsSurface) {
   AdaptiveStats st;
   const Mesh m = adaptive_dual_contour(field, o, &st);
   const SurfaceCheck c = check_surface(m);
-  expect_valid_surface(m, c);
+  expect_closed_outward(c);
   EXPECT_EQ(c.euler_characteristic, 2);
   // Samples asked for: a tiny fraction of the 6.9e10 grid vertices.
   const double grid = 4095.0 * 4095.0 * 4095.0;
@@ -174,16 +169,13 @@ TEST(ContourAdaptive, Sphere4096IsSampledOnlyNearItsSurface) {
 }
 
 TEST(ContourAdaptive, Ch2betBrainIsAClosedManifold) {
-  const Volume v = read_volume(std::string(OCTOMESH_MRICRON_DIR) + "/ch2bet.nii.gz");
-  VolumeField field(v);
-  SurfaceOptions o;
-  o.iso = 60.0;
-  o.octree.error_tol = 16.0;
+  VolumeField field(ch2bet());
+  SurfaceOptions o = brain_options(0.0);
   o.octree.distance_tol = 0.0;  // the feature-sensitive error alone
   AdaptiveStats st;
   const Mesh m = adaptive_dual_contour(field, o, &st);
   const SurfaceCheck c = check_surface(m);
-  expect_valid_surface(m, c);
+  expect_closed_outward(c);
   const Mesh u = extract_surface(field, SurfaceOptions{60.0, false, false, OctreeOptions()});
   EXPECT_LT(static_cast<double>(m.tris.size()), 0.45 * static_cast<double>(u.tris.size()));
   const SurfaceErrorStats e = surface_error(m, field, 60.0);
@@ -197,15 +189,12 @@ TEST(ContourAdaptive, Ch2betBrainKeepsTheUniformTopologyWithinHalfAVoxelOfThePla
   // The default distance_tol (0.5 voxel): every coarse leaf's crossings lie within half a voxel
   // of its vertex's tangent plane, and Ju's topology-safe collapse keeps the Euler characteristic
   // and the components of the voxel-level surface exactly.
-  const Volume v = read_volume(std::string(OCTOMESH_MRICRON_DIR) + "/ch2bet.nii.gz");
-  VolumeField field(v);
-  SurfaceOptions o;
-  o.iso = 60.0;
-  o.octree.error_tol = 16.0;
+  VolumeField field(ch2bet());
+  SurfaceOptions o = brain_options(0.0);
   ASSERT_EQ(o.octree.distance_tol, 0.5);
   const Mesh m = adaptive_dual_contour(field, o);
   const SurfaceCheck c = check_surface(m);
-  expect_valid_surface(m, c);
+  expect_closed_outward(c);
   const Mesh u = extract_surface(field, SurfaceOptions{60.0, false, false, OctreeOptions()});
   const SurfaceCheck uc = check_surface(u);
   EXPECT_EQ(c.euler_characteristic, uc.euler_characteristic);  // 1484

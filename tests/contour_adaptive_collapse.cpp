@@ -13,21 +13,16 @@
 #include "contour/surface_error.h"
 #include "quality/self_intersection.h"
 #include "quality/validate.h"
+#include "tests/contour_adaptive_fixtures.h"
 #include "volumes/grid_field.h"
 #include "volumes/implicit.h"
-#include "volumes/read_volume.h"
 
 namespace octomesh {
 namespace {
 
-void expect_closed_oriented(const SurfaceCheck& c) {
-  EXPECT_TRUE(c.closed_manifold()) << "boundary " << c.boundary_edges << " non-manifold edges "
-                                   << c.nonmanifold_edges << " vertices " << c.nonmanifold_vertices;
-  EXPECT_TRUE(c.oriented()) << c.misoriented_edges << " misoriented edges";
-  EXPECT_EQ(c.degenerate_faces, 0);
-  EXPECT_EQ(c.unreferenced_vertices, 0);
-  EXPECT_GT(c.enclosed_volume, 0.0);
-}
+using adaptive_test::brain_options;
+using adaptive_test::ch2bet;
+using adaptive_test::expect_closed_outward;
 
 struct CollapseCase {
   const char* spec;
@@ -49,7 +44,7 @@ TEST_P(CollapsedShapes, SameTopologyFewerFacesNoIntersection) {
   AdaptiveStats st;
   const Mesh m = adaptive_dual_contour(field, o, &st);
   const SurfaceCheck c = check_surface(m);
-  expect_closed_oriented(c);
+  expect_closed_outward(c);
   EXPECT_EQ(c.euler_characteristic,
             cc.euler == 1 ? check_surface(plain).euler_characteristic : cc.euler);
   EXPECT_EQ(c.components, check_surface(plain).components);
@@ -93,16 +88,12 @@ TEST(ContourAdaptiveCollapse, QuadsAreNotCollapsed) {
 }
 
 TEST(ContourAdaptiveCollapse, Ch2betBrainKeepsTopologyWithoutSelfIntersections) {
-  const Volume v = read_volume(std::string(OCTOMESH_MRICRON_DIR) + "/ch2bet.nii.gz");
-  VolumeField field(v);
-  SurfaceOptions o;
-  o.iso = 60.0;
-  o.octree.error_tol = 16.0;
-  o.collapse_tol = kCliCollapseTol;
+  VolumeField field(ch2bet());
+  const SurfaceOptions o = brain_options(kCliCollapseTol);
   AdaptiveStats st;
   const Mesh m = adaptive_dual_contour(field, o, &st);
   const SurfaceCheck c = check_surface(m);
-  expect_closed_oriented(c);
+  expect_closed_outward(c);
   // The uniform surface's topology (tests/contour_adaptive.cpp checks it equals the uniform one).
   EXPECT_EQ(c.euler_characteristic, 1484);
   EXPECT_EQ(c.components, 978);

@@ -15,19 +15,19 @@
 #include "contour/surface_error.h"
 #include "quality/self_intersection.h"
 #include "quality/validate.h"
+#include "tests/contour_adaptive_fixtures.h"
 #include "volumes/grid_field.h"
 #include "volumes/implicit.h"
-#include "volumes/read_volume.h"
 
 namespace octomesh {
 namespace {
 
+using adaptive_test::brain_options;
+using adaptive_test::ch2bet;
+
 TEST(ContourAdaptiveDistance, Ch2betCoarseLeavesStayWithinTheDistanceTolerance) {
-  const Volume v = read_volume(std::string(OCTOMESH_MRICRON_DIR) + "/ch2bet.nii.gz");
-  VolumeField field(v);
-  SurfaceOptions o;
-  o.iso = 60.0;
-  o.octree.error_tol = 16.0;
+  VolumeField field(ch2bet());
+  SurfaceOptions o = brain_options(0.0);
   ASSERT_EQ(o.octree.distance_tol, 0.5);
   AdaptiveStats st;
   AdaptiveSurfaceMap map;

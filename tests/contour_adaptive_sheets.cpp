@@ -14,33 +14,15 @@
 #include "contour/surface_error.h"
 #include "quality/self_intersection.h"
 #include "quality/validate.h"
+#include "tests/contour_adaptive_fixtures.h"
 #include "volumes/grid_field.h"
-#include "volumes/read_volume.h"
 
 namespace octomesh {
 namespace {
 
-const Volume& ch2bet() {
-  static const Volume v = read_volume(std::string(OCTOMESH_MRICRON_DIR) + "/ch2bet.nii.gz");
-  return v;
-}
-
-// The largest distance over the mesh's vertices and face centroids (index coordinates of the
-// field), and where it is.
-double worst_sample(const Mesh& m, const GridField& field, double iso, Vec3* at) {
-  double worst = 0.0;
-  auto check = [&](const Vec3& physical) {
-    const Vec3 p = field.geometry().to_index(physical);
-    const double d = distance_to_isosurface(field, iso, p);
-    if (d > worst) {
-      worst = d;
-      *at = p;
-    }
-  };
-  for (const Vec3& p : m.points) check(p);
-  for (const auto& t : m.tris.cells) check((m.points[t[0]] + m.points[t[1]] + m.points[t[2]]) / 3.0);
-  return worst;
-}
+using adaptive_test::brain_options;
+using adaptive_test::ch2bet;
+using adaptive_test::worst_sample;
 
 struct Block {
   const char* what;
@@ -57,10 +39,7 @@ TEST_P(SheetBlocks, EverySampleWithinHalfAVoxel) {
   const Volume vol = crop_padded(ch2bet(), b.lo, b.n);
   const VolumeField field(vol);
   for (const double collapse : {0.0, kCliCollapseTol}) {
-    SurfaceOptions o;
-    o.iso = 60.0;
-    o.octree.error_tol = 16.0;
-    o.collapse_tol = collapse;
+    const SurfaceOptions o = brain_options(collapse);
     AdaptiveStats st;
     const Mesh m = adaptive_dual_contour(field, o, &st);
     const SurfaceCheck c = check_surface(m);
