@@ -683,6 +683,37 @@ int facing_diagonals(const std::vector<Vec3>& pos, const std::array<std::int32_t
          (facing(a, b, e) && facing(b, c, e) ? 2 : 0);
 }
 
+// The fold rounds of QEF vertices: a quad that no diagonal splits into two triangles facing its
+// outward direction is a fold (QEF minimisers of noisy normals pulled apart): its vertices go
+// back to their mass points, and the check is repeated while anything changed, at most
+// tol::kDcFoldRounds times (which vertices go back in a round depends on the positions at its
+// start only). for_each_quad(visit) calls visit(quad, direction) for every quad, in parallel if
+// it likes. Returns the number of vertices moved back.
+template <class ForEachQuad>
+std::int64_t revert_folds(std::vector<Vec3>& pos, const std::vector<Vec3>& mass,
+                          ForEachQuad&& for_each_quad) {
+  std::int64_t reverted = 0;
+  for (int round = 0; round < tol::kDcFoldRounds; ++round) {
+    tbb::enumerable_thread_specific<std::vector<std::int32_t>> revert;
+    for_each_quad([&](const std::array<std::int32_t, 4>& q, std::uint8_t dir) {
+      if (facing_diagonals(pos, q, dir) != 0) return;
+      std::vector<std::int32_t>& list = revert.local();
+      for (std::int32_t v : q)
+        if (pos[static_cast<size_t>(v)] != mass[static_cast<size_t>(v)]) list.push_back(v);
+    });
+    std::int64_t changed = 0;
+    for (const auto& list : revert)
+      for (std::int32_t v : list) {
+        if (pos[static_cast<size_t>(v)] == mass[static_cast<size_t>(v)]) continue;
+        pos[static_cast<size_t>(v)] = mass[static_cast<size_t>(v)];
+        ++changed;
+      }
+    reverted += changed;
+    if (changed == 0) break;
+  }
+  return reverted;
+}
+
 // The two triangles of quad q split along diagonal 0 (a-c) or 1 (b-d), as faces 2 out and
 // 2 out + 1; mirror reverses them.
 inline void write_split(const std::array<std::int32_t, 4>& q, int diagonal, bool mirror,
@@ -1880,33 +1911,16 @@ Mesh dense_dual_contour(const GridField& field, const SurfaceOptions& options,
   std::vector<float>().swap(slab);
   double seconds_faces = 1e-9 * static_cast<double>(face_nanoseconds.load());
   if (qef) {
-    // The block path's fold rounds: a quad that no diagonal splits into two triangles facing its
-    // outward direction sends its QEF vertices back to their mass points, while anything
-    // changes (which vertices go back in a round depends on the positions at its start only).
+    // The block path's fold rounds (revert_folds), over the collected quads.
     st.mass_point_vertices = qef_rejected.load();
     const auto& quads = quad_mesh.quads.cells;
-    for (int round = 0; round < tol::kDcFoldRounds; ++round) {
-      tbb::enumerable_thread_specific<std::vector<std::int32_t>> revert;
+    st.reverted_vertices += revert_folds(pos, mass, [&](auto&& visit) {
       tbb::parallel_for(tbb::blocked_range<size_t>(0, quads.size(), 4096),
                         [&](const tbb::blocked_range<size_t>& r) {
-                          std::vector<std::int32_t>& list = revert.local();
-                          for (size_t i = r.begin(); i != r.end(); ++i) {
-                            if (facing_diagonals(pos, quads[i], quad_dir[i]) != 0) continue;
-                            for (std::int32_t v : quads[i])
-                              if (pos[static_cast<size_t>(v)] != mass[static_cast<size_t>(v)])
-                                list.push_back(v);
-                          }
+                          for (size_t i = r.begin(); i != r.end(); ++i)
+                            visit(quads[i], quad_dir[i]);
                         });
-      std::int64_t changed = 0;
-      for (const auto& list : revert)
-        for (std::int32_t v : list) {
-          if (pos[static_cast<size_t>(v)] == mass[static_cast<size_t>(v)]) continue;
-          pos[static_cast<size_t>(v)] = mass[static_cast<size_t>(v)];
-          ++changed;
-        }
-      st.reverted_vertices += changed;
-      if (changed == 0) break;
-    }
+    });
     std::vector<Vec3>().swap(mass);
     const auto f0 = Clock::now();
     tbb::parallel_for(tbb::blocked_range<size_t>(0, pos.size(), 4096),
@@ -2008,30 +2022,14 @@ Mesh uniform_dual_contour_blocks(const GridField& field, const SurfaceOptions& o
     std::copy(d.points.begin(), d.points.end(), pos.begin() + d.offset);
     std::copy(d.mass.begin(), d.mass.end(), mass.begin() + d.offset);
   });
-  // A quad that no diagonal splits into two triangles facing its edge's outward direction is a
-  // fold (QEF minimisers of noisy normals pulled apart): its vertices go back to their mass
-  // points, and the check is repeated while anything changed.
-  // (Stored fields: every vertex is its mass point already.)
-  for (int round = 0; round < (g.dense != nullptr ? 0 : tol::kDcFoldRounds); ++round) {
-    std::vector<std::vector<std::int32_t>> revert(static_cast<size_t>(nblocks));
-    for_blocks([&](std::int64_t b) {
-      const BlockData& d = blocks[static_cast<size_t>(b)];
-      for (size_t i = 0; i < d.quads.size(); ++i) {
-        if (facing_diagonals(pos, d.quads[i], d.quad_dir[i]) != 0) continue;
-        for (std::int32_t v : d.quads[i])
-          if (pos[static_cast<size_t>(v)] != mass[static_cast<size_t>(v)])
-            revert[static_cast<size_t>(b)].push_back(v);
-      }
+  // The fold rounds (revert_folds; stored fields: every vertex is its mass point already).
+  if (g.dense == nullptr) {
+    st.reverted_vertices += revert_folds(pos, mass, [&](auto&& visit) {
+      for_blocks([&](std::int64_t b) {
+        const BlockData& d = blocks[static_cast<size_t>(b)];
+        for (size_t i = 0; i < d.quads.size(); ++i) visit(d.quads[i], d.quad_dir[i]);
+      });
     });
-    std::int64_t changed = 0;
-    for (const auto& list : revert)
-      for (std::int32_t v : list) {
-        if (pos[static_cast<size_t>(v)] == mass[static_cast<size_t>(v)]) continue;
-        pos[static_cast<size_t>(v)] = mass[static_cast<size_t>(v)];
-        ++changed;
-      }
-    st.reverted_vertices += changed;
-    if (changed == 0) break;
   }
   const auto t2 = Clock::now();
 

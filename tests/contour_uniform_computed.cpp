@@ -19,33 +19,15 @@
 
 #include "common/errors.h"
 #include "contour/uniform_dc.h"
+#include "tests/contour_uniform_compare.h"
 #include "volumes/grid_field.h"
 #include "volumes/implicit.h"
 
 namespace octomesh {
 namespace {
 
-void expect_same_stats(const SurfaceStats& a, const SurfaceStats& b) {
-  EXPECT_EQ(a.blocks, b.blocks);
-  EXPECT_EQ(a.active_blocks, b.active_blocks);
-  EXPECT_EQ(a.surface_cells, b.surface_cells);
-  EXPECT_EQ(a.multi_sheet_cells, b.multi_sheet_cells);
-  EXPECT_EQ(a.ambiguous_faces, b.ambiguous_faces);
-  EXPECT_EQ(a.flipped_faces, b.flipped_faces);
-  EXPECT_EQ(a.mass_point_vertices, b.mass_point_vertices);
-  EXPECT_EQ(a.reverted_vertices, b.reverted_vertices);
-  EXPECT_EQ(a.crossings, b.crossings);
-  EXPECT_EQ(a.vertices, b.vertices);
-  EXPECT_EQ(a.triangles, b.triangles);
-  EXPECT_EQ(a.quads, b.quads);
-}
-
-void expect_same_mesh(const Mesh& a, const Mesh& b) {
-  EXPECT_GT(a.points.size(), 0u);
-  EXPECT_TRUE(a.points == b.points) << a.points.size() << " vs " << b.points.size();
-  EXPECT_TRUE(a.tris.cells == b.tris.cells) << a.tris.size() << " vs " << b.tris.size();
-  EXPECT_TRUE(a.quads.cells == b.quads.cells) << a.quads.size() << " vs " << b.quads.size();
-}
+using uniform_compare::expect_same_mesh;
+using uniform_compare::expect_same_stats;
 
 // The fast path and the block path on `field`; returns the fast path's stats.
 SurfaceStats expect_fast_equals_blocks(const GridField& field, const SurfaceOptions& options) {

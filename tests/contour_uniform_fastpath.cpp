@@ -16,25 +16,14 @@
 
 #include "common/errors.h"
 #include "contour/uniform_dc.h"
+#include "tests/contour_uniform_compare.h"
 #include "volumes/grid_field.h"
 #include "volumes/read_volume.h"
 
 namespace octomesh {
 namespace {
 
-void expect_same_stats(const SurfaceStats& a, const SurfaceStats& b) {
-  EXPECT_EQ(a.blocks, b.blocks);
-  EXPECT_EQ(a.active_blocks, b.active_blocks);
-  EXPECT_EQ(a.surface_cells, b.surface_cells);
-  EXPECT_EQ(a.multi_sheet_cells, b.multi_sheet_cells);
-  EXPECT_EQ(a.ambiguous_faces, b.ambiguous_faces);
-  EXPECT_EQ(a.flipped_faces, b.flipped_faces);
-  EXPECT_EQ(a.mass_point_vertices, b.mass_point_vertices);
-  EXPECT_EQ(a.crossings, b.crossings);
-  EXPECT_EQ(a.vertices, b.vertices);
-  EXPECT_EQ(a.triangles, b.triangles);
-  EXPECT_EQ(a.quads, b.quads);
-}
+using uniform_compare::expect_same_stats;
 
 // Both paths on `volume`; returns the fast path's stats. When the block path throws, the fast
 // path must throw the same type with the same message.
@@ -55,12 +44,7 @@ SurfaceStats expect_same_mesh(const Volume& volume, const SurfaceOptions& option
   }
   EXPECT_EQ(fast_error, block_error);
   if (!block_error.empty()) return fast_stats;
-  EXPECT_GT(fast.points.size(), 0u);
-  EXPECT_TRUE(fast.points == block.points) << fast.points.size() << " vs " << block.points.size();
-  EXPECT_TRUE(fast.tris.cells == block.tris.cells)
-      << fast.tris.size() << " vs " << block.tris.size();
-  EXPECT_TRUE(fast.quads.cells == block.quads.cells)
-      << fast.quads.size() << " vs " << block.quads.size();
+  uniform_compare::expect_same_mesh(fast, block);
   expect_same_stats(fast_stats, block_stats);
   return fast_stats;
 }
