@@ -1,5 +1,6 @@
-// octomesh surface: dual-contouring isosurfaces (uniform or adaptive, tris or quads), or with
-// --labels the interfaces between the labels of a segmentation.
+// octomesh surface: dual-contouring isosurfaces (uniform or adaptive, tris or quads; --adaptive
+// --quads: all quads, hexmesh/adaptive_quads.h), or with --labels the interfaces between the
+// labels of a segmentation.
 #include <algorithm>
 #include <cstdio>
 #include <memory>
@@ -15,6 +16,7 @@
 #include "common/progress.h"
 #include "contour/labels_dc.h"
 #include "contour/surface.h"
+#include "hexmesh/adaptive_quads.h"
 #include "quality/report.h"
 #include "quality/validate.h"
 
@@ -27,6 +29,8 @@ struct SurfaceCli {
   OctreeCli octree;
   SurfaceOptions surface;
   std::optional<double> iso;
+  std::optional<double> quad_tol;
+  std::optional<int> max_cell;
   std::string output;
   std::string report;
   OutputFrame frame = OutputFrame::kLps;
@@ -130,8 +134,35 @@ void run_surface(SurfaceCli& cli) {
                                  {"quads", cli.surface.quads},
                                  {"collapse_tol", cli.surface.collapse_tol},
                                  {"octree", octree_parameters(cli.octree)}};
+  const bool adaptive_quads = cli.surface.adaptive && cli.surface.quads;
+  if ((cli.quad_tol || cli.max_cell) && !adaptive_quads) {
+    throw InputError("--quad-tol and --max-cell need --adaptive --quads");
+  }
   Mesh mesh;
-  {
+  if (adaptive_quads) {
+    // All quads: the coarse uniform quad surface refined by the 3-refinement templates.
+    AdaptiveQuadOptions o;
+    o.iso = cli.surface.iso;
+    if (cli.quad_tol) o.tolerance = *cli.quad_tol;
+    if (cli.max_cell) o.max_cell_voxels = *cli.max_cell;
+    AdaptiveQuadStats st;
+    {
+      PhaseTimer t(report, "contour");
+      mesh = adaptive_quad_surface(*input.field, o, &st);
+    }
+    report.json()["parameters"]["quad_tol"] = o.tolerance;
+    report.json()["parameters"]["max_cell"] = o.max_cell_voxels;
+    report.json()["adaptive_quads"] = {{"level", st.level},
+                                       {"cell_voxels", st.cell_voxels},
+                                       {"refinement_levels", st.refinement_levels},
+                                       {"coarse_quads", st.coarse_quads},
+                                       {"leaves_per_level", st.leaves_per_level},
+                                       {"split_for_distance", st.split_for_distance},
+                                       {"split_for_closure", st.split_for_closure},
+                                       {"split_for_folds", st.split_for_folds},
+                                       {"pulled_points", st.pulled_points},
+                                       {"folded_quads", st.folded_quads}};
+  } else {
     PhaseTimer t(report, "contour");
     mesh = extract_surface(*input.field, cli.surface);
   }
@@ -176,7 +207,17 @@ Command add_surface_command(CLI::App& app) {
                   "leaf)")
       ->check(CLI::NonNegativeNumber)
       ->default_val(kCliCollapseTol);
-  cmd->add_flag("--quads", cli->surface.quads, "quads instead of triangles");
+  cmd->add_flag("--quads", cli->surface.quads,
+                "quads instead of triangles (with --adaptive: all quads, the uniform quad surface "
+                "of a coarse grid refined by 3-refinement templates)");
+  cmd->add_option("--quad-tol", cli->quad_tol,
+                  "--adaptive --quads: split quads whose patch is further than this from the "
+                  "isosurface (voxels, default 0.25)")
+      ->check(CLI::PositiveNumber);
+  cmd->add_option("--max-cell", cli->max_cell,
+                  "--adaptive --quads: the widest coarse cell (voxels, default 8; the level is the "
+                  "coarsest passing the sign test)")
+      ->check(CLI::PositiveNumber);
   add_octree_options(cmd, cli->octree);
   add_output_frame_option(cmd, cli->frame);
   cmd->add_option("--report", cli->report, "write a JSON report");

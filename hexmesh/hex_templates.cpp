@@ -197,4 +197,39 @@ const HexTemplate& hex_template(std::uint8_t marks) {
   return table[marks];
 }
 
+const QuadTemplate& quad_template(std::uint8_t marks) {
+  static const std::array<QuadTemplate, 16> table = [] {
+    std::array<QuadTemplate, 16> out;
+    static constexpr int kFaces[6][4] = {{0, 1, 2, 3}, {4, 5, 6, 7}, {0, 1, 5, 4},
+                                         {1, 2, 6, 5}, {2, 3, 7, 6}, {3, 0, 4, 7}};
+    for (int m = 0; m < 16; ++m) {
+      const HexTemplate& t = hex_template(static_cast<std::uint8_t>(m));
+      QuadTemplate& q = out[static_cast<size_t>(m)];
+      q.kind = t.kind;
+      for (const auto& h : t.hexes) {
+        for (const auto& f : kFaces) {
+          std::array<std::array<int, 2>, 4> quad;
+          bool on_face = true;
+          for (int c = 0; c < 4; ++c) {
+            const P& p = t.points[static_cast<size_t>(h[static_cast<size_t>(f[c])])];
+            on_face = on_face && p[2] == 0;
+            quad[static_cast<size_t>(c)] = {p[0] / 2, p[1] / 2};
+          }
+          if (!on_face) continue;
+          int area2 = 0;  // twice the signed area
+          for (int c = 0; c < 4; ++c) {
+            const auto& a = quad[static_cast<size_t>(c)];
+            const auto& b = quad[static_cast<size_t>((c + 1) % 4)];
+            area2 += a[0] * b[1] - a[1] * b[0];
+          }
+          if (area2 < 0) std::swap(quad[1], quad[3]);
+          q.quads.push_back(quad);
+        }
+      }
+    }
+    return out;
+  }();
+  return table[marks & 15u];
+}
+
 }  // namespace octomesh

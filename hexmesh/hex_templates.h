@@ -29,7 +29,8 @@
 // The adaptive mesher (hexahedralize_adaptive) uses only transition_block(), in a pillow layer:
 // marks alone cannot coarsen a region enclosed by finer cubes (the enclosed region's extreme cube
 // has finer neighbours across three faces, seven marks, for which there is no template, and
-// refining it exposes the next one), so hex_template() serves the tests and other callers.
+// refining it exposes the next one). hex_template() serves the tests and quad_template(), whose
+// face splits the adaptive quad surfaces use (hexmesh/adaptive_quads.h).
 #pragma once
 
 #include <array>
@@ -52,6 +53,19 @@ struct HexTemplate {
 /// Every point has x, y in {0, 1/3, 2/3, 1} and z in {0, 1/4, 1/2, 1}: z = 0 the 4 x 4 grid,
 /// z = 1/2 the side points, z = 1/4 the four inner points, z = 1 the four corners.
 const std::vector<std::array<std::array<double, 3>, 8>>& transition_block();
+
+/// The split of one face (a quad of a quad mesh) by its marked corners: the faces of
+/// hex_template() that lie on the cube's face z = 0 when the cube's marks are the face's (corner c
+/// at x = c & 1, y = c >> 1 & 1, bits 0..3), so a face is split as the 3-D templates split it
+/// (seeds/003 "Step 2.1", Method 3 without its two-opposite and three-corner cases): no mark, 1
+/// quad; one corner, 3; the two ends of one edge, 7; all four, 9. Two opposite corners or three
+/// have no template (kind kInvalid, no quads). Corners in thirds of the side (0..3), counter-
+/// clockwise in (x, y). Thread-safe (a table built once).
+struct QuadTemplate {
+  HexTemplateKind kind = HexTemplateKind::kInvalid;
+  std::vector<std::array<std::array<int, 2>, 4>> quads;
+};
+const QuadTemplate& quad_template(std::uint8_t marks);
 
 /// The template of a cube whose corner c (bits x = c & 1, y = c >> 1 & 1, z = c >> 2 & 1) is
 /// marked when bit c of `marks` is set. kind == kInvalid (no points, no hexes) when the marks are

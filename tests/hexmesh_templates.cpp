@@ -3,6 +3,7 @@
 #include <gtest/gtest.h>
 
 #include <map>
+#include <set>
 
 #include "hexmesh/hex_templates.h"
 #include "quality/hex_improve.h"
@@ -133,6 +134,65 @@ TEST(HexmeshTemplates, FourCubesAroundAnEdgeConform) {
     ++blocks;
   }
   EXPECT_GT(blocks, 50);
+}
+
+// The 2-D templates (the faces of the 3-D ones on z = 0): 1, 3, 7, 9 positive quads tiling the
+// square, each edge split at the thirds next to its marked ends (so a face's split depends only
+// on its own corners' marks), no template for two opposite corners or three.
+TEST(HexmeshTemplates, QuadTemplatesTileTheSquareAndSplitEdgesByTheirMarks) {
+  for (int m = 0; m < 16; ++m) {
+    const QuadTemplate& t = quad_template(static_cast<std::uint8_t>(m));
+    const int marks = __builtin_popcount(static_cast<unsigned>(m));
+    const bool opposite = m == 0x9 || m == 0x6;
+    if (marks == 3 || opposite) {
+      EXPECT_EQ(t.kind, HexTemplateKind::kInvalid) << m;
+      EXPECT_TRUE(t.quads.empty()) << m;
+      continue;
+    }
+    const size_t expected = marks == 0 ? 1 : marks == 1 ? 3 : marks == 2 ? 7 : 9;
+    ASSERT_EQ(t.quads.size(), expected) << m;
+    int area2 = 0;  // twice the area, in ninths of the square
+    std::map<std::pair<std::array<int, 2>, std::array<int, 2>>, int> edges;
+    for (const auto& q : t.quads) {
+      for (int c = 0; c < 4; ++c) {
+        const auto& a = q[static_cast<size_t>(c)];
+        const auto& b = q[static_cast<size_t>((c + 1) % 4)];
+        const auto& z = q[static_cast<size_t>((c + 3) % 4)];
+        // Every corner convex or flat-free: the corner's cross product is positive.
+        EXPECT_GT((b[0] - a[0]) * (z[1] - a[1]) - (b[1] - a[1]) * (z[0] - a[0]), 0) << m;
+        area2 += a[0] * b[1] - a[1] * b[0];
+        ++edges[{a, b}];
+      }
+    }
+    EXPECT_EQ(area2, 18) << m;
+    // Interior edges are used once each way; the boundary edges cover the square's sides once.
+    std::array<std::set<int>, 4> splits;  // per side (y = 0, x = 3, y = 3, x = 0): inner points
+    for (const auto& [e, n] : edges) {
+      EXPECT_EQ(n, 1) << m;
+      const auto& [a, b] = e;
+      int side = -1;
+      if (a[1] == 0 && b[1] == 0) side = 0;
+      if (a[0] == 3 && b[0] == 3) side = 1;
+      if (a[1] == 3 && b[1] == 3) side = 2;
+      if (a[0] == 0 && b[0] == 0) side = 3;
+      if (side < 0) {
+        EXPECT_EQ(edges.count({b, a}), 1u) << m;
+        continue;
+      }
+      for (const auto* p : {&a, &b}) {
+        const int at = side % 2 == 0 ? (*p)[0] : (*p)[1];
+        if (at != 0 && at != 3) splits[static_cast<size_t>(side)].insert(at);
+      }
+    }
+    // The corner bits at the low and the high end of each side.
+    static constexpr int kSideEnds[4][2] = {{0, 1}, {1, 3}, {2, 3}, {0, 2}};
+    for (int side = 0; side < 4; ++side) {
+      std::set<int> want;
+      if (m >> kSideEnds[side][0] & 1) want.insert(1);
+      if (m >> kSideEnds[side][1] & 1) want.insert(2);
+      EXPECT_EQ(splits[static_cast<size_t>(side)], want) << m << " side " << side;
+    }
+  }
 }
 
 }  // namespace
