@@ -7,6 +7,7 @@
 #include <algorithm>
 #include <nlohmann/json.hpp>
 
+#include "tests/cli_reports.h"
 #include "tests/cli_support.h"
 
 namespace octomesh::testing {
@@ -15,12 +16,9 @@ namespace {
 TEST(CliHexAdaptive, AdaptiveSphereIsValidWithFewerHexesAndPhaseTimes) {
   const std::string dir = scratch("hex_adaptive");
   const std::string base = "-q hex --implicit sphere:r=14 --resolution 40 --max-cell 1";
-  ASSERT_EQ(run_octomesh(base + " -o " + dir + "/u.vtu --report " + dir + "/u.json", dir).code, 0);
-  const RunResult r = run_octomesh(
-      base + " --adaptive -o " + dir + "/a.vtu --report " + dir + "/a.json", dir);
-  ASSERT_EQ(r.code, 0) << r.err;
-  const auto u = nlohmann::json::parse(slurp(dir + "/u.json"));
-  const auto a = nlohmann::json::parse(slurp(dir + "/a.json"));
+  const auto u = run_with_report(base, dir, "u", "vtu");
+  const auto a = run_with_report(base + " --adaptive", dir, "a", "vtu");
+  ASSERT_FALSE(u.empty() || a.empty());
   for (const auto* j : {&u, &a}) {
     EXPECT_TRUE((*j)["quality"]["valid"].get<bool>()) << (*j)["quality"]["problems"].dump();
     for (const char* phase : {"read", "hexahedralize", "pillow", "improve", "improve_setup",
@@ -47,12 +45,9 @@ TEST(CliHexAdaptive, OptimiseZeroSkipsOptimisationCompassAndFitting) {
   // compass rounds, no worst-first ascent (the fit options ask for 10 sweeps and 4 rounds).
   const std::string dir = scratch("hex_optimise0");
   const std::string base = "-q hex --implicit sphere:r=10 --resolution 32 --max-cell 1 --adaptive";
-  ASSERT_EQ(run_octomesh(base + " -o " + dir + "/d.vtu --report " + dir + "/d.json", dir).code, 0);
-  const RunResult r = run_octomesh(
-      base + " --optimise 0 -o " + dir + "/z.vtu --report " + dir + "/z.json", dir);
-  ASSERT_EQ(r.code, 0) << r.err;
-  const auto d = nlohmann::json::parse(slurp(dir + "/d.json"));
-  const auto z = nlohmann::json::parse(slurp(dir + "/z.json"));
+  const auto d = run_with_report(base, dir, "d", "vtu");
+  const auto z = run_with_report(base + " --optimise 0", dir, "z", "vtu");
+  ASSERT_FALSE(d.empty() || z.empty());
   EXPECT_EQ(d["improve"]["fit_iterations"].get<int>(), 10);
   EXPECT_EQ(d["improve"]["maximin_rounds"].get<int>(), 4);
   EXPECT_GT(d["improve"]["optimised_vertices"].get<long long>(), 0);

@@ -8,6 +8,7 @@
 #include <utility>
 #include <nlohmann/json.hpp>
 
+#include "tests/cli_reports.h"
 #include "tests/cli_support.h"
 
 namespace octomesh::testing {
@@ -16,12 +17,9 @@ namespace {
 TEST(CliSurfaceQuads, AdaptiveSphereIsAllQuadsClosedAndSmaller) {
   const std::string dir = scratch("surface_quads");
   const std::string base = "-q surface --implicit sphere:r=14 --resolution 40 --quads";
-  ASSERT_EQ(run_octomesh(base + " -o " + dir + "/u.vtp --report " + dir + "/u.json", dir).code, 0);
-  const RunResult r = run_octomesh(
-      base + " --adaptive -o " + dir + "/a.vtp --report " + dir + "/a.json", dir);
-  ASSERT_EQ(r.code, 0) << r.err;
-  const auto u = nlohmann::json::parse(slurp(dir + "/u.json"));
-  const auto a = nlohmann::json::parse(slurp(dir + "/a.json"));
+  const auto u = run_with_report(base, dir, "u", "vtp");
+  const auto a = run_with_report(base + " --adaptive", dir, "a", "vtp");
+  ASSERT_FALSE(u.empty() || a.empty());
   EXPECT_TRUE(a["quality"]["valid"].get<bool>()) << a["quality"]["problems"].dump();
   const auto& s = a["quality"]["surface"];
   EXPECT_TRUE(s["closed_manifold"].get<bool>());

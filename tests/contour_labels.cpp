@@ -20,24 +20,13 @@
 #include "contour/labels_dc.h"
 #include "quality/self_intersection.h"
 #include "quality/validate.h"
+#include "tests/label_fixtures.h"
 #include "volumes/read_volume.h"
 
 namespace octomesh {
 namespace {
 
-Volume label_volume(int nx, int ny, int nz,
-                    const std::function<std::int32_t(int, int, int)>& label,
-                    Vec3 spacing = Vec3(1, 1, 1)) {
-  Volume v;
-  v.geometry.dims = {nx, ny, nz};
-  v.geometry.spacing = spacing;
-  v.labels.resize(static_cast<size_t>(nx) * ny * nz);
-  for (int k = 0; k < nz; ++k)
-    for (int j = 0; j < ny; ++j)
-      for (int i = 0; i < nx; ++i)
-        v.labels[static_cast<size_t>(v.geometry.flat_index(i, j, k))] = label(i, j, k);
-  return v;
-}
+using testing::label_volume;
 
 /// The surface of one label region: every triangle with the label on one side, oriented outward.
 Mesh region_surface(const Mesh& m, std::int32_t label) {

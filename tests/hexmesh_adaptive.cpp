@@ -75,8 +75,8 @@ Result run(const GridField& field, const HexOptions& options) {
   PillowStats ps;
   Mesh m = hexahedralize_pillowed(field, options, PillowOptions{}, &hs, &ps, &r.from_boxes);
   r.pillowed = check_volume(m);
-  improve_hexes(m, hex_fit_options(field.geometry()), isosurface_projector(field, options.iso),
-                nullptr, isosurface_distance(field, options.iso));
+  improve_hexes(m, hex_fit_options(field.geometry()), hex_isosurface_projector(field, options.iso),
+                nullptr, hex_isosurface_distance(field, options.iso));
   r.final_check = check_volume(m);
   r.min_sj = min_sj(m);
   r.mean_sj = mean_sj(m);

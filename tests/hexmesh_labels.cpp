@@ -13,16 +13,15 @@
 #include "quality/hex_improve.h"
 #include "quality/pillow.h"
 #include "quality/validate.h"
+#include "tests/label_fixtures.h"
 #include "volumes/read_volume.h"
 
 namespace octomesh {
 namespace {
 
-Volume label_volume(const Index3& dims) {
-  Volume v;
-  v.geometry.dims = dims;
-  v.labels.assign(static_cast<size_t>(dims[0] * dims[1] * dims[2]), 0);
-  return v;
+// A label volume of n^3 samples, all background (label 0).
+Volume background(int n) {
+  return testing::label_volume(n, n, n, [](int, int, int) { return 0; });
 }
 
 // The hexes of one material as a mesh (same point ids).
@@ -90,7 +89,7 @@ std::map<std::int32_t, std::int64_t> voxel_counts(const Volume& v) {
 }
 
 TEST(HexmeshLabels, SplitBoxHasExactVolumesAndOneInterface) {
-  Volume v = label_volume({32, 32, 32});
+  Volume v = background(32);
   for (std::int64_t k = 4; k < 28; ++k)
     for (std::int64_t j = 4; j < 28; ++j)
       for (std::int64_t i = 4; i < 28; ++i)
@@ -119,7 +118,7 @@ TEST(HexmeshLabels, SplitBoxHasExactVolumesAndOneInterface) {
 }
 
 TEST(HexmeshLabels, NestedSpheresAndThreeLabelJunction) {
-  Volume v = label_volume({40, 40, 40});
+  Volume v = background(40);
   for (std::int64_t k = 0; k < 40; ++k)
     for (std::int64_t j = 0; j < 40; ++j)
       for (std::int64_t i = 0; i < 40; ++i) {
@@ -149,7 +148,7 @@ TEST(HexmeshLabels, NestedSpheresAndThreeLabelJunction) {
 TEST(HexmeshLabels, RandomBlobsStayConforming) {
   std::mt19937 rng(7);
   for (int trial = 0; trial < 6; ++trial) {
-    Volume v = label_volume({20, 20, 20});
+    Volume v = background(20);
     std::uniform_int_distribution<int> pos(3, 16), lab(1, 3), rad(2, 5);
     for (int b = 0; b < 6; ++b) {
       const int cx = pos(rng), cy = pos(rng), cz = pos(rng), rr = rad(rng), l = lab(rng);
@@ -176,7 +175,7 @@ TEST(HexmeshLabels, RandomBlobsStayConforming) {
 }
 
 TEST(HexmeshLabels, BadLabelsAreInputErrors) {
-  Volume v = label_volume({8, 8, 8});
+  Volume v = background(8);
   v.labels[100] = 4;
   LabelHexOptions o;
   o.labels = {5};

@@ -1,7 +1,7 @@
-// Label images shared by the label tests (tests/tetmesh_labels.cpp, tests/cli_tet_labels.cpp,
-// tests/cli_labels_surface.cpp): a label volume from a function of the sample, and the
-// "two halves" image of the CLI tests (written as NRRD in the CLI suites, which define
-// OCTOMESH_BINARY).
+// Label images shared by the label tests (tests/tetmesh_labels.cpp, tests/contour_labels.cpp,
+// tests/hexmesh_labels.cpp, tests/cli_tet_labels.cpp, tests/cli_labels_surface.cpp): a label
+// volume from a function of the sample, and the "two halves" image of the CLI tests (written as
+// NRRD in the CLI suites, which define OCTOMESH_BINARY).
 #pragma once
 
 #include <cstdint>
