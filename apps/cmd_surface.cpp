@@ -162,6 +162,14 @@ void run_surface(SurfaceCli& cli) {
                                        {"split_for_folds", st.split_for_folds},
                                        {"pulled_points", st.pulled_points},
                                        {"folded_quads", st.folded_quads}};
+    // A folded quad makes the surface invalid (on images the voxel-level sign test leaves no
+    // coarse level, and the projector folds quads at staircase corners): refuse it rather than
+    // write it.
+    if (st.folded_quads > 0) {
+      throw MeshingError("--adaptive --quads: " + std::to_string(st.folded_quads) +
+                         " quads of '" + input.description +
+                         "' still fold after refinement; nothing written (use --quads)");
+    }
   } else {
     PhaseTimer t(report, "contour");
     mesh = extract_surface(*input.field, cli.surface);
