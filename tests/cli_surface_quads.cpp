@@ -57,5 +57,20 @@ TEST(CliSurfaceQuads, QuadOptionsNeedAdaptiveQuads) {
   }
 }
 
+// On the brain the sign test keeps the voxel level, so the projected quads fold at staircase
+// corners (measured: 14,018 of 246,882): the command refuses that surface (exit 1, one line,
+// nothing written) instead of writing an invalid one.
+TEST(CliSurfaceQuads, FoldingAdaptiveQuadsOnTheBrainAreRefused) {
+  const std::string dir = scratch("surface_quads_brain");
+  const RunResult r = run_octomesh("-q surface " + std::string(OCTOMESH_MRICRON_DIR) +
+                                       "/ch2bet.nii.gz --iso 60 --adaptive --quads -o " + dir +
+                                       "/q.vtp",
+                                   dir);
+  EXPECT_EQ(r.code, 1) << r.err;
+  EXPECT_TRUE(contains(r.err, "still fold after refinement")) << r.err;
+  EXPECT_TRUE(contains(r.err, "use --quads")) << r.err;
+  EXPECT_FALSE(exists(dir + "/q.vtp"));
+}
+
 }  // namespace
 }  // namespace octomesh::testing
