@@ -121,8 +121,8 @@ class EmptyRegionError : public MeshingError {
 /// shapes tested (sphere, torus, shell, exterior), of ch2bet at the default error_tol and of a
 /// 70 x 80 x 70 block cut out of it give none, nor ch2bet at 2 mm and error_tol 16 (coarse
 /// leaves at self-intersecting faces are split: SurfaceOptions::split_intersecting_leaves); at
-/// error_tol 16 at 1 mm a few pyramids stay inverted (4 of 4,233,790 tets, in regions no single
-/// point sees), and where the surface intersects itself among voxel leaves (hashed images:
+/// error_tol 16 at 1 mm one tet stays inverted (1 of 4,233,783: the kernel repair's Steiner
+/// filling of regions no single point sees, fill_cavity, did not take its region), and where the surface intersects itself among voxel leaves (hashed images:
 /// tests/tet_fixtures.h) no tets can all be positive.
 /// kExterior and kInterval mesh the inside of a derived field with the same machinery: -value at
 /// iso -iso, and min(value - lo, hi - value) at iso 0 (a stored field is copied into a derived
