@@ -102,6 +102,26 @@ TetImproveOptions surface_operations(const GridField& field, double iso) {
   return io;
 }
 
+// A random-blob volume quantised to integers (values x 20, rounded), so that at the integer
+// isovalue 10 samples lie exactly at iso and give clusters of almost coincident vertices.
+Volume quantised_blobs(unsigned seed) {
+  Volume volume = random_blobs(seed, 22);
+  for (float& x : volume.values) x = std::round(x * 20.0f);
+  return volume;
+}
+
+// The tets inside `field` at `iso`, or false when that volume meshes to nothing.
+bool tets_inside(const VolumeField& field, double iso, Mesh* mesh) {
+  TetOptions o;
+  o.iso = iso;
+  try {
+    *mesh = tetrahedralize(field, o);
+  } catch (const MeshingError&) {
+    return false;
+  }
+  return true;
+}
+
 // The property test: on random volumes (uniform and adaptive), with the boundary flow on, the
 // minimum dihedral angle and mean ratio never drop, no tet is inverted, the mesh stays
 // conforming with the same boundary triangles (same vertex ids), boundary vertices that moved lie
@@ -199,21 +219,15 @@ TEST(TetImprove, WithTheSurfaceOperationsNeverLowersTheMinimumNorInverts) {
   int meshed = 0;
   std::int64_t clusters = 0, voids = 0, refusals = 0;
   for (unsigned seed = 1; seed <= 16; ++seed) {
-    Volume volume = random_blobs(100 + seed, 22);
-    for (float& x : volume.values) x = std::round(x * 20.0f);
+    const Volume volume = quantised_blobs(100 + seed);
     const VolumeField field(volume);
-    TetOptions o;
-    o.iso = 10.0;
+    const double iso = 10.0;
     Mesh mesh;
-    try {
-      mesh = tetrahedralize(field, o);
-    } catch (const MeshingError&) {
-      continue;
-    }
+    if (!tets_inside(field, iso, &mesh)) continue;
     ++meshed;
     const VolumeCheck before = check_volume(mesh);
     const Mesh original = mesh;
-    const TetImproveStats s = improve_tets(mesh, surface_operations(field, o.iso));
+    const TetImproveStats s = improve_tets(mesh, surface_operations(field, iso));
     const VolumeCheck after = check_volume(mesh);
     EXPECT_GE(s.min_mean_ratio_after, s.min_mean_ratio_before) << "seed " << seed;
     EXPECT_GE(s.min_dihedral_after, s.min_dihedral_before) << "seed " << seed;
@@ -242,7 +256,7 @@ TEST(TetImprove, WithTheSurfaceOperationsNeverLowersTheMinimumNorInverts) {
     clusters += s.clusters;
     // With fill_voids each void filled in is one boundary component (a sphere) less.
     Mesh filled = original;
-    TetImproveOptions fv = surface_operations(field, o.iso);
+    TetImproveOptions fv = surface_operations(field, iso);
     fv.fill_voids = true;
     const TetImproveStats sv = improve_tets(filled, fv);
     const VolumeCheck after_filled = check_volume(filled);
@@ -271,20 +285,14 @@ TEST(TetImprove, WithTheSurfaceOperationsNeverLowersTheMinimumNorInverts) {
 TEST(TetImprove, PerVertexProjectorWrappingProjectGivesTheSameMesh) {
   int compared = 0;
   for (unsigned seed = 101; seed <= 104; ++seed) {
-    Volume volume = random_blobs(seed, 22);
-    for (float& x : volume.values) x = std::round(x * 20.0f);
+    const Volume volume = quantised_blobs(seed);
     const VolumeField field(volume);
-    TetOptions o;
-    o.iso = 10.0;
+    const double iso = 10.0;
     Mesh mesh;
-    try {
-      mesh = tetrahedralize(field, o);
-    } catch (const MeshingError&) {
-      continue;
-    }
+    if (!tets_inside(field, iso, &mesh)) continue;
     ++compared;
     Mesh other = mesh;
-    const TetImproveOptions io = surface_operations(field, o.iso);
+    const TetImproveOptions io = surface_operations(field, iso);
     const TetImproveStats s = improve_tets(mesh, io);
     TetImproveOptions pv = io;
     const auto project = io.project;
